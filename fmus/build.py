@@ -1,0 +1,120 @@
+"""Build pythonfmu FMUs from a slave script plus plain-Python packages, and check them with ``fmpy validate``.
+
+Every FMU gets its own bundled package ``<Script>_impl`` holding a copy of :mod:`fmus.layer` and of the model
+packages it needs (``plant``, ``controller``). All pythonfmu FMUs of a process share one interpreter and one
+``sys.modules`` (fmi-notes §1.3), so unique script and package names keep two FMUs -- or an FMU and the master
+process that imported ``plant`` itself -- from running each other's code.
+
+The FMU is written to a temporary file next to the destination and renamed only after ``fmpy validate`` found no
+problems, so a failed build never leaves a half-written or invalid ``.fmu`` behind.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+LAYER = Path(__file__).resolve().parent / "layer.py"
+
+_IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "README.md", "design.py", "*.egg-info")
+
+
+class FmuBuildError(RuntimeError):
+    """An FMU could not be built or did not validate."""
+
+
+def build_fmu(script: Path, out_dir: Path, bundle: dict[str, Path] | None = None) -> Path:
+    """Build one FMU 2.0 co-simulation unit.
+
+    Parameters
+    ----------
+    script : slave script ``<Name>.py``; it imports ``<Name>_impl.layer`` and ``<Name>_impl.<package>``.
+    out_dir : destination folder; the FMU is ``out_dir/<ClassName>.fmu``.
+    bundle : package name inside ``<Name>_impl`` -> source folder (copied without caches and offline helpers).
+
+    Returns
+    -------
+    Path of the validated FMU.
+    """
+    from fmpy.validation import validate_fmu
+    from pythonfmu.builder import FmuBuilder
+
+    script = Path(script).resolve()
+    if not script.is_file():
+        raise FmuBuildError(f"FMU slave script {script} does not exist")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    name = script.stem
+    with tempfile.TemporaryDirectory(prefix=f"trailarm_{name}_") as tmp:
+        stage = Path(tmp) / "stage"
+        impl = stage / f"{name}_impl"
+        impl.mkdir(parents=True)
+        shutil.copy2(script, stage / script.name)
+        (impl / "__init__.py").write_text(f'"""Bundled implementation of the {name} FMU (generated)."""\n')
+        shutil.copy2(LAYER, impl / "layer.py")
+        for package, src in (bundle or {}).items():
+            src = Path(src)
+            if not (src / "__init__.py").is_file():
+                raise FmuBuildError(f"bundle entry {package!r}: {src} is not a Python package")
+            shutil.copytree(src, impl / package, ignore=_IGNORE)
+        built_dir = Path(tmp) / "out"
+        # pythonfmu imports the script at build time (by module name): make the staged copy win over stale ones.
+        for mod in [m for m in sys.modules if m == name or m.startswith(f"{name}_impl")]:
+            sys.modules.pop(mod)
+        sys.path.insert(0, str(stage))
+        try:
+            fmu = FmuBuilder.build_FMU(
+                stage / script.name,
+                dest=built_dir,
+                project_files=[impl],
+                needsExecutionTool="false",
+                canHandleVariableCommunicationStepSize="false",
+                canGetAndSetFMUstate="true",
+                canSerializeFMUstate="true",
+            )
+        except Exception as exc:
+            raise FmuBuildError(f"building {script.name} failed: {type(exc).__name__}: {exc}") from exc
+        finally:
+            sys.path.remove(str(stage))
+            for mod in [m for m in sys.modules if m == name or m.startswith(f"{name}_impl")]:
+                sys.modules.pop(mod)
+        problems = validate_fmu(str(fmu))
+        if problems:
+            raise FmuBuildError(f"{fmu.name} does not validate:\n  " + "\n  ".join(problems))
+        dest = out_dir / fmu.name
+        partial = out_dir / f".{fmu.name}.partial"
+        shutil.copy2(fmu, partial)
+        os.replace(partial, dest)
+    return dest
+
+
+def project_fmus() -> dict[str, tuple[Path, dict[str, Path]]]:
+    """The project's FMUs: name -> (slave script, bundled packages)."""
+    slaves = Path(__file__).resolve().parent / "slaves"
+    plant = REPO / "plant"
+    controller = REPO / "controller"
+    table = {
+        "QuarterCar": (slaves / "QuarterCar.py", {"plant": plant}),
+        "AlqController": (slaves / "AlqController.py", {"controller": controller}),
+        "Vehicle": (slaves / "Vehicle.py", {"plant": plant}),
+    }
+    return {k: v for k, v in table.items() if v[0].is_file()}
+
+
+def build_project_fmus(out_dir: Path, names: list[str] | None = None, log=print) -> list[Path]:
+    """Build the project's FMUs (all, or ``names``) into ``out_dir``."""
+    table = project_fmus()
+    unknown = sorted(set(names or []) - set(table))
+    if unknown:
+        raise FmuBuildError(f"unknown FMU name(s) {unknown}; known: {sorted(table)}")
+    built = []
+    for name in names or list(table):
+        script, bundle = table[name]
+        path = build_fmu(script, out_dir, bundle)
+        log(f"built and validated {path}")
+        built.append(path)
+    return built

@@ -1,0 +1,300 @@
+"""Thin shared layer over pythonfmu used by every trailarm FMU.
+
+It fixes what pythonfmu 0.7.0 leaves out (fmi-notes §1.4, §1.6–§1.8) so that every FMU of the project passes
+``fmpy validate`` and behaves like the Reference FMUs:
+
+* units on every Real variable, with a ``<UnitDefinitions>`` block (SI base-unit exponents);
+* a description on every variable (registration refuses an empty one);
+* explicit output dependencies (``dependencies=""`` when there is no direct feedthrough) and ``<InitialUnknowns>``;
+* a fixed communication step: any other step size, or a communication point that does not continue the last one,
+  is refused with a logged message and ``fmi2Discard`` -- never a crash;
+* exceptions in ``do_step`` are caught, logged (``%`` escaped: pythonfmu passes the text as a printf format) and turned
+  into ``fmi2Discard``; an invalid parameter set is refused at ``exitInitializationMode`` with a message naming it;
+* FMU state get/set/serialize that includes the model's hidden state (pickled).
+
+This module is copied into each FMU under a unique package name (``<Model>_impl.layer``), so it imports nothing
+from the project, only pythonfmu and the standard library.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import pickle
+from typing import Any, ClassVar
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
+from pythonfmu.variables import Boolean, Integer, Real, String
+
+#: SI base-unit exponents of every unit name the project uses (FMI 2.0 §2.2.2 BaseUnit attributes).
+UNITS: dict[str, dict[str, int]] = {
+    "1": {},
+    "s": {"s": 1},
+    "Hz": {"s": -1},
+    "1/s": {"s": -1},
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "m2": {"m": 2},
+    "m3": {"m": 3},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "kg": {"kg": 1},
+    "kg.m": {"kg": 1, "m": 1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "N.s2/m2": {"kg": 1, "m": -1},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "Pa": {"kg": 1, "m": -1, "s": -2},
+    "W": {"kg": 1, "m": 2, "s": -3},
+    "J": {"kg": 1, "m": 2, "s": -2},
+    "rad/(N.m)": {"kg": -1, "m": -2, "s": 2, "rad": 1},
+}
+
+_CAUSALITY = {
+    "input": Fmi2Causality.input,
+    "output": Fmi2Causality.output,
+    "parameter": Fmi2Causality.parameter,
+    "local": Fmi2Causality.local,
+}
+
+_STEP_TOL = 1e-9  # relative tolerance on the communication step and point (fmpy adds float noise, fmi-notes §2.3)
+
+
+def escape_log(text: str) -> str:
+    """Make ``text`` safe for pythonfmu's logger, which uses it as a printf format (fmi-notes §1.6)."""
+    return str(text).replace("%", "%%")
+
+
+class ParameterError(ValueError):
+    """An FMU parameter set that the model refuses (raised at exitInitializationMode)."""
+
+
+class TrailarmSlave(Fmi2Slave):
+    """Base class of all project FMUs.
+
+    Subclasses register their variables in ``__init__`` with :meth:`add_real` and friends, then implement
+
+    * :meth:`build_model` -- called at ``exitInitializationMode``: build the plain-Python model from the parameter
+      attributes and set the initial outputs; raise ``ValueError`` for an invalid parameter set;
+    * :meth:`advance` -- one communication step ``[t, t + h]``: read inputs from attributes, step the model, write
+      outputs to attributes;
+    * :meth:`model_state` / :meth:`set_model_state` -- the hidden state for FMU state save/restore.
+    """
+
+    #: the only communication step size the FMU accepts [s]
+    fixed_step: ClassVar[float] = 1e-3
+    author = "trailarm"
+    license = "MIT"
+    version = "0.1.0"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._units: dict[str, str] = {}
+        self._deps: dict[str, list[str]] = {}
+        self._n_steps = 0  # communication steps taken since initialization
+        self._t0 = 0.0
+        self._ready = False
+
+    # ------------------------------------------------------------------ registration
+    def add_real(
+        self,
+        name: str,
+        causality: str,
+        unit: str,
+        description: str,
+        start: float | None = None,
+        variability: str | None = None,
+        depends_on: list[str] | None = None,
+    ) -> None:
+        """Register a Real variable backed by the attribute ``name``.
+
+        Parameters
+        ----------
+        name : FMI variable name (and attribute name).
+        causality : "input", "output", "parameter" or "local".
+        unit : a key of :data:`UNITS` ("1" for dimensionless).
+        description : non-empty text shown by importers.
+        start : start value for inputs and parameters (default: the current attribute value, else 0).
+        variability : "fixed" or "tunable" for parameters (default "fixed"); outputs/inputs are "continuous".
+        depends_on : for outputs, the inputs it depends on *instantly* (direct feedthrough); default none.
+        """
+        if unit not in UNITS:
+            raise KeyError(f"unit {unit!r} of FMU variable {name!r} is not in fmus.layer.UNITS; add it there")
+        self._register(Real, name, causality, unit, description, start, variability, depends_on, 0.0)
+
+    def add_integer(self, name: str, causality: str, description: str, start: int | None = None,
+                    variability: str | None = None, depends_on: list[str] | None = None) -> None:
+        """Register an Integer variable (parameters fixed by default, outputs discrete)."""
+        self._register(Integer, name, causality, None, description, start, variability, depends_on, 0)
+
+    def add_boolean(self, name: str, causality: str, description: str, start: bool | None = None,
+                    variability: str | None = None, depends_on: list[str] | None = None) -> None:
+        """Register a Boolean variable (parameters fixed by default, outputs discrete)."""
+        self._register(Boolean, name, causality, None, description, start, variability, depends_on, False)
+
+    def add_string(self, name: str, description: str, start: str) -> None:
+        """Register a fixed String parameter (e.g. a mode name)."""
+        self._register(String, name, "parameter", None, description, start, "fixed", None, "")
+
+    def _register(self, cls, name, causality, unit, description, start, variability, depends_on, zero) -> None:
+        if not description:
+            raise ValueError(f"FMU variable {name!r} needs a description")
+        if causality not in _CAUSALITY:
+            raise ValueError(f"causality of {name!r} must be one of {sorted(_CAUSALITY)}, got {causality!r}")
+        if start is None:
+            start = getattr(self, name, zero)
+        setattr(self, name, start)
+        if causality == "parameter":
+            var_kind = {"fixed": Fmi2Variability.fixed, "tunable": Fmi2Variability.tunable}[variability or "fixed"]
+        elif cls is Real:
+            var_kind = Fmi2Variability.continuous
+        else:
+            var_kind = Fmi2Variability.discrete
+        kwargs: dict[str, Any] = dict(causality=_CAUSALITY[causality], variability=var_kind, description=description)
+        if causality == "output":
+            kwargs["initial"] = Fmi2Initial.calculated
+            self._deps[name] = list(depends_on or [])
+        elif causality == "local":
+            kwargs["initial"] = Fmi2Initial.calculated
+        self.register_variable(cls(name, **kwargs))
+        if unit is not None:
+            self._units[name] = unit
+
+    # ------------------------------------------------------------------ model hooks (override)
+    def build_model(self) -> None:  # pragma: no cover - abstract
+        """Build the model from the parameter attributes; raise ValueError for invalid parameters."""
+        raise NotImplementedError
+
+    def advance(self, t: float, h: float) -> None:  # pragma: no cover - abstract
+        """Advance the model over one communication step [t, t+h] and refresh the output attributes."""
+        raise NotImplementedError
+
+    def model_state(self) -> Any:
+        """Hidden model state (picklable, a copy) for FMU state save/restore."""
+        return None
+
+    def set_model_state(self, state: Any) -> None:
+        """Restore what :meth:`model_state` returned."""
+
+    # ------------------------------------------------------------------ FMI callbacks
+    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        self._t0 = float(start_time)
+
+    def enter_initialization_mode(self) -> None:
+        # Build once here so that InitialUnknowns are readable in initialization mode; parameters may still change,
+        # so a failure is only reported at exitInitializationMode, where the model is rebuilt from the final values.
+        try:
+            self.build_model()
+        except Exception:
+            pass
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            self.build_model()
+        except Exception as exc:  # refused parameter set: log it, then fail the call with a clean text
+            text = f"{self.modelName} '{self.instance_name}': invalid parameters: {exc}"
+            self.log(escape_log(text), Fmi2Status.error)
+            raise ParameterError(text.replace("%", " percent")) from None
+        self._n_steps = 0
+        self._ready = True
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        h = self.fixed_step
+        if not self._ready:
+            self.log(escape_log(f"{self.modelName}: doStep before exitInitializationMode"), Fmi2Status.error)
+            return False
+        if not math.isclose(step_size, h, rel_tol=_STEP_TOL, abs_tol=0.0):
+            self.log(escape_log(
+                f"{self.modelName} '{self.instance_name}': communication step size {step_size!r} s refused at "
+                f"t={current_time!r} s; this FMU runs at a fixed step of {h!r} s. Fix: set the master's step to "
+                f"{h!r} s (fmpy simulate: --output-interval {h!r})."), Fmi2Status.error)
+            return False
+        expected = self._t0 + self._n_steps * h
+        if not math.isclose(current_time, expected, rel_tol=_STEP_TOL, abs_tol=1e-12):
+            self.log(escape_log(
+                f"{self.modelName} '{self.instance_name}': expected currentCommunicationPoint = {expected!r} s "
+                f"but got {current_time!r} s (communication points must continue the last one)."), Fmi2Status.error)
+            return False
+        try:
+            self.advance(expected, h)
+        except Exception as exc:  # an exception would become fmi2Fatal: report it and discard instead
+            self.log(escape_log(
+                f"{self.modelName} '{self.instance_name}': step at t={expected!r} s failed: "
+                f"{type(exc).__name__}: {exc}"), Fmi2Status.error)
+            return False
+        self._n_steps += 1
+        return True
+
+    # ------------------------------------------------------------------ FMU state
+    def _get_fmu_state(self) -> dict[str, Any]:
+        state = super()._get_fmu_state()
+        state["__layer"] = (self._n_steps, self._t0, self._ready)
+        state["__model"] = copy.deepcopy(self.model_state()) if self._ready else None
+        return state
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        state = dict(state)
+        layer = state.pop("__layer", None)
+        model = state.pop("__model", None)
+        super()._set_fmu_state(state)
+        if layer is not None:
+            self._n_steps, self._t0, self._ready = layer
+        if model is not None:
+            self.set_model_state(copy.deepcopy(model))
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
+        return pickle.dumps(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
+        return pickle.loads(state)
+
+    # ------------------------------------------------------------------ modelDescription fixes
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        """pythonfmu's modelDescription plus units, dependencies and InitialUnknowns (fmi-notes §1.8)."""
+        root = super().to_xml(model_options or {})
+        names = [v.name for v in self.vars.values()]
+        index = {name: i + 1 for i, name in enumerate(names)}
+
+        used = sorted(set(self._units.values()) - {"1"})
+        if used:
+            unit_defs = Element("UnitDefinitions")
+            for unit in used:
+                u = SubElement(unit_defs, "Unit", {"name": unit})
+                exps = UNITS[unit]
+                SubElement(u, "BaseUnit", {k: str(v) for k, v in exps.items()})
+            children = list(root)
+            pos = next(i for i, c in enumerate(children) if c.tag == "CoSimulation") + 1
+            root.insert(pos, unit_defs)
+
+        for sv in root.find("ModelVariables"):
+            unit = self._units.get(sv.get("name"))
+            if unit is not None and unit != "1":
+                sv.find("Real").set("unit", unit)
+
+        structure = root.find("ModelStructure")
+        outputs = structure.find("Outputs")
+        initial_unknowns = []
+        if outputs is not None:
+            for unknown in outputs:
+                name = names[int(unknown.get("index")) - 1]
+                deps = self._deps.get(name, [])
+                missing = [d for d in deps if d not in index]
+                if missing:
+                    raise KeyError(f"output {name!r} depends on unknown inputs {missing}")
+                unknown.set("dependencies", " ".join(str(index[d]) for d in deps))
+                initial_unknowns.append(unknown.get("index"))
+        if initial_unknowns:
+            init = SubElement(structure, "InitialUnknowns")
+            for idx in initial_unknowns:
+                SubElement(init, "Unknown", {"index": idx})
+        return root
