@@ -144,6 +144,21 @@ class TrailarmSlave(Fmi2Slave):
         """Register a fixed String parameter (e.g. a mode name)."""
         self._register(String, name, "parameter", None, description, start, "fixed", None, "")
 
+    def add_parameter_table(self, defaults: Any, table: dict[str, tuple[str, str]], prefix: str = "",
+                            variability: str = "fixed") -> None:
+        """Register one Real parameter per entry of ``table`` (field -> (unit, description)).
+
+        Start values are the field values of the dataclass instance ``defaults`` (so the FMU's defaults are the
+        model's defaults, never a second copy of the numbers). The FMI name is ``prefix + field``.
+        """
+        for fname, (unit, description) in table.items():
+            value = getattr(defaults, fname)
+            self.add_real(prefix + fname, "parameter", unit, description, start=float(value), variability=variability)
+
+    def read_parameter_table(self, table: dict[str, tuple[str, str]], prefix: str = "") -> dict[str, float]:
+        """Current values of the parameters registered with :meth:`add_parameter_table` (field -> value)."""
+        return {fname: float(getattr(self, prefix + fname)) for fname in table}
+
     def _register(self, cls, name, causality, unit, description, start, variability, depends_on, zero) -> None:
         if not description:
             raise ValueError(f"FMU variable {name!r} needs a description")

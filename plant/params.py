@@ -88,24 +88,28 @@ class ArmParams:
         half_pi = 0.5 * math.pi
         if not (-half_pi < self.a_stop_lo < self.a_stop_hi < half_pi):
             raise ValueError(
-                f"ArmParams.a_stop_lo < ArmParams.a_stop_hi required, both inside (-pi/2, pi/2) so the tyre has a lever "
-                f"(got a_stop_lo={self.a_stop_lo!r}, a_stop_hi={self.a_stop_hi!r}); swap or correct the stop angles"
+                f"ArmParams.a_stop_lo < ArmParams.a_stop_hi required, both inside (-pi/2, pi/2) so the tyre has a "
+                f"lever (got a_stop_lo={self.a_stop_lo!r}, a_stop_hi={self.a_stop_hi!r}); correct the stop angles"
             )
         if not (self.a_stop_lo <= self.a0 <= self.a_stop_hi):
             raise ValueError(
                 f"ArmParams.a0 must lie within the stops [{self.a_stop_lo}, {self.a_stop_hi}] rad (got {self.a0!r})"
             )
         xi, eta = self.mount_D
-        # hull mount U from D(a0) and the strut direction at a0
-        xd0 = -xi * math.cos(self.a0) - eta * math.sin(self.a0)
-        zd0 = -xi * math.sin(self.a0) + eta * math.cos(self.a0)
-        xu = xd0 + self.strut_l0 * math.cos(self.strut_beta0)
-        zu = zd0 + self.strut_l0 * math.sin(self.strut_beta0)
-        # impossible geometry: strut length must stay clearly > 0 over the whole stop range
-        n = 64
+        xu, zu = self.mount_U
+        # impossible geometry: the strut length |D(a) - U| must stay clearly > 0 over the stop range.  D moves on a
+        # circle about the pivot; D.U = A cos a + B sin a is largest at a* = atan2(B, A), so the shortest strut is at
+        # a*, a stop or (for safety) a0.
+        A = eta * zu - xi * xu
+        B = -(eta * xu + xi * zu)
+        a_star = math.atan2(B, A)
+        cands = [self.a_stop_lo, self.a_stop_hi, self.a0]
+        for k in (-1, 0, 1):
+            ak = a_star + 2.0 * math.pi * k
+            if self.a_stop_lo < ak < self.a_stop_hi:
+                cands.append(ak)
         lmin = math.inf
-        for k in range(n + 1):
-            a = self.a_stop_lo + (self.a_stop_hi - self.a_stop_lo) * k / n
+        for a in cands:
             xd = -xi * math.cos(a) - eta * math.sin(a)
             zd = -xi * math.sin(a) + eta * math.cos(a)
             lmin = min(lmin, math.hypot(xd - xu, zd - zu))
@@ -124,6 +128,16 @@ class ArmParams:
                 self.lever_l_d * math.sin(self.lever_bend),
             )
         return (float(self.xi_D), float(self.eta_D))
+
+    @property
+    def mount_U(self) -> tuple[float, float]:
+        """Hull-fixed upper strut mount U relative to the pivot, ``D(a0) + strut_l0 (cos beta0, sin beta0)`` [m]."""
+        xi, eta = self.mount_D
+        ca, sa = math.cos(self.a0), math.sin(self.a0)
+        return (
+            -xi * ca - eta * sa + self.strut_l0 * math.cos(self.strut_beta0),
+            -xi * sa + eta * ca + self.strut_l0 * math.sin(self.strut_beta0),
+        )
 
     @property
     def first_moment(self) -> float:
@@ -165,7 +179,9 @@ class StrutParams:
         _positive(c, "A_p", self.A_p, "m^2")
         _finite(c, "n_poly", self.n_poly)
         if self.n_poly < 1.0:
-            raise ValueError(f"StrutParams.n_poly must be >= 1 (1 isothermal ... 1.4 adiabatic N2) (got {self.n_poly!r})")
+            raise ValueError(
+                f"StrutParams.n_poly must be >= 1 (1 isothermal ... 1.4 adiabatic N2) (got {self.n_poly!r})"
+            )
         _nonneg(c, "p_atm", self.p_atm, "Pa")
         _positive(c, "k_w_target", self.k_w_target, "N/m")
         _nonneg(c, "c1", self.c1, "N s/m")

@@ -1,0 +1,41 @@
+# trailarm -- two-command quick start: `make demo`, `make test`.
+# Every target creates/refreshes the local virtual environment itself, so a fresh clone needs nothing else.
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+
+.PHONY: setup fmus ssp test demo report bench lint clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e ".[test,plots]"
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+# FMUs into build/fmus/, SSP packages into build/ssp/ (all validated)
+fmus: $(STAMP)
+	$(BIN)/trailarm build
+
+ssp: fmus
+
+test: fmus
+	$(BIN)/python -m pytest -q
+
+demo: fmus
+	$(BIN)/trailarm demo
+
+report: fmus
+	$(BIN)/trailarm report
+
+bench: fmus
+	$(BIN)/python bench/run.py $(BENCH_ARGS)
+
+lint: $(STAMP)
+	$(BIN)/ruff check plant controller fmus cosim tests bench
+
+clean:
+	rm -rf build out

@@ -1,0 +1,328 @@
+"""One adaptive-LQ trailing-arm channel: the per-sample update order of control-spec §1.7 (steps 1–11).
+
+Signal flow per call of :meth:`AlqChannel.step` at ``t_k`` (measurements ``y_k`` = arm angle, ``ÿ_k`` = vertical acceleration used by eq (4),
+and optionally the torque that the plant actually applied over ``[t_{k−1}, t_k)``):
+
+1. finish the previous interval with the applied torque ``u_{k−1}`` (measured, else the channel's own saturated command):
+   ``ū_{k−1} = u_{k−1} − q1 w_{k−1}`` (the ū consistent with the applied torque, §1.6), propagate the four observers with it (step 10),
+   ``w_k = w_{k−1} + dt ū_{k−1}``, ``ξ_u`` with ``u_{k−1}`` (ZOH), then ``ξ_y`` from ``y_{k−1}`` to ``y_k`` (FOH, step 11);
+2. ``r_k`` from eq (4) (step 1) — or an externally given reference;
+3. regressor, normalisation, ε and ``θ̂_{k+1}`` with projection (steps 2–4), ``(B̂, K̂o) = build(θ̂_{k+1})`` (step 5);
+4. every ``gain_update_steps`` samples a guarded LQ update from ``(Â, B̂)`` (step 6);
+5. mode ``"alq"``: if ``|r_k − r_{k−1}| > δ_r`` then ``ê_k = F(X_k; r_k)`` (eq (2)–(3), step 7);
+6. ``ū_k = −K̂c ê_k``, ``u_cmd = ū_k + q1 w_k`` (``u = (Q1/Q_m) ū``, §1.6), clip to ±tau_max (0 in passive mode) (step 8).
+
+Deferring step 10 to the next call lets the observers, the integrator and the estimator use the torque the plant really applied (anti-windup, §1.6);
+the result equals the order of §1.7 when the plant applies the command. Internally torque is normalised by ``torque_scale``; all public
+attributes are SI.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .lq import LqGainScheduler, build, e_system_vectors, poly_power
+from .model import GradientEstimator, projection_bounds
+from .observer import ObserverBank, steady_state_direction
+from .params import AlqParams
+from .reference import ReferenceCalculator
+
+__all__ = ["AlqChannel", "AlqChannelState"]
+
+
+@dataclass(frozen=True)
+class AlqChannelState:
+    """Snapshot of an :class:`AlqChannel` (picklable; produced by ``get_state``, consumed by ``set_state``).
+
+    Attributes
+    ----------
+    params : AlqParams
+        Parameters of the channel the state belongs to.
+    data : dict
+        Deep copy of every mutable quantity.
+    """
+
+    params: AlqParams
+    data: dict
+
+
+def _check_finite(name: str, value: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"AlqChannel: {name} must be a real number (got {value!r})") from exc
+    if not math.isfinite(v):
+        raise ValueError(f"AlqChannel: {name} must be finite (got {v!r})")
+    return v
+
+
+class AlqChannel:
+    """Adaptive LQ controller for one actively torqued trailing arm (control-spec §0 item 1, §1–§3).
+
+    Parameters
+    ----------
+    params : AlqParams
+        Validated parameters.
+
+    Attributes
+    ----------
+    tau_cmd : float
+        Last (saturated) torque command [N m].
+    tau_unsat : float
+        Last torque command before saturation [N m].
+    reference : float
+        Last arm-angle reference r [rad].
+    estimation_error : float
+        Last normalised estimation error ε [rad].
+    step_index : int
+        Number of ``step`` calls since ``reset``.
+    """
+
+    def __init__(self, params: AlqParams) -> None:
+        if not isinstance(params, AlqParams):
+            raise ValueError(f"AlqChannel needs an AlqParams instance (got {type(params).__name__})")
+        p = params
+        self.params = p
+        self._n = p.n
+        self._m = p.m
+        self._nb = p.m + 1
+        self._u_scale = p.resolved_torque_scale
+        th0_si = p.theta0_resolved
+        self._theta0 = tuple(t * self._u_scale for t in th0_si[: self._nb]) + tuple(th0_si[self._nb :])
+        self._a_star = poly_power(p.observer_pole, p.n + 1)
+        self._q1 = p.q1
+        self._dt = p.dt
+        self._y_op = p.r_init
+        self._u_op = p.tau0
+        self._tau_lim = 0.0 if p.mode == "passive" else p.tau_max
+        self._switching = p.mode == "alq"
+        lower, upper = projection_bounds(self._theta0, p.m, p.box_frac, p.b0_min_frac)
+        self._est = GradientEstimator(
+            p.n, p.m, self._theta0, p.filter_pole, p.dt, p.gamma, p.alpha_n, lower, upper,
+            foh=p.foh, sigma0=p.sigma0, sigma_m0=p.sigma_m0, dead_zone=p.dead_zone,
+        )  # fmt: skip
+        self._bank = ObserverBank(self._a_star, p.dt, p.r_min, p.r_max)
+        self._ref = ReferenceCalculator(p.r_init, p.r_min, p.r_max, p.k_ref, p.acc_scale, p.lpf_cutoff, p.dt)
+        self._lq = LqGainScheduler(p.lq_weight, p.gain_update, p.gain_update_steps, p.gain_bound, p.stability_margin)
+        a_hat, b_hat, _ = build(self._theta0, p.n, p.m, p.q1, self._a_star)
+        self._lq.initialise(a_hat, b_hat)
+        self._lq_initial = self._lq.get_state()
+        self.reset(p.r_init)
+
+    # -- lifecycle ---------------------------------------------------------------------------------------------------------------
+    def reset(self, arm_angle: float, reference: float | None = None) -> None:
+        """Initialise for a plant at rest at ``arm_angle`` with the static torque ``tau0`` (control-spec §2.3).
+
+        ``θ̂ = θ0``, estimator filters at steady state, ``X_j = v(θ0)(y0 − r_j)``, ``ê = v(θ0)(y0 − r0)``, ``w = tau0/q1`` (ū = 0),
+        the acceleration low-pass at 0 and the LQ gain of θ0.
+
+        Parameters
+        ----------
+        arm_angle : float
+            Arm angle at rest y0 [rad].
+        reference : float, optional
+            Initial reference r0 [rad] (default ``r_init``), clipped to ``[r_min, r_max]``.
+        """
+        p = self.params
+        y0 = _check_finite("arm_angle", arm_angle)
+        r0 = p.r_init if reference is None else self._clip_ref(_check_finite("reference", reference))
+        self._est.reset(y0 - self._y_op, 0.0)
+        self._lq.set_state(self._lq_initial)
+        self._b_hat, self._k_o = e_system_vectors(self._theta0, p.n, p.m, p.q1, self._a_star)
+        self._bank.reset(steady_state_direction(self._theta0, p.n, p.m), y0, r0)
+        self._ref.reset(0.0)
+        self._w = (p.tau0 / self._u_scale) / p.q1
+        self._y_prev = y0
+        self._r_prev = r0
+        self._tau_prev = p.tau0
+        self.tau_cmd = p.tau0
+        self.tau_unsat = p.tau0
+        self.reference = r0
+        self.estimation_error = 0.0
+        self.step_index = 0
+
+    def _clip_ref(self, r: float) -> float:
+        p = self.params
+        return p.r_min if r < p.r_min else (p.r_max if r > p.r_max else r)
+
+    # -- the per-sample update -----------------------------------------------------------------------------------------------------
+    def step(
+        self, arm_angle: float, acc_vertical: float, tau_applied: float = math.nan, reference: float | None = None
+    ) -> float:
+        """One control sample at ``t_k`` (control-spec §1.7 update order); returns the torque command for ``[t_k, t_k+1)`` [N m].
+
+        Parameters
+        ----------
+        arm_angle : float
+            Measured arm angle ``y_k`` [rad] (plant-spec §0 sign).
+        acc_vertical : float
+            Measured vertical acceleration for eq (4) [m/s²] (gravity removed, up positive; driver or hull, control-spec §3).
+        tau_applied : float, optional
+            Torque the plant applied over ``[t_{k−1}, t_k)`` [N m] (e.g. the plant's ``tau_applied`` output at ``t_k``). NaN (default):
+            use the channel's own saturated command. Used for anti-windup and estimation (§1.6).
+        reference : float, optional
+            Externally given reference [rad] replacing eq (4) (tests, [JL] Fig. 5/6); clipped to ``[r_min, r_max]``. The eq (4)
+            low-pass still runs.
+
+        Returns
+        -------
+        float
+            ``tau_cmd``, saturated to ±tau_max (0 in passive mode).
+
+        Raises
+        ------
+        ValueError
+            If an input is NaN/inf (``tau_applied`` may be NaN, not inf).
+        """
+        y = _check_finite("arm_angle", arm_angle)
+        acc = _check_finite("acc_vertical", acc_vertical)
+        u_prev = self._tau_prev
+        if tau_applied is not None:
+            ta = float(tau_applied)
+            if math.isinf(ta):
+                raise ValueError(f"AlqChannel: tau_applied must be finite or NaN (got {ta!r})")
+            if ta == ta:
+                u_prev = ta
+        r_ext = None if reference is None else _check_finite("reference", reference)
+
+        q1 = self._q1
+        us = self._u_scale
+        est = self._est
+        bank = self._bank
+        # 1. finish [t_{k-1}, t_k) with the applied torque (steps 10-11 of the previous sample)
+        u_bar_prev = u_prev / us - q1 * self._w
+        bank.propagate(u_bar_prev, self._y_prev, self._r_prev, self._b_hat, self._k_o)
+        self._w += self._dt * u_bar_prev
+        est.propagate_u((u_prev - self._u_op) / us)
+        y_dev = y - self._y_op
+        est.propagate_y(y_dev)
+        # 2. reference (step 1)
+        r = self._ref.update(acc)
+        if r_ext is not None:
+            r = self._clip_ref(r_ext)
+        # 3. adaptive law and certainty-equivalence vectors (steps 2-5)
+        eps = est.adapt(y_dev)
+        theta = est.theta
+        self._b_hat, self._k_o = e_system_vectors(theta, self._n, self._m, q1, self._a_star)
+        # 4. LQ gain (step 6)
+        self.step_index += 1
+        lq = self._lq
+        if self.step_index % lq.every == 0:
+            a_hat, b_hat, _ = build(theta, self._n, self._m, q1, self._a_star)
+            lq.update(a_hat, b_hat)
+        # 5. reference switching (step 7)
+        if self._switching and abs(r - self._r_prev) > self.params.ref_change_tol:
+            bank.switch_reference(r)
+        # 6. control law and saturation (step 8)
+        u_bar = -sum(k * x for k, x in zip(lq.k_list, bank.x_hat, strict=True))
+        tau_unsat = (u_bar + q1 * self._w) * us
+        lim = self._tau_lim
+        tau = lim if tau_unsat > lim else (-lim if tau_unsat < -lim else tau_unsat)
+        self._y_prev = y
+        self._r_prev = r
+        self._tau_prev = tau
+        self.tau_cmd = tau
+        self.tau_unsat = tau_unsat
+        self.reference = r
+        self.estimation_error = eps
+        return tau
+
+    # -- read-outs (SI) --------------------------------------------------------------------------------------------------------------
+    @property
+    def theta_hat(self) -> np.ndarray:
+        """Current estimate ``θ̂ = (b_m … b_0, a_{n−1} … a_0)`` in SI units (copy)."""
+        th = self._est.theta
+        us = self._u_scale
+        return np.array([t / us for t in th[: self._nb]] + list(th[self._nb :]))
+
+    @property
+    def lq_gain(self) -> np.ndarray:
+        """Current LQ gain ``K̂c`` in SI: ``ū [N m] = −K̂c ê`` (copy)."""
+        return np.asarray(self._lq.k_list) * self._u_scale
+
+    @property
+    def observer_state(self) -> np.ndarray:
+        """Active observer state ê (copy)."""
+        return np.asarray(self._bank.x_hat)
+
+    @property
+    def observer_bank_states(self) -> np.ndarray:
+        """``[X_min, X_mid, X_max]`` as a (3, N) array (copy)."""
+        return np.asarray(self._bank.x)
+
+    @property
+    def integrator_state(self) -> float:
+        """Integral-action state w in SI (``u = ū + q1·w``) [N m s]."""
+        return self._w * self._u_scale
+
+    @property
+    def gain_updates_accepted(self) -> int:
+        """Number of accepted LQ gain updates since reset."""
+        return self._lq.accepted
+
+    @property
+    def gain_updates_rejected(self) -> int:
+        """Number of rejected LQ gain updates since reset (last good gain kept)."""
+        return self._lq.rejected
+
+    @property
+    def last_gain_update_reason(self) -> str:
+        """``"ok"`` or why the last gain update was rejected."""
+        return self._lq.last_reason
+
+    @property
+    def torque_scale(self) -> float:
+        """Internal torque normalisation [N m]."""
+        return self._u_scale
+
+    def model_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(Â, B̂, K̂o)`` of the current estimate in normalised units (control-spec §1.5)."""
+        return build(self._est.theta, self._n, self._m, self._q1, self._a_star)
+
+    # -- state save / restore -------------------------------------------------------------------------------------------------------
+    def get_state(self) -> AlqChannelState:
+        """Snapshot of the complete internal state (deep copy, picklable); ``set_state`` + identical inputs replays bit for bit."""
+        data = {
+            "est": self._est.get_state(),
+            "bank": self._bank.get_state(),
+            "lq": self._lq.get_state(),
+            "acc_filtered": self._ref.acc_filtered,
+            "b_hat": self._b_hat,
+            "k_o": self._k_o,
+            "w": self._w,
+            "y_prev": self._y_prev,
+            "r_prev": self._r_prev,
+            "tau_prev": self._tau_prev,
+            "tau_cmd": self.tau_cmd,
+            "tau_unsat": self.tau_unsat,
+            "reference": self.reference,
+            "estimation_error": self.estimation_error,
+            "step_index": self.step_index,
+        }
+        return AlqChannelState(self.params, data)
+
+    def set_state(self, state: AlqChannelState) -> None:
+        """Restore a snapshot from :meth:`get_state` (of a channel with equal parameters)."""
+        if not isinstance(state, AlqChannelState):
+            raise ValueError(f"AlqChannel.set_state needs an AlqChannelState (got {type(state).__name__})")
+        if state.params != self.params:
+            raise ValueError("AlqChannel.set_state: the state belongs to a channel with different AlqParams")
+        d = state.data
+        self._est.set_state(d["est"])
+        self._bank.set_state(d["bank"])
+        self._lq.set_state(d["lq"])
+        self._ref.acc_filtered = float(d["acc_filtered"])
+        self._b_hat = tuple(d["b_hat"])
+        self._k_o = tuple(d["k_o"])
+        self._w = float(d["w"])
+        self._y_prev = float(d["y_prev"])
+        self._r_prev = float(d["r_prev"])
+        self._tau_prev = float(d["tau_prev"])
+        self.tau_cmd = float(d["tau_cmd"])
+        self.tau_unsat = float(d["tau_unsat"])
+        self.reference = float(d["reference"])
+        self.estimation_error = float(d["estimation_error"])
+        self.step_index = int(d["step_index"])

@@ -1,0 +1,225 @@
+"""Small dense linear algebra for the ALQ controller, numpy only (control-spec §1.7, §8).
+
+The FMU runtime may not import scipy, so this module provides what the controller needs for matrices of size ≤ ~10:
+
+* :func:`expm` – matrix exponential by scaling and squaring with a diagonal [8/8] Padé approximant;
+* :func:`zoh` / :func:`foh` – exact discretisation of ``x' = A x + B v`` for a held (ZOH) or linearly interpolated (FOH) input;
+* :func:`lyap` – continuous Lyapunov equation by a Kronecker-product linear solve;
+* :func:`care` – continuous algebraic Riccati equation (Hamiltonian eigenvector method + Newton/Kleinman refinement);
+* :func:`kleinman_step` – one warm-started Newton (Kleinman) iteration of the CARE.
+
+References: N. J. Higham, *Functions of Matrices* (2008) §10.3 (Padé scaling and squaring); C. F. Van Loan, "Computing integrals involving the
+matrix exponential", IEEE TAC 23 (1978) (block-triangular expm for ZOH/FOH); D. L. Kleinman, IEEE TAC 13 (1968) (Newton iteration).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["expm", "zoh", "foh", "lyap", "care", "kleinman_step", "care_residual", "max_real_eig"]
+
+# Diagonal [q/q] Padé coefficients c_k = (2q-k)! q! / ((2q)! k! (q-k)!), q = 8.
+_PADE_Q = 8
+_PADE_C = tuple(
+    math.factorial(2 * _PADE_Q - k) * math.factorial(_PADE_Q)
+    / (math.factorial(2 * _PADE_Q) * math.factorial(k) * math.factorial(_PADE_Q - k))
+    for k in range(_PADE_Q + 1)
+)
+# Truncation error of the [8/8] approximant is below 1e-20 relative for ||A||_1 <= 0.5 (Higham 2008, Table 10.1 order).
+_PADE_NORM = 0.5
+
+
+def expm(a: np.ndarray) -> np.ndarray:
+    """Matrix exponential ``e^A`` (scaling and squaring, [8/8] Padé).
+
+    Parameters
+    ----------
+    a : ndarray, shape (n, n)
+        Real square matrix (intended for n ≲ 20).
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        ``e^A``; agrees with ``scipy.linalg.expm`` to ~1e-15 relative for the controller's matrices.
+    """
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 2 or a.shape[0] != a.shape[1]:
+        raise ValueError(f"expm needs a square matrix (got shape {a.shape})")
+    if not np.all(np.isfinite(a)):
+        raise ValueError("expm: matrix has non-finite entries")
+    n = a.shape[0]
+    norm = float(np.max(np.sum(np.abs(a), axis=0))) if n else 0.0
+    s = 0 if norm <= _PADE_NORM else int(math.ceil(math.log2(norm / _PADE_NORM)))
+    x = a / (2.0**s)
+    eye = np.eye(n)
+    num = _PADE_C[0] * eye
+    den = _PADE_C[0] * eye
+    power = eye
+    for k in range(1, _PADE_Q + 1):
+        power = power @ x
+        term = _PADE_C[k] * power
+        num = num + term
+        den = den + term if k % 2 == 0 else den - term
+    result = np.linalg.solve(den, num)
+    for _ in range(s):
+        result = result @ result
+    return result
+
+
+def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation of ``x' = A x + B v`` with ``v`` held over ``[t_k, t_k + dt)`` (control-spec §1.7, §8).
+
+    Parameters
+    ----------
+    a : ndarray, shape (n, n)
+    b : ndarray, shape (n,) or (n, p)
+    dt : float
+        Step [s], > 0.
+
+    Returns
+    -------
+    phi, gamma : ndarray
+        ``Φ = e^{A dt}`` and ``Γ = ∫_0^dt e^{Aσ} dσ · B`` (same trailing shape as ``b``), so ``x_{k+1} = Φ x_k + Γ v_k``.
+        Computed from one block-triangular exponential (Van Loan), so ``A`` may be singular.
+    """
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    b_in = np.asarray(b, dtype=float)
+    b2 = b_in.reshape(a.shape[0], -1)
+    n, p = b2.shape
+    m = np.zeros((n + p, n + p))
+    m[:n, :n] = a * dt
+    m[:n, n:] = b2 * dt
+    e = expm(m)
+    return e[:n, :n], e[:n, n:].reshape(b_in.shape)
+
+
+def foh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact first-order-hold (linear interpolation) discretisation of ``x' = A x + B v`` (control-spec §1.7 "FOH on y").
+
+    With ``v(t_k + τ) = v_k + (v_{k+1} − v_k) τ/dt``: ``x_{k+1} = Φ x_k + Γ_0 v_k + Γ_1 v_{k+1}``.
+
+    Returns
+    -------
+    phi, gamma0, gamma1 : ndarray
+        ``Φ = e^{A dt}``, ``Γ_0 = F_0 − F_1``, ``Γ_1 = F_1`` with ``F_0 = ∫_0^dt e^{Aσ}dσ B`` and ``F_1 = ∫_0^dt e^{Aσ}(1 − σ/dt) dσ B``.
+    """
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    b_in = np.asarray(b, dtype=float)
+    b2 = b_in.reshape(a.shape[0], -1)
+    n, p = b2.shape
+    m = np.zeros((n + 2 * p, n + 2 * p))
+    m[:n, :n] = a * dt
+    m[:n, n : n + p] = b2 * dt
+    m[n : n + p, n + p :] = np.eye(p)
+    e = expm(m)
+    f0 = e[:n, n : n + p]
+    f1 = e[:n, n + p :]
+    return e[:n, :n], (f0 - f1).reshape(b_in.shape), f1.reshape(b_in.shape)
+
+
+def lyap(a: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Solve the continuous Lyapunov equation ``Aᵀ P + P A + W = 0`` by a Kronecker-product linear solve.
+
+    Parameters
+    ----------
+    a : ndarray, shape (n, n)
+        Should be Hurwitz for a positive definite solution (not checked here).
+    w : ndarray, shape (n, n)
+        Symmetric right-hand side.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        Symmetric ``P`` (symmetrised). Raises ``numpy.linalg.LinAlgError`` if ``A`` and ``−A`` share an eigenvalue.
+    """
+    a = np.asarray(a, dtype=float)
+    n = a.shape[0]
+    eye = np.eye(n)
+    # Row-major vec: vec(Aᵀ P) = (Aᵀ ⊗ I) vec P, vec(P A) = (I ⊗ Aᵀ) vec P.
+    k = np.kron(a.T, eye) + np.kron(eye, a.T)
+    p = np.linalg.solve(k, -np.asarray(w, dtype=float).reshape(n * n)).reshape(n, n)
+    return 0.5 * (p + p.T)
+
+
+def care_residual(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, p: np.ndarray) -> np.ndarray:
+    """Residual ``AᵀP + PA − r⁻¹ P b bᵀ P + Q`` of the single-input CARE (control-spec §1.3, test §7 item 2)."""
+    pb = p @ b
+    return a.T @ p + p @ a - np.outer(pb, pb) / r + q
+
+
+def kleinman_step(
+    a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, k: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """One Newton (Kleinman) iteration of the single-input CARE, warm-started from the gain ``k`` (control-spec §1.7 option 2).
+
+    Solves ``(A − b k)ᵀ P + P (A − b k) + Q + r kᵀk = 0`` and returns ``(k_new, P)`` with ``k_new = bᵀP / r``.
+    Converges quadratically to the stabilising solution while ``A − b k`` is Hurwitz (Kleinman 1968).
+
+    Parameters
+    ----------
+    a : ndarray (n, n)
+    b : ndarray (n,)
+    q : ndarray (n, n)
+        State weight, symmetric positive semidefinite.
+    r : float
+        Input weight λ > 0.
+    k : ndarray (n,)
+        Current (stabilising) gain.
+    """
+    ac = a - np.outer(b, k)
+    p = lyap(ac, q + r * np.outer(k, k))
+    return (b @ p) / r, p
+
+
+def care(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, refine: int = 2) -> np.ndarray:
+    """Stabilising solution of the single-input CARE ``AᵀP + PA − r⁻¹ P b bᵀ P + Q = 0`` (control-spec §1.3, §1.7).
+
+    Hamiltonian eigenvector method: the stable invariant subspace ``[X1; X2]`` of
+    ``H = [[A, −b bᵀ/r], [−Q, −Aᵀ]]`` gives ``P = X2 X1⁻¹``; then ``refine`` Newton (Kleinman) steps polish the result.
+
+    Parameters
+    ----------
+    a : ndarray (n, n)
+    b : ndarray (n,)
+    q : ndarray (n, n)
+    r : float
+        Input weight, > 0.
+    refine : int
+        Number of Kleinman refinement steps (0 disables).
+
+    Returns
+    -------
+    ndarray (n, n)
+        Symmetric ``P``. Raises ``numpy.linalg.LinAlgError`` if the Hamiltonian has eigenvalues on (or numerically at) the imaginary axis or the
+        stable subspace is not a graph (no stabilising solution, e.g. ``(A, b)`` not stabilisable).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float).reshape(-1)
+    n = a.shape[0]
+    h = np.empty((2 * n, 2 * n))
+    h[:n, :n] = a
+    h[:n, n:] = -np.outer(b, b) / r
+    h[n:, :n] = -q
+    h[n:, n:] = -a.T
+    w, v = np.linalg.eig(h)
+    scale = max(1.0, float(np.max(np.abs(w))))
+    stable = np.flatnonzero(w.real < -1e-12 * scale)
+    if stable.size != n:
+        raise np.linalg.LinAlgError(f"care: Hamiltonian has {stable.size} stable eigenvalues, expected {n}")
+    x1 = v[:n, stable]
+    x2 = v[n:, stable]
+    p = np.linalg.solve(x1.T, x2.T).T.real  # X2 X1^{-1}
+    p = 0.5 * (p + p.T)
+    if not np.all(np.isfinite(p)):
+        raise np.linalg.LinAlgError("care: non-finite solution")
+    for _ in range(refine):
+        k = (b @ p) / r
+        p = kleinman_step(a, b, q, r, k)[1]
+    return p
+
+
+def max_real_eig(a: np.ndarray) -> float:
+    """Largest real part of the eigenvalues of a square matrix (closed-loop stability check, control-spec §7 item 3)."""
+    return float(np.max(np.linalg.eigvals(a).real))

@@ -1,0 +1,278 @@
+"""Certainty-equivalence construction and the guarded LQ gain (control-spec §1.2, §1.3, §1.5, §1.7 "Riccati", §8).
+
+Notation (control-spec §1.2–1.5): plant model ``y = Ẑp/R̂p u``, ``Q_m = s``, ``Q1 = s + q1``, ``N = n + 1``. The error system
+``e1 = ẐpQ1/(R̂pQm) ū`` in observer-canonical form is
+
+    Â = [−θ̂1 | I_{N−1}; 0],   B̂ = θ̂2 = coeff(ẐpQ1) (left-padded),   C = e_1,   K̂o = a* − θ̂1,
+
+with ``θ̂1 = coeff(R̂pQm − s^N)`` and ``a* = coeff(A_o* − s^N)``. The LQ gain is ``K̂c = λ⁻¹B̂ᵀP`` with
+``ÂᵀP + PÂ − λ⁻¹PB̂B̂ᵀP + CCᵀ = 0`` and ``ū = −K̂c ê``.
+
+The parameter vector uses the reduced ordering of control-spec §1.4: ``θ = [b_m, …, b_0, a_{n−1}, …, a_0]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .linalg import care, kleinman_step
+
+__all__ = [
+    "poly_power",
+    "e_system_vectors",
+    "build",
+    "safe_lq",
+    "LqResult",
+    "LqGainScheduler",
+]
+
+
+def poly_power(pole: float, degree: int) -> tuple[float, ...]:
+    """Coefficients of ``(s + pole)^degree`` after the leading 1, descending powers (``a*`` of ``A_o*`` or ``ℓ`` of ``Λ``).
+
+    Parameters
+    ----------
+    pole : float
+        ``p > 0`` for a Hurwitz polynomial [rad/s].
+    degree : int
+        Polynomial degree ≥ 1.
+    """
+    c = np.array([1.0])
+    for _ in range(degree):
+        c = np.convolve(c, [1.0, pole])
+    return tuple(float(x) for x in c[1:])
+
+
+def e_system_vectors(
+    theta: tuple[float, ...] | list[float], n: int, m: int, q1: float, a_star: tuple[float, ...]
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``(B̂, K̂o)`` of the error system for the estimate ``θ̂`` (control-spec §1.5), in plain Python floats.
+
+    Parameters
+    ----------
+    theta : sequence of float
+        ``[b_m … b_0, a_{n−1} … a_0]`` (extra trailing entries, e.g. a bias, are ignored).
+    n, m : int
+        Model orders (deg R̂p = n, deg Ẑp = m ≤ n − 1).
+    q1 : float
+        ``Q1 = s + q1``.
+    a_star : tuple of float
+        ``coeff(A_o* − s^N)``, length ``N = n + 1``.
+
+    Returns
+    -------
+    b_hat, k_o : tuple of float, length N
+        ``B̂ = coeff(ẐpQ1)`` left-padded with zeros; ``K̂o = a* − θ̂1`` with ``θ̂1 = [a_{n−1}, …, a_0, 0]``.
+        Worked default n = 2, m = 0: ``B̂ = [0, b0, b0 q1]``, ``K̂o = [α2 − a1, α1 − a0, α0]``.
+    """
+    nb = m + 1
+    big_n = n + 1
+    b_hat = [0.0] * big_n
+    off = big_n - nb - 1
+    for i in range(nb):
+        bi = theta[i]
+        b_hat[off + i] += bi
+        b_hat[off + i + 1] += bi * q1
+    k_o = tuple([a_star[i] - theta[nb + i] for i in range(n)] + [a_star[n]])
+    return tuple(b_hat), k_o
+
+
+def build(
+    theta: tuple[float, ...] | list[float] | np.ndarray, n: int, m: int, q1: float, a_star: tuple[float, ...]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Certainty-equivalence ``(Â, B̂, K̂o)`` as numpy arrays (control-spec §1.5, §8 ``build``).
+
+    Parameters are those of :func:`e_system_vectors`. ``Â`` has first column ``−θ̂1`` and an identity in the upper-right
+    ``(N−1)×(N−1)`` block, so ``Â − K̂oCᵀ = [−a* | I; 0]`` for every ``θ̂`` (§1.3).
+    """
+    theta = [float(x) for x in theta]
+    b_hat, k_o = e_system_vectors(theta, n, m, q1, a_star)
+    big_n = n + 1
+    theta1 = [theta[m + 1 + i] for i in range(n)] + [0.0]
+    a_hat = np.zeros((big_n, big_n))
+    a_hat[:, 0] = -np.asarray(theta1)
+    a_hat[: big_n - 1, 1:] = np.eye(big_n - 1)
+    return a_hat, np.asarray(b_hat), np.asarray(k_o)
+
+
+@dataclass(frozen=True)
+class LqResult:
+    """Outcome of :func:`safe_lq`.
+
+    Attributes
+    ----------
+    k : ndarray (N,)
+        Gain to use (the new one if accepted, else the previous one).
+    p : ndarray (N, N)
+        Riccati solution belonging to ``k``.
+    accepted : bool
+        Whether the new solution passed all guards.
+    reason : str
+        ``"ok"`` or why the new solution was rejected.
+    """
+
+    k: np.ndarray
+    p: np.ndarray
+    accepted: bool
+    reason: str
+
+
+def _check(a: np.ndarray, b: np.ndarray, k: np.ndarray, p: np.ndarray, gain_bound: float, margin: float) -> str:
+    """Guards of control-spec §1.7: finite, P ≻ 0, ``max Re eig(Â − B̂K) < −margin``, ``‖K‖ ≤ gain_bound``."""
+    if not (np.all(np.isfinite(k)) and np.all(np.isfinite(p))):
+        return "non-finite solution"
+    try:
+        np.linalg.cholesky(p)
+    except np.linalg.LinAlgError:
+        return "P not positive definite"
+    if float(np.sqrt(k @ k)) > gain_bound:
+        return "gain bound exceeded"
+    if float(np.max(np.linalg.eigvals(a - np.outer(b, k)).real)) >= -margin:
+        return "closed loop not Hurwitz"
+    return "ok"
+
+
+def safe_lq(
+    a: np.ndarray,
+    b: np.ndarray,
+    lam: float,
+    k_prev: np.ndarray,
+    p_prev: np.ndarray,
+    method: str = "are",
+    gain_bound: float = np.inf,
+    margin: float = 1e-6,
+) -> LqResult:
+    """Guarded LQ gain update (control-spec §1.7 "Guards for every option", §8 ``safe_lq``).
+
+    Parameters
+    ----------
+    a, b : ndarray
+        ``Â`` (N×N) and ``B̂`` (N,) from :func:`build`.
+    lam : float
+        LQ input weight λ > 0 (cost ``∫ e1² + λ ū² dt``).
+    k_prev, p_prev : ndarray
+        Last good gain and Riccati solution (kept on failure; ``k_prev`` warm-starts ``method="newton"``).
+    method : {"are", "newton"}
+        ``"are"``: full CARE solve (:func:`controller.linalg.care`). ``"newton"``: one Kleinman step from ``k_prev``; falls back to the full
+        solve if ``Â − B̂ k_prev`` is not Hurwitz (then the Lyapunov solution is not positive definite).
+    gain_bound : float
+        Reject gains with ``‖K‖₂`` above this.
+    margin : float
+        Reject if ``max Re eig(Â − B̂K) ≥ −margin``.
+
+    Returns
+    -------
+    LqResult
+        Never raises for numerical failures (``LinAlgError``/``ValueError``): the previous gain is returned with ``accepted=False``.
+    """
+    if method not in ("are", "newton"):
+        raise ValueError(f"safe_lq: unknown method {method!r} (use 'are' or 'newton')")
+    big_n = a.shape[0]
+    q = np.zeros((big_n, big_n))
+    q[0, 0] = 1.0  # C Cᵀ with C = e_1
+    try:
+        if method == "newton":
+            k_new, p_new = kleinman_step(a, b, q, lam, k_prev)
+            # P from the warm gain is positive definite iff A − B k_prev is Hurwitz ((C, A) is always observable here).
+            reason = _check(a, b, k_new, p_new, gain_bound, margin)
+            if reason != "ok":
+                p_new = care(a, b, q, lam)
+                k_new = (b @ p_new) / lam
+        else:
+            p_new = care(a, b, q, lam)
+            k_new = (b @ p_new) / lam
+        reason = _check(a, b, k_new, p_new, gain_bound, margin)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        reason = f"solver failed: {exc}"
+    if reason == "ok":
+        return LqResult(k_new, p_new, True, reason)
+    return LqResult(k_prev, p_prev, False, reason)
+
+
+class LqGainScheduler:
+    """Holds the last good LQ gain and updates it every ``every`` samples (control-spec §1.7 step 6).
+
+    Parameters
+    ----------
+    lam : float
+        LQ weight λ.
+    method : {"are", "newton"}
+        Full CARE solve or one warm-started Kleinman step per update (see :func:`safe_lq`).
+    every : int
+        Update period in samples (``gain_update_steps``); 10 → 100 Hz at dt = 1 ms.
+    gain_bound, margin : float
+        Guards of :func:`safe_lq`.
+
+    Attributes
+    ----------
+    k : ndarray
+        Current gain ``K̂c`` (N,).
+    p : ndarray
+        Current Riccati solution.
+    accepted, rejected : int
+        Counters of gain updates.
+    """
+
+    def __init__(self, lam: float, method: str, every: int, gain_bound: float, margin: float) -> None:
+        self.lam = lam
+        self.method = method
+        self.every = every
+        self.gain_bound = gain_bound
+        self.margin = margin
+        self.k = np.zeros(0)
+        self.p = np.zeros((0, 0))
+        self.k_list: tuple[float, ...] = ()
+        self.accepted = 0
+        self.rejected = 0
+        self.last_reason = ""
+
+    def initialise(self, a: np.ndarray, b: np.ndarray) -> None:
+        """Solve the CARE for the initial model; raise ``ValueError`` if the initial design is not acceptable."""
+        n = a.shape[0]
+        res = safe_lq(a, b, self.lam, np.zeros(n), np.zeros((n, n)), "are", self.gain_bound, self.margin)
+        if not res.accepted:
+            raise ValueError(
+                f"initial LQ design failed ({res.reason}); check theta0 (b0 must be non-zero), lq_weight > 0 and gain bound"
+            )
+        self._set(res)
+        self.accepted = 0
+        self.rejected = 0
+
+    def _set(self, res: LqResult) -> None:
+        self.k = res.k
+        self.p = res.p
+        self.k_list = tuple(float(x) for x in res.k)
+        self.last_reason = res.reason
+
+    def update(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """One guarded gain update for the current ``(Â, B̂)``; returns whether it was accepted."""
+        res = safe_lq(a, b, self.lam, self.k, self.p, self.method, self.gain_bound, self.margin)
+        if res.accepted:
+            self.accepted += 1
+            self._set(res)
+        else:
+            self.rejected += 1
+            self.last_reason = res.reason
+        return res.accepted
+
+    def get_state(self) -> dict:
+        """Copy of the mutable state."""
+        return {
+            "k": self.k.copy(),
+            "p": self.p.copy(),
+            "k_list": self.k_list,
+            "accepted": self.accepted,
+            "rejected": self.rejected,
+            "last_reason": self.last_reason,
+        }
+
+    def set_state(self, state: dict) -> None:
+        """Restore a state from :meth:`get_state`."""
+        self.k = state["k"].copy()
+        self.p = state["p"].copy()
+        self.k_list = tuple(state["k_list"])
+        self.accepted = int(state["accepted"])
+        self.rejected = int(state["rejected"])
+        self.last_reason = str(state["last_reason"])

@@ -1,0 +1,121 @@
+"""Reference-switching observer bank of [JL] §III.B in Ioannou notation (control-spec §1.3, §2, §1.7 steps 7 and 10).
+
+Every observer shares ``(Â, B̂, K̂o)`` and the applied ``ū`` ([JL] eq (5)) and differs only in its reference ``r_j``:
+
+    dX_j/dt = Â X_j + B̂ ū − K̂o (Cᵀ X_j − (y − r_j)) = A_o X_j + B̂ ū + K̂o (y − r_j),    A_o = Â − K̂oCᵀ = [−a* | I; 0]
+
+``A_o`` is constant (its characteristic polynomial is ``A_o*(s)`` for every θ̂), so the exact ZOH discretisation
+``X_{k+1} = Φ_o X_k + Γ_o (B̂ ū_k + K̂o (y_k − r_j))`` is precomputed once (control-spec §1.7).
+
+Interpolation, eq (2), with ``x1 ≡ X_min``, ``x2 ≡ X_mid``, ``x3 ≡ X_max`` (r clamped to ``[r_min, r_max]``), and the corrected reset rule
+eq (3) (control-spec §2.4): when the reference changes, ``ê ← F(X; r_new)``; otherwise ê is propagated like the others. Because the observer is
+affine in ``e1``, F is exact: it returns the state of an observer that had seen the constant reference r from t = 0 (control-spec §2.3).
+"""
+
+from __future__ import annotations
+
+from operator import mul
+
+import numpy as np
+
+from .linalg import zoh
+
+__all__ = ["ObserverBank", "steady_state_direction"]
+
+
+def steady_state_direction(theta: tuple[float, ...] | list[float], n: int, m: int) -> tuple[float, ...]:
+    """``v = [1, â_{n−1}, …, â_0]`` with ``A_o v = −K̂o`` (null vector of Â; control-spec §2.3 Corollary 3).
+
+    A plant at rest with tracking error ``e1`` has observer state ``v·e1``, and ``X_i − X_j → v (r_j − r_i)`` for constant θ̂.
+    """
+    return (1.0,) + tuple(float(theta[m + 1 + i]) for i in range(n))
+
+
+class ObserverBank:
+    """Active observer ê plus the three reference observers ``X_min, X_mid, X_max`` (control-spec §2.2).
+
+    Parameters
+    ----------
+    a_star : tuple of float
+        ``coeff(A_o* − s^N)``, length N.
+    dt : float
+        Sample time [s].
+    r_min, r_max : float
+        Observer grid; ``r_mid = (r_min + r_max)/2``.
+
+    Attributes
+    ----------
+    x : list of list of float
+        ``[X_min, X_mid, X_max]``.
+    x_hat : list of float
+        Active observer state ê.
+    phi_o, gamma_o : ndarray
+        ``Φ_o = e^{A_o dt}``, ``Γ_o = ∫_0^dt e^{A_o σ} dσ`` (N×N; the input vector is ``B̂ū + K̂o e1``).
+    """
+
+    def __init__(self, a_star: tuple[float, ...], dt: float, r_min: float, r_max: float) -> None:
+        big_n = len(a_star)
+        a_o = np.zeros((big_n, big_n))
+        a_o[:, 0] = -np.asarray(a_star, dtype=float)
+        a_o[: big_n - 1, 1:] = np.eye(big_n - 1)
+        self.a_o = a_o
+        self.phi_o, self.gamma_o = zoh(a_o, np.eye(big_n), dt)
+        self._phi = tuple(tuple(float(v) for v in row) for row in self.phi_o)
+        self._gam = tuple(tuple(float(v) for v in row) for row in self.gamma_o)
+        self.big_n = big_n
+        self.r_min = float(r_min)
+        self.r_max = float(r_max)
+        self.r_mid = 0.5 * (self.r_min + self.r_max)
+        self.r_grid = (self.r_min, self.r_mid, self.r_max)
+        self.x = [[0.0] * big_n for _ in range(3)]
+        self.x_hat = [0.0] * big_n
+
+    def reset(self, v: tuple[float, ...], y: float, r: float) -> None:
+        """Consistent initial states for a plant at rest at ``y`` (control-spec §2.3): ``X_j = v (y − r_j)``, ``ê = v (y − r)``."""
+        self.x = [[vi * (y - rj) for vi in v] for rj in self.r_grid]
+        self.x_hat = [vi * (y - r) for vi in v]
+
+    def propagate(
+        self, u_bar: float, y: float, r: float, b_hat: tuple[float, ...], k_o: tuple[float, ...]
+    ) -> None:
+        """Propagate all four observers over one sample with the applied ``ū``, measurement ``y`` and active reference ``r``.
+
+        ``X_j ← Φ_o X_j + Γ_o(B̂ū + K̂o y) − (Γ_o K̂o) r_j`` (the shared terms are computed once).
+        """
+        gam = self._gam
+        drive = [b * u_bar + k * y for b, k in zip(b_hat, k_o, strict=True)]
+        g = [sum(map(mul, row, drive)) for row in gam]
+        h = [sum(map(mul, row, k_o)) for row in gam]
+        phi = self._phi
+        new = []
+        for xj, rj in zip(self.x, self.r_grid, strict=True):
+            new.append([sum(map(mul, row, xj)) + gi - hi * rj for row, gi, hi in zip(phi, g, h, strict=True)])
+        self.x = new
+        xh = self.x_hat
+        self.x_hat = [sum(map(mul, row, xh)) + gi - hi * r for row, gi, hi in zip(phi, g, h, strict=True)]
+
+    def interpolate(self, r: float) -> list[float]:
+        """``F(X_min, X_mid, X_max; r)`` of eq (2) (r clamped to ``[r_min, r_max]``; the two branches agree at ``r_mid``)."""
+        r_min, r_mid, r_max = self.r_grid
+        r = r_min if r < r_min else (r_max if r > r_max else r)
+        x_min, x_mid, x_max = self.x
+        if r >= r_mid:
+            w_hi = (r - r_mid) / (r_max - r_mid)
+            w_mid = (r_max - r) / (r_max - r_mid)
+            return [w_hi * a + w_mid * b for a, b in zip(x_max, x_mid, strict=True)]
+        w_lo = (r_mid - r) / (r_mid - r_min)
+        w_mid = (r - r_min) / (r_mid - r_min)
+        return [w_lo * a + w_mid * b for a, b in zip(x_min, x_mid, strict=True)]
+
+    def switch_reference(self, r: float) -> None:
+        """Reset rule eq (3), "reference changes" branch: ``ê ← F(X; r)``."""
+        self.x_hat = self.interpolate(r)
+
+    def get_state(self) -> dict:
+        """Copy of the mutable state (picklable)."""
+        return {"x": [list(xj) for xj in self.x], "x_hat": list(self.x_hat)}
+
+    def set_state(self, state: dict) -> None:
+        """Restore a state from :meth:`get_state`."""
+        self.x = [list(map(float, xj)) for xj in state["x"]]
+        self.x_hat = list(map(float, state["x_hat"]))

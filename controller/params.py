@@ -1,0 +1,224 @@
+"""Parameters of one ALQ trailing-arm channel (control-spec §1, §2, §3; defaults and reasons in controller/README.md).
+
+All values SI. Torques inside the controller are normalised by ``torque_scale`` (control-spec §1.7 "Scaling"); ``lq_weight`` is the LQ
+weight λ in those normalised units, i.e. the cost is ``∫ e1² + λ (ū/torque_scale)² dt`` with e1 in rad.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+
+__all__ = ["AlqParams", "DEFAULT_THETA0", "MODES", "GAIN_UPDATES"]
+
+MODES = ("alq", "ordinary_alq", "passive")
+GAIN_UPDATES = ("are", "newton")
+
+# Initial model of the default front corner: controller.design.theta0_from_quarter_car(QuarterCarParams()) with the default reduction
+# (DC gain + arm-locked high-frequency gain, see controller/design.py and README). A test (tests/test_controller_design.py) recomputes it
+# from the plant's transfer function, so this literal cannot drift from the plant. Order: (b0 [rad/(N m s^2)], a1 [1/s], a0 [1/s^2]).
+DEFAULT_THETA0: tuple[float, ...] = (9.23e-3, 10.0, 282.0)
+
+
+def _finite(name: str, value: float) -> None:
+    if not isinstance(value, numbers.Real) or isinstance(value, bool):
+        raise ValueError(f"AlqParams.{name} must be a real number (got {value!r})")
+    if not math.isfinite(value):
+        raise ValueError(f"AlqParams.{name} must be finite (got {value!r})")
+
+
+def _positive(name: str, value: float, unit: str = "") -> None:
+    _finite(name, value)
+    if value <= 0.0:
+        raise ValueError(f"AlqParams.{name} must be > 0{(' ' + unit) if unit else ''} (got {value!r})")
+
+
+def _nonnegative(name: str, value: float, unit: str = "") -> None:
+    _finite(name, value)
+    if value < 0.0:
+        raise ValueError(f"AlqParams.{name} must be >= 0{(' ' + unit) if unit else ''} (got {value!r})")
+
+
+@dataclass(frozen=True)
+class AlqParams:
+    """Parameters of :class:`controller.channel.AlqChannel` (validated at construction, ``ValueError`` names the field).
+
+    Attributes
+    ----------
+    dt : float
+        Sample time [s] (control-spec §1.7: 1 kHz).
+    mode : str
+        ``"alq"`` (amended ALQ with the reference-switching observer bank, eqs (2)–(3), control-spec §2), ``"ordinary_alq"`` (single observer,
+        no switching fix, [JL] Fig. 5) or ``"passive"`` (zero torque; all other computations unchanged).
+    r_min, r_max, r_init : float
+        Arm-angle reference range and the initial reference r_i [rad] (eq (4), control-spec §3). Also the observer grid of eq (2).
+    k_ref : float
+        Gain k of eq (4) (≥ 0).
+    acc_scale : float
+        tanh scale a_s of eq (4) [m/s²] ([JL]: 1.5).
+    lpf_cutoff : float
+        Cut-off of the first-order acceleration low-pass [Hz] (control-spec §3 step 1).
+    tau_max : float
+        Torque limit [N m] (``inf`` = ideal actuator). Commands are clipped to ±tau_max (control-spec §1.6).
+    theta0 : tuple of float or None
+        Initial model ``(b_m … b_0, a_{n−1} … a_0)`` in SI units (rad, N m, s); default n = 2, m = 0: ``(b0, a1, a0)`` of
+        ``b0/(s² + a1 s + a0)``. ``None`` selects :data:`DEFAULT_THETA0` (computed from the default quarter car, see README).
+    tau0 : float
+        Static torque at the operating point [N m]; the plant is assumed at rest with this torque at ``reset`` (control-spec §2.3).
+    n, m : int
+        Controller model orders: deg R̂p = n ≥ 1, deg Ẑp = m, 0 ≤ m ≤ n − 1 (control-spec §1.1, default 2 and 0).
+    lq_weight : float
+        LQ weight λ > 0 in normalised torque units (control-spec §1.3).
+    q1 : float
+        ``Q1(s) = s + q1`` [1/s] (integral-action zero, control-spec §1.2).
+    observer_pole : float
+        ``A_o*(s) = (s + observer_pole)^N`` [rad/s] (control-spec §1.3).
+    filter_pole : float
+        ``Λ(s) = (s + filter_pole)^n`` [rad/s] (control-spec §1.4).
+    gamma : float
+        Adaptation gain γ ≥ 0 in ``Γ = γ·diag(θ0²)`` (control-spec §1.7); 0 freezes θ̂.
+    alpha_n : float
+        Static normalisation weight α_n in ``m² = 1 + α_n φᵀφ + dt φᵀΓφ`` (control-spec §1.7).
+    b0_min_frac : float
+        Projection lower bound ``sgn(b0)·b̂0 ≥ b0_min_frac·|b0(θ0)|`` (control-spec §1.4), in (0, 1].
+    box_frac : float
+        Box bounds ``|θ̂_i − θ0_i| ≤ box_frac·|θ0_i|`` (control-spec §1.4) (≥ 0).
+    sigma0 : float
+        Switching-σ leakage rate σ0 [1/s] towards θ0 (control-spec §1.8), 0 disables.
+    sigma_m0 : float
+        Leakage threshold M0 on ``max_i |θ̂_i − θ0_i|/|θ0_i|`` (> 0).
+    dead_zone : float
+        Dead-zone width g0 on the normalised estimation error ``ε m`` [rad] (control-spec §1.8), 0 disables.
+    gain_update_steps : int
+        Gain update period in samples (control-spec §1.7 step 6).
+    gain_update : str
+        ``"are"`` (full CARE solve per update) or ``"newton"`` (one warm-started Kleinman step per update).
+    gain_bound : float
+        Reject LQ gains with ``‖K̂c‖₂`` above this (normalised units; ``inf`` disables).
+    stability_margin : float
+        Reject LQ gains with ``max Re eig(Â − B̂K̂c) ≥ −stability_margin`` [1/s].
+    foh : bool
+        Drive the 1/Λ filter of y with a first-order hold (True) or a zero-order hold (False, biased; control-spec §1.7).
+    torque_scale : float or None
+        Torque normalisation [N m]; ``None`` = static torque per radian of θ0 (``a0/b0``).
+    ref_change_tol : float
+        δ_r of control-spec §1.7 step 7: the observer reset (eq (3)) fires when ``|r_k − r_{k−1}| > ref_change_tol`` [rad].
+    """
+
+    dt: float = 1e-3
+    mode: str = "alq"
+    r_min: float = 0.25
+    r_max: float = 0.70
+    r_init: float = 0.45
+    k_ref: float = 1.0
+    acc_scale: float = 1.5
+    lpf_cutoff: float = 2.0
+    tau_max: float = math.inf
+    theta0: tuple[float, ...] | None = None
+    tau0: float = 0.0
+    n: int = 2
+    m: int = 0
+    lq_weight: float = 1e-2
+    q1: float = 10.0
+    observer_pole: float = 60.0
+    filter_pole: float = 30.0
+    gamma: float = 10.0
+    alpha_n: float = 1.0
+    b0_min_frac: float = 0.2
+    box_frac: float = 0.9
+    sigma0: float = 0.0
+    sigma_m0: float = 0.5
+    dead_zone: float = 0.0
+    gain_update_steps: int = 10
+    gain_update: str = "are"
+    gain_bound: float = math.inf
+    stability_margin: float = 1e-6
+    foh: bool = True
+    torque_scale: float | None = None
+    ref_change_tol: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"AlqParams.mode must be one of {MODES} (got {self.mode!r})")
+        if self.gain_update not in GAIN_UPDATES:
+            raise ValueError(f"AlqParams.gain_update must be one of {GAIN_UPDATES} (got {self.gain_update!r})")
+        for name in ("n", "m", "gain_update_steps"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool):
+                raise ValueError(f"AlqParams.{name} must be an int (got {v!r})")
+        if self.n < 1:
+            raise ValueError(f"AlqParams.n must be >= 1 (got {self.n})")
+        if not 0 <= self.m <= self.n - 1:
+            raise ValueError(f"AlqParams.m must satisfy 0 <= m <= n-1 = {self.n - 1} (got {self.m})")
+        if self.gain_update_steps < 1:
+            raise ValueError(f"AlqParams.gain_update_steps must be >= 1 (got {self.gain_update_steps})")
+        if not isinstance(self.foh, bool):
+            raise ValueError(f"AlqParams.foh must be a bool (got {self.foh!r})")
+        _positive("dt", self.dt, "s")
+        for name in ("r_min", "r_max", "r_init", "tau0"):
+            _finite(name, getattr(self, name))
+        if self.r_min >= self.r_max:
+            raise ValueError(f"AlqParams.r_min must be < r_max (got r_min={self.r_min}, r_max={self.r_max})")
+        if not self.r_min <= self.r_init <= self.r_max:
+            raise ValueError(
+                f"AlqParams.r_init must lie in [r_min, r_max] = [{self.r_min}, {self.r_max}] rad (got {self.r_init})"
+            )
+        _nonnegative("k_ref", self.k_ref)
+        _positive("acc_scale", self.acc_scale, "m/s^2")
+        _positive("lpf_cutoff", self.lpf_cutoff, "Hz")
+        if not isinstance(self.tau_max, numbers.Real) or isinstance(self.tau_max, bool) or math.isnan(self.tau_max):
+            raise ValueError(f"AlqParams.tau_max must be a number > 0 or inf N m (got {self.tau_max!r})")
+        if self.tau_max <= 0.0:
+            raise ValueError(f"AlqParams.tau_max must be > 0 N m (use inf for no limit; got {self.tau_max!r})")
+        for name in ("lq_weight", "q1", "observer_pole", "filter_pole", "alpha_n", "sigma_m0"):
+            _positive(name, getattr(self, name))
+        for name in ("gamma", "box_frac", "sigma0", "dead_zone", "stability_margin", "ref_change_tol"):
+            _nonnegative(name, getattr(self, name))
+        _positive("b0_min_frac", self.b0_min_frac)
+        if self.b0_min_frac > 1.0:
+            raise ValueError(f"AlqParams.b0_min_frac must be <= 1 (got {self.b0_min_frac})")
+        if not isinstance(self.gain_bound, numbers.Real) or isinstance(self.gain_bound, bool) or math.isnan(self.gain_bound):
+            raise ValueError(f"AlqParams.gain_bound must be a number > 0 or inf (got {self.gain_bound!r})")
+        if self.gain_bound <= 0.0:
+            raise ValueError(f"AlqParams.gain_bound must be > 0 (got {self.gain_bound})")
+        theta0 = self.theta0_resolved
+        n_theta = self.m + 1 + self.n
+        if len(theta0) != n_theta:
+            raise ValueError(
+                f"AlqParams.theta0 must have m+1+n = {n_theta} entries (b_m..b_0, a_(n-1)..a_0) (got {len(theta0)})"
+            )
+        for i, v in enumerate(theta0):
+            _finite(f"theta0[{i}]", v)
+        if theta0[self.m] == 0.0:
+            raise ValueError("AlqParams.theta0: b0 (entry m) must be non-zero (static gain torque -> angle, control-spec §1.1)")
+        if self.torque_scale is not None:
+            _positive("torque_scale", self.torque_scale, "N m")
+        if self.resolved_torque_scale <= 0.0 or not math.isfinite(self.resolved_torque_scale):
+            raise ValueError(
+                "AlqParams.torque_scale could not be derived as |a0/b0| from theta0 (a0 = 0?); give torque_scale explicitly"
+            )
+
+    @property
+    def theta0_resolved(self) -> tuple[float, ...]:
+        """``theta0`` or :data:`DEFAULT_THETA0` when ``theta0`` is None."""
+        raw = DEFAULT_THETA0 if self.theta0 is None else self.theta0
+        try:
+            return tuple(float(x) for x in raw)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"AlqParams.theta0 must be a sequence of numbers (got {raw!r})") from exc
+
+    @property
+    def resolved_torque_scale(self) -> float:
+        """``torque_scale`` or ``|a0/b0|`` of θ0 [N m] (static torque per radian)."""
+        if self.torque_scale is not None:
+            return float(self.torque_scale)
+        th = self.theta0_resolved
+        b0 = th[self.m]
+        a0 = th[-1]
+        return abs(a0 / b0) if b0 != 0.0 else math.nan
+
+    @property
+    def r_mid(self) -> float:
+        """``(r_min + r_max)/2`` [rad] (control-spec §2.2)."""
+        return 0.5 * (self.r_min + self.r_max)
