@@ -56,6 +56,8 @@ UNITS: dict[str, dict[str, int]] = {
     "W": {"kg": 1, "m": 2, "s": -3},
     "J": {"kg": 1, "m": 2, "s": -2},
     "rad/(N.m)": {"kg": -1, "m": -2, "s": 2, "rad": 1},
+    "rad/(N.m.s2)": {"kg": -1, "m": -2, "rad": 1},
+    "1/s2": {"s": -2},
 }
 
 _CAUSALITY = {

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from .elements import gas_potential, saturate, stop_potential, stop_torque, strut_force, tyre_force
-from .roads import FlatRoad
+from .roads import FlatRoad, axle_delays
 from .vehicle_params import VehicleDesign, VehicleParams, design_vehicle
 
 __all__ = ["Vehicle", "CORNERS", "ARM_CORNERS", "OUTPUT_NAMES", "OUTPUT_UNITS", "STATE_NAMES"]
@@ -126,6 +126,9 @@ class Vehicle:
     -----
     After construction the vehicle is at the static design state (:meth:`reset`).  With strut precharges from the
     design mode (default) that state is the equilibrium on a flat road with tau = 0 (§3.4).
+
+    Cost (CPython 3.11, 2-core machine): one right-hand side ~12-14 us, one RK4 step ~57-64 us, one :meth:`step`
+    with the end-of-step output evaluation ~80-90 us (flat road / bump road), i.e. > 10x real time at 1 kHz.
     """
 
     def __init__(
@@ -145,10 +148,11 @@ class Vehicle:
             raise ValueError(f"Vehicle.road must have a z_zdot(t, delay, side) method or be None (got {road!r})")
         self.params = params
         self.n_sub = n_sub
-        self.road = None if isinstance(road, FlatRoad) else road
+        self.road = road
+        self._road = None if isinstance(road, FlatRoad) else road  # None: flat-road fast path
         if speed is None:
             speed = getattr(road, "speed", None)
-            if speed is None and self.road is not None:
+            if speed is None and self._road is not None:
                 raise ValueError(
                     "Vehicle.speed is needed for the axle delays: give speed= or use a road with a .speed attribute"
                 )
@@ -175,7 +179,7 @@ class Vehicle:
         self._ct = tyre.c_t
         xs = p.x_axles
         yt = p.half_track
-        delays = [0.0, 0.0, 0.0] if self.speed is None else [(xs[0] - x) / self.speed for x in xs]
+        delays = (0.0, 0.0, 0.0) if self.speed is None else axle_delays(xs, self.speed)
         self.delays = tuple(delays)
         self._wheel_delay = (delays[0], delays[0], delays[1], delays[1], delays[2], delays[2])
         m0 = arm.m_arm + arm.m_w
@@ -244,7 +248,7 @@ class Vehicle:
         zd = x[9]
         thd = x[10]
         phd = x[11]
-        road = self.road
+        road = self._road
         hcg_R0 = self._hcg_R0
         kt = self._kt
         ct = self._ct
@@ -485,35 +489,61 @@ class Vehicle:
         self._update_outputs()
 
     def reset(self, t: float = 0.0) -> None:
-        """Return to the static design state (q = q0, q_dot = 0) at time ``t`` with tau = 0 (plant-spec §3.4)."""
+        """Return to the static design state (q = q0, q_dot = 0) with tau = 0 and re-evaluate the outputs (§3.4).
+
+        Parameters
+        ----------
+        t : float, optional
+            Time of the reset state [s].
+        """
         self._x = list(self._q0) + [0.0] * 9
         self.t = float(t)
         self._tau = [0.0, 0.0, 0.0, 0.0]
         self._update_outputs()
 
     def get_state(self) -> tuple:
-        """Opaque snapshot of the complete model state (state vector, time, held input, outputs).
+        """Opaque snapshot of the complete model state (state vector, time, held input, outputs, accelerations).
 
-        :meth:`set_state` restores it bit-for-bit, so a replay from a snapshot reproduces the same bits.
+        :meth:`set_state` restores it bit-for-bit, so a replay from a snapshot reproduces the same bits (FMI
+        get/setFMUstate).
+
+        Returns
+        -------
+        tuple
+            Immutable snapshot; pass it to :meth:`set_state` unchanged.
         """
-        return (tuple(self._x), self.t, tuple(self._tau), self._outputs)
+        return (tuple(self._x), self.t, tuple(self._tau), dict(self._outputs), tuple(self._acc))
 
     def set_state(self, state: tuple) -> None:
-        """Restore a snapshot taken by :meth:`get_state`."""
+        """Restore a snapshot taken by :meth:`get_state`.
+
+        Parameters
+        ----------
+        state : tuple
+            Snapshot from :meth:`get_state` (of a vehicle with the same parameters and road).
+        """
         try:
-            x, t, tau, outputs = state
+            x, t, tau, outputs, acc = state
         except (TypeError, ValueError):
             raise ValueError("Vehicle.set_state: expected a snapshot returned by Vehicle.get_state()") from None
-        if len(x) != 18 or len(tau) != 4 or not isinstance(outputs, dict):
+        if len(x) != 18 or len(tau) != 4 or len(acc) != 9 or not isinstance(outputs, dict):
             raise ValueError("Vehicle.set_state: expected a snapshot returned by Vehicle.get_state()")
         self._x = [float(v) for v in x]
         self.t = float(t)
         self._tau = [float(v) for v in tau]
-        self._outputs = outputs
+        self._outputs = dict(outputs)
+        self._acc = [float(v) for v in acc]
 
     def set_x(self, x: Sequence[float], t: float | None = None) -> None:
-        """Set the state vector ``[q, q_dot]`` (18,) directly (tests, initial conditions); outputs are re-evaluated
-        with the last held input."""
+        """Set the state vector directly (initial conditions, tests); outputs are re-evaluated with the held input.
+
+        Parameters
+        ----------
+        x : array_like
+            State ``[q, q_dot]`` (18,), see :data:`STATE_NAMES`.
+        t : float, optional
+            New current time [s]; default: unchanged.
+        """
         xs = [float(v) for v in x]
         if len(xs) != 18 or not all(map(math.isfinite, xs)):
             raise ValueError(f"Vehicle.set_x: x must hold 18 finite numbers (got {x!r})")
@@ -621,10 +651,10 @@ class Vehicle:
             return 0.5 * m * (Zd * Zd + Xd * Xd + Yd * Yd) + m * g * Zk
 
         def tyre_energy(Z_wheel: float, corner: int) -> float:
-            if self.road is None:
+            if self._road is None:
                 zr = 0.0
             else:
-                zr = self.road.z_zdot(t, self._wheel_delay[corner], corner % 2)[0]
+                zr = self._road.z_zdot(t, self._wheel_delay[corner], corner % 2)[0]
             dl = zr - (Z_wheel + p.h_cg - tyre.R0)
             return 0.5 * tyre.k_t * dl * dl if dl > 0.0 else 0.0
 
@@ -668,5 +698,11 @@ class Vehicle:
 
     # ------------------------------------------------------------------------------------------------ helpers
     def static_residual(self) -> float:
-        """``||q_ddot||_inf`` at the current state with the held input (plant-spec §6 test 1)."""
+        """Static residual ``||q_ddot||_inf`` at the current state with the held input (plant-spec §6 test 1).
+
+        Returns
+        -------
+        float
+            Largest |generalised acceleration| [m/s^2 or rad/s^2].
+        """
         return max(abs(v) for v in self._accel(self.t, self._x, self._tau))

@@ -16,26 +16,9 @@ import numbers
 from dataclasses import dataclass, field
 
 from .geometry import ArmGeometry, design_corner
-from .params import ArmParams, StrutDesign, StrutParams, TyreParams
+from .params import ArmParams, StrutDesign, StrutParams, TyreParams, _finite, _nonneg, _positive  # shared validators
 
 __all__ = ["RearCornerParams", "VehicleParams", "VehicleDesign", "design_vehicle", "static_wheel_loads"]
-
-
-def _finite(cls: str, name: str, value: float, unit: str = "") -> None:
-    if not isinstance(value, numbers.Real) or isinstance(value, bool) or not math.isfinite(value):
-        raise ValueError(f"{cls}.{name} must be a finite number{(' in ' + unit) if unit else ''} (got {value!r})")
-
-
-def _positive(cls: str, name: str, value: float, unit: str = "") -> None:
-    _finite(cls, name, value, unit)
-    if value <= 0.0:
-        raise ValueError(f"{cls}.{name} must be > 0 {unit} (got {value!r})".replace("  ", " "))
-
-
-def _nonneg(cls: str, name: str, value: float, unit: str = "") -> None:
-    _finite(cls, name, value, unit)
-    if value < 0.0:
-        raise ValueError(f"{cls}.{name} must be >= 0 {unit} (got {value!r})".replace("  ", " "))
 
 
 def _triple(cls: str, name: str, value: object, unit: str) -> tuple[float, float, float]:

@@ -1,0 +1,138 @@
+"""AlqController FMU: one SISO adaptive-LQ channel of the seed paper for one actively torqued trailing arm.
+
+A thin face over ``controller.channel.AlqChannel`` (control-spec §1-§3): online normalised-gradient estimation of
+Zp/Rp, certainty-equivalence LQ gain from the Riccati equation, observer, the reference-switching observer bank with
+interpolation F (eqs. 2-3), the reference calculator of eq. 4, arm-angle range and torque limits. Inputs are the arm
+angle and ONE vertical acceleration (driver seat for a front arm, hull above the middle axle for a middle arm): no
+heave sensor. Units and signs follow plant-spec §0/§7.1: rad, N.m, m/s2; tau > 0 increases the arm angle.
+
+Timing (plant-spec §7.1): the master sets the inputs sampled at t_k, calls doStep(t_k, 1 ms); the torque read after
+the step is the command to hold over [t_k, t_k+1). With a Gauss-Seidel master (controller before plant) there is no
+extra delay; a Jacobi master adds one 1 ms sample.
+
+The controller runtime is numpy-only (no scipy), so the FMU also loads in C hosts (fmi-notes §1.3).
+"""
+
+from __future__ import annotations
+
+import math
+
+from AlqController_impl.controller.channel import AlqChannel
+from AlqController_impl.controller.params import AlqParams
+from AlqController_impl.layer import TrailarmSlave
+from pythonfmu import DefaultExperiment
+
+IDEAL_TAU = 1e30
+
+TUNING = {
+    "r_min": ("rad", "lower arm-angle reference limit (also the r_min observer of eq. 2)"),
+    "r_max": ("rad", "upper arm-angle reference limit (also the r_max observer of eq. 2)"),
+    "r_init": ("rad", "initial reference r_i of eq. 4 (static arm angle at nominal load)"),
+    "k_ref": ("1", "gain k of eq. 4 (reaction of the reference to the filtered acceleration)"),
+    "acc_scale": ("m/s2", "tanh scale of eq. 4 (paper: 1.5 m/s2)"),
+    "lpf_cutoff": ("Hz", "cut-off of the first-order low-pass on the acceleration (eq. 4)"),
+    "tau0": ("N.m", "static torque at the operating point"),
+    "lq_weight": ("1", "LQ control weight lambda (normalised torque units)"),
+    "q1": ("1/s", "integral action Q1(s) = s + q1"),
+    "observer_pole": ("1/s", "observer polynomial (s + observer_pole)^N"),
+    "filter_pole": ("1/s", "estimator filter Lambda(s) = (s + filter_pole)^n"),
+    "gamma": ("1", "adaptation gain: Gamma = gamma diag(theta0^2); 0 freezes the model"),
+    "alpha_n": ("1", "static normalisation weight of the gradient law"),
+    "b0_min_frac": ("1", "projection: sign(b0) b0_hat >= b0_min_frac |b0(theta0)|"),
+    "box_frac": ("1", "projection box |theta_hat - theta0| <= box_frac |theta0|"),
+    "sigma0": ("1/s", "switching-sigma leakage rate towards theta0 (0 = off)"),
+    "sigma_m0": ("1", "leakage threshold on the relative parameter deviation"),
+    "dead_zone": ("rad", "dead zone on the normalised estimation error (0 = off)"),
+    "stability_margin": ("1/s", "reject LQ gains whose closed loop is not this far left of the imaginary axis"),
+    "ref_change_tol": ("rad", "observer reset (eq. 3) when the reference moves more than this"),
+}
+MODEL = {  # controller model n = 2, m = 0: a/tau = b0 / (s^2 + a1 s + a0)
+    "b0": ("rad/(N.m.s2)", "initial model numerator b0 of b0/(s^2+a1 s+a0), from the plant linearisation"),
+    "a1": ("1/s", "initial model denominator coefficient a1 of b0/(s^2+a1 s+a0)"),
+    "a0": ("1/s2", "initial model denominator coefficient a0 of b0/(s^2+a1 s+a0)"),
+}
+MODES = ("alq", "ordinary_alq", "passive")
+GAIN_UPDATES = ("are", "newton")
+
+
+class AlqController(TrailarmSlave):
+    """Adaptive LQ trailing-arm channel with reference switching (Jung & Lee), SISO: arm angle -> torque."""
+
+    description = ("Adaptive LQ trailing-arm controller channel (Jung & Lee): gradient estimator, LQ from the Riccati "
+                   "equation, reference-switching observer bank, eq. 4 reference, torque and range limits")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=5.0, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        defaults = AlqParams()
+        self.add_string("mode", "alq (amended, reference switching) | ordinary_alq (single observer, paper Fig. 5) | "
+                        "passive (zero torque)", start=defaults.mode)
+        self.add_string("gain_update", "LQ gain update: are (Riccati solve every gain_update_steps) | newton (one "
+                        "warm-started Kleinman step)", start=defaults.gain_update)
+        self.add_parameter_table(defaults, TUNING)
+        theta0 = defaults.theta0_resolved
+        for (name, (unit, text)), value in zip(MODEL.items(), theta0, strict=True):
+            self.add_real(f"theta0_{name}", "parameter", unit, text, start=value)
+        self.add_real("torque_scale", "parameter", "N.m", "torque normalisation; 0 = static torque per rad of theta0",
+                      start=0.0)
+        self.add_real("tau_max", "parameter", "N.m",
+                      f"torque limit +-tau_max; {IDEAL_TAU:g} = ideal actuator", start=IDEAL_TAU)
+        self.add_integer("gain_update_steps", "parameter", "LQ gain update period in 1 ms samples",
+                         start=defaults.gain_update_steps)
+        self.add_boolean("foh", "parameter", "first-order hold of the arm angle in the estimator filters",
+                         start=defaults.foh)
+        self.add_boolean("use_measured_torque", "parameter", "true: input tau_applied is the measured applied torque "
+                         "(anti-windup, estimation); false: use the controller's own saturated command", start=False)
+
+        self.add_real("arm_angle", "input", "rad", "measured arm angle a (absolute, + = rebound)", start=defaults.r_init)
+        self.add_real("acc_vertical", "input", "m/s2", "measured vertical acceleration, kinematic, up positive "
+                      "(driver seat for a front arm, hull above the middle axle for a middle arm)")
+        self.add_real("tau_applied", "input", "N.m", "measured applied torque (used if use_measured_torque)")
+
+        self.add_real("tau_cmd", "output", "N.m", "torque command to hold over the next step, + increases the arm "
+                      "angle", depends_on=[])
+        self.add_real("reference", "output", "rad", "arm-angle reference r of eq. 4", depends_on=[])
+        for name in MODEL:
+            self.add_real(f"theta_hat_{name}", "output", MODEL[name][0], f"estimated model coefficient {name}",
+                          depends_on=[])
+        for i in range(3):
+            self.add_real(f"lq_gain_{i + 1}", "output", "1", f"LQ gain Kc[{i}] (normalised torque per observer state)",
+                          depends_on=[])
+        self.add_real("estimation_error", "output", "rad", "normalised estimation error epsilon of the gradient law",
+                      depends_on=[])
+        self.channel = None
+
+    def _params(self) -> AlqParams:
+        values = self.read_parameter_table(TUNING)
+        theta0 = tuple(float(getattr(self, f"theta0_{name}")) for name in MODEL)
+        tau_max = math.inf if self.tau_max >= IDEAL_TAU else float(self.tau_max)
+        return AlqParams(mode=str(self.mode), gain_update=str(self.gain_update), theta0=theta0, tau_max=tau_max,
+                         gain_update_steps=int(self.gain_update_steps), foh=bool(self.foh),
+                         torque_scale=float(self.torque_scale) or None, **values)
+
+    def build_model(self) -> None:
+        self.channel = AlqChannel(self._params())
+        self.channel.reset(float(self.arm_angle))
+        self._publish()
+
+    def _publish(self) -> None:
+        ch = self.channel
+        self.tau_cmd = float(ch.tau_cmd)
+        self.reference = float(ch.reference)
+        theta = ch.theta_hat
+        self.theta_hat_b0, self.theta_hat_a1, self.theta_hat_a0 = (float(x) for x in theta)
+        gain = ch.lq_gain
+        self.lq_gain_1, self.lq_gain_2, self.lq_gain_3 = (float(x) for x in gain)
+        self.estimation_error = float(ch.estimation_error)
+
+    def advance(self, t: float, h: float) -> None:
+        measured = float(self.tau_applied) if self.use_measured_torque else math.nan
+        self.channel.step(float(self.arm_angle), float(self.acc_vertical), measured)
+        self._publish()
+
+    def model_state(self):
+        return self.channel.get_state()
+
+    def set_model_state(self, state) -> None:
+        self.channel.set_state(state)
+        self._publish()
