@@ -19,6 +19,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 LAYER = Path(__file__).resolve().parent / "layer.py"
+PLANT_VARS = Path(__file__).resolve().parent / "plant_vars.py"
 
 _IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "README.md", "design.py", "*.egg-info")
 
@@ -27,7 +28,8 @@ class FmuBuildError(RuntimeError):
     """An FMU could not be built or did not validate."""
 
 
-def build_fmu(script: Path, out_dir: Path, bundle: dict[str, Path] | None = None) -> Path:
+def build_fmu(script: Path, out_dir: Path, bundle: dict[str, Path] | None = None,
+              modules: list[Path] | None = None) -> Path:
     """Build one FMU 2.0 co-simulation unit.
 
     Parameters
@@ -35,6 +37,7 @@ def build_fmu(script: Path, out_dir: Path, bundle: dict[str, Path] | None = None
     script : slave script ``<Name>.py``; it imports ``<Name>_impl.layer`` and ``<Name>_impl.<package>``.
     out_dir : destination folder; the FMU is ``out_dir/<ClassName>.fmu``.
     bundle : package name inside ``<Name>_impl`` -> source folder (copied without caches and offline helpers).
+    modules : extra single-file modules copied into ``<Name>_impl`` (e.g. shared variable tables).
 
     Returns
     -------
@@ -56,6 +59,8 @@ def build_fmu(script: Path, out_dir: Path, bundle: dict[str, Path] | None = None
         shutil.copy2(script, stage / script.name)
         (impl / "__init__.py").write_text(f'"""Bundled implementation of the {name} FMU (generated)."""\n')
         shutil.copy2(LAYER, impl / "layer.py")
+        for module in modules or []:
+            shutil.copy2(module, impl / Path(module).name)
         for package, src in (bundle or {}).items():
             src = Path(src)
             if not (src / "__init__.py").is_file():
@@ -92,15 +97,15 @@ def build_fmu(script: Path, out_dir: Path, bundle: dict[str, Path] | None = None
     return dest
 
 
-def project_fmus() -> dict[str, tuple[Path, dict[str, Path]]]:
-    """The project's FMUs: name -> (slave script, bundled packages)."""
+def project_fmus() -> dict[str, tuple[Path, dict[str, Path], list[Path]]]:
+    """The project's FMUs: name -> (slave script, bundled packages, extra modules)."""
     slaves = Path(__file__).resolve().parent / "slaves"
     plant = REPO / "plant"
     controller = REPO / "controller"
     table = {
-        "QuarterCar": (slaves / "QuarterCar.py", {"plant": plant}),
-        "AlqController": (slaves / "AlqController.py", {"controller": controller}),
-        "Vehicle": (slaves / "Vehicle.py", {"plant": plant}),
+        "QuarterCar": (slaves / "QuarterCar.py", {"plant": plant}, [PLANT_VARS]),
+        "AlqController": (slaves / "AlqController.py", {"controller": controller}, []),
+        "Vehicle": (slaves / "Vehicle.py", {"plant": plant}, [PLANT_VARS]),
     }
     return {k: v for k, v in table.items() if v[0].is_file()}
 
@@ -113,8 +118,8 @@ def build_project_fmus(out_dir: Path, names: list[str] | None = None, log=print)
         raise FmuBuildError(f"unknown FMU name(s) {unknown}; known: {sorted(table)}")
     built = []
     for name in names or list(table):
-        script, bundle = table[name]
-        path = build_fmu(script, out_dir, bundle)
+        script, bundle, modules = table[name]
+        path = build_fmu(script, out_dir, bundle, modules)
         log(f"built and validated {path}")
         built.append(path)
     return built

@@ -15,43 +15,12 @@ from QuarterCar_impl.layer import TrailarmSlave
 from QuarterCar_impl.plant.params import ArmParams, QuarterCarParams, StrutParams, TyreParams
 from QuarterCar_impl.plant.quarter_car import QuarterCar as QuarterCarModel
 from QuarterCar_impl.plant.roads import V_REF, make_road
+from QuarterCar_impl.plant_vars import ARM, ROAD_KINDS, STRUT, TYRE, add_road_parameters, make_road_from
 
-ARM = {
-    "L_a": ("m", "trailing arm length, pivot to wheel centre"),
-    "r_arm": ("m", "pivot to arm centre of gravity"),
-    "m_arm": ("kg", "arm mass including the lower strut part"),
-    "I_arm_cg": ("kg.m2", "arm moment of inertia about its centre of gravity"),
-    "m_w": ("kg", "wheel mass (tyre, rim, hub) at the wheel centre"),
-    "lever_l_d": ("m", "wheel centre to lower strut mount D (lever of eq. 1)"),
-    "lever_bend": ("rad", "bend between arm line and lever (41 deg of eq. 1)"),
-    "a0": ("rad", "design (static) arm angle; the strut is designed to hold it with zero torque"),
-    "strut_beta0": ("rad", "strut inclination to the hull horizontal at a0"),
-    "strut_l0": ("m", "strut length at a0 (defines the hull mount U)"),
-    "a_stop_lo": ("rad", "bump stop arm angle"),
-    "a_stop_hi": ("rad", "rebound stop arm angle"),
-    "k_stop": ("N.m/rad", "end stop stiffness"),
-    "c_stop": ("N.m.s/rad", "end stop damping"),
-}
-STRUT = {
-    "A_p": ("m2", "strut piston area"),
-    "n_poly": ("1", "polytropic index of the gas (1 isothermal ... 1.4 adiabatic)"),
-    "p_atm": ("Pa", "ambient pressure"),
-    "k_w_target": ("N/m", "static wheel rate that sizes the gas volume (design mode)"),
-    "c1": ("N.s/m", "linear bleed damping along the strut axis"),
-    "c2_bump": ("N.s2/m2", "quadratic orifice damping, compression"),
-    "c2_reb": ("N.s2/m2", "quadratic orifice damping, extension"),
-    "V_min_frac": ("1", "guard: the step fails if the gas volume falls below this fraction of V_s"),
-}
-TYRE = {
-    "R0": ("m", "unloaded tyre radius"),
-    "k_t": ("N/m", "tyre radial stiffness"),
-    "c_t": ("N.s/m", "tyre radial damping (no tension: the tyre can lift off)"),
-}
 CAR = {
     "M_q": ("kg", "body (hull) mass share carried by the corner"),
     "g": ("m/s2", "gravitational acceleration"),
 }
-ROAD_KINDS = ("bump", "ramp", "sine", "iso8608", "flat", "external")
 IDEAL_TAU = 1e30
 
 
@@ -83,15 +52,7 @@ class QuarterCar(TrailarmSlave):
         self.add_real("start_angle", "parameter", "rad",
                       "initial arm angle at rest; equal to a0 = static equilibrium", start=qc.arm.a0)
         self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1)
-        self.add_string("road_kind", f"road under the wheel: {', '.join(ROAD_KINDS)} (external = road_z input)",
-                        start="bump")
-        self.add_string("road_mode", "time: eqs. 11-13 in time at any speed; space: fixed spatial profile",
-                        start="time")
-        self.add_real("road_h", "parameter", "m", "bump height / ramp final height / sine peak-to-peak", start=0.04)
-        self.add_real("road_speed", "parameter", "m/s", "vehicle speed (space mode, ISO 8608)", start=V_REF)
-        self.add_real("road_t0", "parameter", "s", "time at which the wheel reaches the road feature", start=0.0)
-        self.add_string("road_class", "ISO 8608 class A..H (road_kind = iso8608)", start="C")
-        self.add_integer("road_seed", "parameter", "seed of the ISO 8608 random phases", start=0)
+        add_road_parameters(self, "bump", ROAD_KINDS, V_REF)
 
         self.add_real("tau_cmd", "input", "N.m", "actuator torque command at the pivot, + increases the arm angle")
         self.add_real("road_z", "input", "m", "road height under the wheel (road_kind = external), held over the step")
@@ -126,26 +87,11 @@ class QuarterCar(TrailarmSlave):
         tyre = TyreParams(**self.read_parameter_table(TYRE))
         return QuarterCarParams(arm=ArmParams(**arm), strut=StrutParams(**strut), tyre=tyre, tau_max=tau_max, **car)
 
-    def _road(self):
-        kind = str(self.road_kind).strip().lower()
-        if kind not in ROAD_KINDS:
-            raise ValueError(f"road_kind {self.road_kind!r} is unknown; use one of {', '.join(ROAD_KINDS)}")
-        self._external = kind == "external"
-        if kind in ("external", "flat"):
-            return None
-        if kind == "iso8608":
-            return make_road("iso8608", road_class=str(self.road_class), speed=float(self.road_speed),
-                             seed=int(self.road_seed))
-        kw = dict(h=float(self.road_h), mode=str(self.road_mode), speed=float(self.road_speed))
-        return make_road(kind, **kw)
-
     def build_model(self) -> None:
         params = self._params()
-        road = self._road()
-        self._road_t0 = float(self.road_t0)
+        road = make_road_from(self, make_road, ROAD_KINDS)
+        self._external = str(self.road_kind).strip().lower() == "external"
         start = None if self.start_angle == params.arm.a0 else float(self.start_angle)
-        if road is not None and self._road_t0 != 0.0:
-            road = _Shifted(road, self._road_t0)
         self.model = QuarterCarModel(params, road=road,
                                      n_sub=int(self.n_sub), start_angle=start)
         self._publish()
@@ -185,13 +131,3 @@ class QuarterCar(TrailarmSlave):
         self.model.tau_applied, self.model.road_z_used, self.model._road_zdot_used = tau, zr, zrd
         self.model.set_state(x)
         self._publish()
-
-
-class _Shifted:
-    """The road with its feature starting at ``t0`` instead of 0 (time shift, any road object)."""
-
-    def __init__(self, road, t0: float) -> None:
-        self.road, self.t0 = road, t0
-
-    def z_zdot(self, t: float, delay: float = 0.0, side: int = 0):
-        return self.road.z_zdot(t, delay + self.t0, side)
