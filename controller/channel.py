@@ -105,7 +105,9 @@ class AlqChannel:
             foh=p.foh, sigma0=p.sigma0, sigma_m0=p.sigma_m0, dead_zone=p.dead_zone,
         )  # fmt: skip
         self._bank = ObserverBank(self._a_star, p.dt, p.r_min, p.r_max)
-        self._ref = ReferenceCalculator(p.r_init, p.r_min, p.r_max, p.k_ref, p.acc_scale, p.lpf_cutoff, p.dt)
+        self._ref = ReferenceCalculator(
+            p.r_init, p.r_min, p.r_max, p.k_ref, p.acc_scale, p.lpf_cutoff, p.dt, hf_cutoff=p.hf_cutoff
+        )
         self._lq = LqGainScheduler(p.lq_weight, p.gain_update, p.gain_update_steps, p.gain_bound, p.stability_margin)
         a_hat, b_hat, _ = build(self._theta0, p.n, p.m, p.q1, self._a_star)
         self._lq.initialise(a_hat, b_hat)
@@ -289,7 +291,7 @@ class AlqChannel:
             "est": self._est.get_state(),
             "bank": self._bank.get_state(),
             "lq": self._lq.get_state(),
-            "acc_filtered": self._ref.acc_filtered,
+            "lpf": list(self._ref.stages),
             "b_hat": self._b_hat,
             "k_o": self._k_o,
             "w": self._w,
@@ -314,7 +316,7 @@ class AlqChannel:
         self._est.set_state(d["est"])
         self._bank.set_state(d["bank"])
         self._lq.set_state(d["lq"])
-        self._ref.acc_filtered = float(d["acc_filtered"])
+        self._ref.stages = [float(x) for x in d["lpf"]]
         self._b_hat = tuple(d["b_hat"])
         self._k_o = tuple(d["k_o"])
         self._w = float(d["w"])

@@ -137,8 +137,10 @@ def lyap(a: np.ndarray, w: np.ndarray) -> np.ndarray:
     a = np.asarray(a, dtype=float)
     n = a.shape[0]
     eye = np.eye(n)
-    # Row-major vec: vec(Aᵀ P) = (Aᵀ ⊗ I) vec P, vec(P A) = (I ⊗ Aᵀ) vec P.
-    k = np.kron(a.T, eye) + np.kron(eye, a.T)
+    at = a.T
+    # Row-major vec: vec(Aᵀ P) = (Aᵀ ⊗ I) vec P, vec(P A) = (I ⊗ Aᵀ) vec P  (Kronecker products by broadcasting: faster
+    # than np.kron for the 3x3 case).
+    k = (at[:, None, :, None] * eye[None, :, None, :] + eye[:, None, :, None] * at[None, :, None, :]).reshape(n * n, n * n)
     p = np.linalg.solve(k, -np.asarray(w, dtype=float).reshape(n * n)).reshape(n, n)
     return 0.5 * (p + p.T)
 
@@ -173,11 +175,12 @@ def kleinman_step(
     return (b @ p) / r, p
 
 
-def care(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, refine: int = 2) -> np.ndarray:
+def care(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, refine: int = 2, tol: float = 1e-11) -> np.ndarray:
     """Stabilising solution of the single-input CARE ``AᵀP + PA − r⁻¹ P b bᵀ P + Q = 0`` (control-spec §1.3, §1.7).
 
     Hamiltonian eigenvector method: the stable invariant subspace ``[X1; X2]`` of
-    ``H = [[A, −b bᵀ/r], [−Q, −Aᵀ]]`` gives ``P = X2 X1⁻¹``; then ``refine`` Newton (Kleinman) steps polish the result.
+    ``H = [[A, −b bᵀ/r], [−Q, −Aᵀ]]`` gives ``P = X2 X1⁻¹``; while the relative residual exceeds ``tol``, up to ``refine`` Newton
+    (Kleinman) steps polish the result.
 
     Parameters
     ----------
@@ -187,7 +190,9 @@ def care(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, refine: int = 2)
     r : float
         Input weight, > 0.
     refine : int
-        Number of Kleinman refinement steps (0 disables).
+        Maximum number of Kleinman refinement steps (0 disables).
+    tol : float
+        Relative residual ``‖res‖_F/‖P‖_F`` below which no refinement is done.
 
     Returns
     -------
@@ -215,6 +220,8 @@ def care(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, refine: int = 2)
     if not np.all(np.isfinite(p)):
         raise np.linalg.LinAlgError("care: non-finite solution")
     for _ in range(refine):
+        if np.linalg.norm(care_residual(a, b, q, r, p)) <= tol * np.linalg.norm(p):
+            break
         k = (b @ p) / r
         p = kleinman_step(a, b, q, r, k)[1]
     return p

@@ -59,6 +59,8 @@ class AlqParams:
         tanh scale a_s of eq (4) [m/s²] ([JL]: 1.5).
     lpf_cutoff : float
         Cut-off of the first-order acceleration low-pass [Hz] (control-spec §3 step 1).
+    hf_cutoff : float
+        Corner of an extra first-order guard section on the acceleration [Hz] (``inf`` disables; see controller/reference.py).
     tau_max : float
         Torque limit [N m] (``inf`` = ideal actuator). Commands are clipped to ±tau_max (control-spec §1.6).
     theta0 : tuple of float or None
@@ -114,6 +116,7 @@ class AlqParams:
     k_ref: float = 1.0
     acc_scale: float = 1.5
     lpf_cutoff: float = 2.0
+    hf_cutoff: float = 20.0
     tau_max: float = math.inf
     theta0: tuple[float, ...] | None = None
     tau0: float = 0.0
@@ -167,6 +170,10 @@ class AlqParams:
         _nonnegative("k_ref", self.k_ref)
         _positive("acc_scale", self.acc_scale, "m/s^2")
         _positive("lpf_cutoff", self.lpf_cutoff, "Hz")
+        if not isinstance(self.hf_cutoff, numbers.Real) or isinstance(self.hf_cutoff, bool) or math.isnan(self.hf_cutoff):
+            raise ValueError(f"AlqParams.hf_cutoff must be a number > 0 or inf Hz (got {self.hf_cutoff!r})")
+        if self.hf_cutoff <= 0.0:
+            raise ValueError(f"AlqParams.hf_cutoff must be > 0 Hz (use inf to disable; got {self.hf_cutoff})")
         if not isinstance(self.tau_max, numbers.Real) or isinstance(self.tau_max, bool) or math.isnan(self.tau_max):
             raise ValueError(f"AlqParams.tau_max must be a number > 0 or inf N m (got {self.tau_max!r})")
         if self.tau_max <= 0.0:

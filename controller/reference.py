@@ -6,6 +6,12 @@
 
 The clip reproduces every defined case of eq (4) and closes its gaps (control-spec §3 "Observations"). Sign convention (plant-spec §0):
 the arm angle increases when the wheel moves down relative to the hull, so an upward hull acceleration lowers the reference (skyhook-like).
+
+High-frequency guard [A]: the measured body acceleration responds *instantly* to the actuator torque (the torque's reaction on the hull), and in
+the amended ALQ the reference reaches ū through the static term ``K̂c v r`` of ``ê = F(X; r)``. With the one-sample hold this closes a loop whose
+gain at the Nyquist frequency is ``(∂ÿ/∂τ)·(k·span/a_s)·(K̂c v)·|H_LPF(z = −1)|``. With the 2 Hz first-order section alone
+(``|H(−1)| ≈ α/2 ≈ 0.006``) it exceeds 1 on the default quarter car for LQ weights λ ≲ 5e-4 (observed as a 500 Hz limit cycle). An optional
+second first-order section at ``hf_cutoff`` (default 20 Hz, phase lag ≈ 3° at 1 Hz) divides that loop gain by ≈ 16.
 """
 
 from __future__ import annotations
@@ -27,18 +33,28 @@ class ReferenceCalculator:
     acc_scale : float
         tanh scale a_s [m/s²] ([JL]: 1.5).
     lpf_cutoff : float
-        Low-pass cut-off f_c [Hz].
+        Low-pass corner f_c [Hz].
     dt : float
         Sample time [s].
+    hf_cutoff : float
+        Corner of the additional high-frequency guard section [Hz]; ``inf`` disables it (control-spec §3 as written).
 
     Attributes
     ----------
     acc_filtered : float
-        Low-pass state ÿ_f [m/s²].
+        Low-pass output ÿ_f [m/s²].
     """
 
     def __init__(
-        self, r_init: float, r_min: float, r_max: float, k_ref: float, acc_scale: float, lpf_cutoff: float, dt: float
+        self,
+        r_init: float,
+        r_min: float,
+        r_max: float,
+        k_ref: float,
+        acc_scale: float,
+        lpf_cutoff: float,
+        dt: float,
+        hf_cutoff: float = math.inf,
     ) -> None:
         self.r_init = float(r_init)
         self.r_min = float(r_min)
@@ -47,14 +63,24 @@ class ReferenceCalculator:
         self.acc_scale = float(acc_scale)
         self.alpha = 1.0 - math.exp(-2.0 * math.pi * lpf_cutoff * dt)
         self.span = min(self.r_max - self.r_init, self.r_init - self.r_min)
-        self.acc_filtered = 0.0
+        self.alpha_hf = 1.0 - math.exp(-2.0 * math.pi * hf_cutoff * dt) if math.isfinite(hf_cutoff) else 1.0
+        self.stages = [0.0, 0.0]  # [guard section, main section]
+
+    @property
+    def acc_filtered(self) -> float:
+        """Low-pass output ÿ_f [m/s²]."""
+        return self.stages[1]
 
     def reset(self, acc_filtered: float = 0.0) -> None:
-        """Set the low-pass state (default 0: vehicle at rest)."""
-        self.acc_filtered = float(acc_filtered)
+        """Set the low-pass sections to ``acc_filtered`` (default 0: vehicle at rest)."""
+        self.stages = [float(acc_filtered), float(acc_filtered)]
 
     def update(self, acc: float) -> float:
         """Low-pass the measured vertical acceleration ``acc`` [m/s²] and return the reference r [rad]."""
-        self.acc_filtered += self.alpha * (acc - self.acc_filtered)
-        r = self.r_init + self.k_ref * math.tanh(-self.acc_filtered / self.acc_scale) * self.span
+        st = self.stages
+        g = st[0] + self.alpha_hf * (acc - st[0])
+        x = st[1] + self.alpha * (g - st[1])
+        st[0] = g
+        st[1] = x
+        r = self.r_init + self.k_ref * math.tanh(-x / self.acc_scale) * self.span
         return self.r_min if r < self.r_min else (self.r_max if r > self.r_max else r)

@@ -141,6 +141,22 @@ class ModelInfo:
 _MODEL_CACHE: dict[tuple[str, int, int], ModelInfo] = {}
 
 
+def _typed_start(type_: str, text: str | None) -> Any:
+    """The start attribute as a Python value of the variable's type (None if absent or unreadable)."""
+    if text is None:
+        return None
+    try:
+        if type_ == "Real":
+            return float(text)
+        if type_ in ("Integer", "Enumeration"):
+            return int(text)
+        if type_ == "Boolean":
+            return text.strip().lower() in ("true", "1")
+    except ValueError:
+        return None
+    return text
+
+
 def read_model(path: str | Path) -> ModelInfo:
     """Read an FMU's model description (cached per file path, size and mtime).
 
@@ -175,7 +191,7 @@ def read_model(path: str | Path) -> ModelInfo:
         variables[v.name] = Variable(
             name=v.name, vr=int(v.valueReference), type=v.type, causality=v.causality or "local",
             variability=v.variability or ("continuous" if v.type == "Real" else "discrete"), initial=v.initial,
-            start=v.start, unit=getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None),
+            start=_typed_start(v.type, v.start), unit=getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None),
             description=v.description)
     inputs = tuple(v.name for v in variables.values() if v.causality == "input")
     feedthrough: dict[str, tuple[str, ...]] = {}

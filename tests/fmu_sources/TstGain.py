@@ -10,6 +10,7 @@ class TstGain(TrailarmSlave):
         self._u = 0.0
         self._k = 2.0
         super().__init__(**kw)
+        self.add_real("step", "parameter", "s", "fixed communication step", start=1e-3)
         self.add_real("k", "parameter", "1", "gain", start=2.0)
         self.add_real("u", "input", "m", "input signal", start=0.0)
         self.add_real("y", "output", "m", "k*u (direct feedthrough)", depends_on=["u"])
@@ -35,6 +36,7 @@ class TstGain(TrailarmSlave):
     def build_model(self):
         if not self.k > 0:
             raise ValueError(f"k must be > 0 (got {self.k})")
+        self.fixed_step = self.step
         self.y = self.k * self.u
 
     def advance(self, t, h):

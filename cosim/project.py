@@ -1,0 +1,116 @@
+"""The project's build: FMUs into ``build/fmus/``, SSP packages into ``build/ssp/`` (what ``trailarm build`` runs).
+
+SSP sources live in ``ssp/<system>/`` (``SystemStructure.ssd`` + ``resources/*.ssv``). The build packs each with the
+FMUs it references and appends to the controller parameter sets the values that must be *computed*, never typed:
+the initial plant model ``theta0_*`` of each ALQ channel, from the linearised quarter car of that corner
+(plant-spec §2.5, :func:`controller.design.theta0_from_quarter_car`). The packed ``.ssv`` says which entries were
+computed. Packages are written atomically (temporary file, then rename).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from lxml import etree
+
+REPO = Path(__file__).resolve().parent.parent
+SSP_SOURCES = REPO / "ssp"
+SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+
+
+def corner_quarter_car(wheel_load: float):
+    """The quarter car of a vehicle corner with static wheel load ``wheel_load`` [N] (default vehicle geometry).
+
+    The body share is what makes the static tyre load equal the corner's load: ``M_q = F/g - m_arm - m_w``.
+    """
+    from plant.params import QuarterCarParams
+    from plant.vehicle_params import VehicleParams
+
+    vp = VehicleParams()
+    m_q = wheel_load / vp.g - vp.arm.m_arm - vp.arm.m_w
+    return QuarterCarParams(M_q=m_q, arm=vp.arm, strut=vp.strut, tyre=vp.tyre, g=vp.g)
+
+
+def channel_model(qc_params) -> dict[str, float]:
+    """``theta0_b0, theta0_a1, theta0_a0`` of an ALQ channel for the given quarter car (plant linearisation)."""
+    from controller.design import theta0_from_quarter_car
+
+    theta = theta0_from_quarter_car(qc_params)
+    return {"theta0_b0": float(theta[0]), "theta0_a1": float(theta[1]), "theta0_a0": float(theta[2])}
+
+
+def computed_parameters() -> dict[str, dict[str, dict[str, float]]]:
+    """system folder -> packed .ssv name -> computed parameter values."""
+    from plant.params import QuarterCarParams
+    from plant.vehicle_params import VehicleParams, static_wheel_loads
+
+    front, mid, _rear = static_wheel_loads(VehicleParams())
+    return {
+        "quarter_car": {"controller.ssv": channel_model(QuarterCarParams())},
+        "vehicle": {
+            "controller_front.ssv": channel_model(corner_quarter_car(front)),
+            "controller_mid.ssv": channel_model(corner_quarter_car(mid)),
+        },
+    }
+
+
+def merge_ssv(source: Path, extra: dict[str, float], note: str) -> bytes:
+    """The source ``.ssv`` with ``extra`` Real parameters appended (replacing same-named entries) and a note."""
+    tree = etree.parse(str(source))
+    root = tree.getroot()
+    params = root.find(f"{{{SSV_NS}}}Parameters")
+    if params is None:
+        raise ValueError(f"{source}: no ssv:Parameters element")
+    for p in list(params):
+        if p.get("name") in extra:
+            params.remove(p)
+    params.append(etree.Comment(f" computed by trailarm build: {note} "))
+    for name, value in extra.items():
+        p = etree.SubElement(params, f"{{{SSV_NS}}}Parameter", name=name)
+        etree.SubElement(p, f"{{{SSV_NS}}}Real", value=repr(float(value)))
+    return etree.tostring(tree, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+
+def build_ssp(name: str, fmu_dir: Path, out_dir: Path) -> Path:
+    """Pack ``ssp/<name>/`` with its FMUs and computed parameters into ``out_dir/<name>.ssp``."""
+    from cosim.ssp import load_system, write_ssp
+
+    src = SSP_SOURCES / name
+    ssd = (src / "SystemStructure.ssd").read_bytes()
+    root = etree.fromstring(ssd)
+    resources: dict[str, Path | bytes] = {}
+    for comp in root.iter("{http://ssp-standard.org/SSP1/SystemStructureDescription}Component"):
+        source = comp.get("source")
+        fmu = fmu_dir / Path(source).name
+        if not fmu.is_file():
+            raise FileNotFoundError(f"SSP {name}: component {comp.get('name')!r} needs {fmu}; build the FMUs first "
+                                    f"(trailarm build)")
+        resources[source] = fmu
+    computed = computed_parameters().get(name, {})
+    for ssv in sorted((src / "resources").glob("*.ssv")):
+        arc = f"resources/{ssv.name}"
+        if ssv.name in computed:
+            resources[arc] = merge_ssv(ssv, computed[ssv.name], "initial plant model theta0 from the plant "
+                                       "linearisation (plant-spec 2.5, controller/design.py)")
+        else:
+            resources[arc] = ssv
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = write_ssp(out_dir / f"{name}.ssp", ssd, resources)
+    load_system(path)  # full validation against the packed FMUs
+    return path
+
+
+def build_all(build_dir: Path, fmus_only: bool = False, names: list[str] | None = None, log=print) -> None:
+    """Build and validate the FMUs and (unless ``fmus_only``) every SSP of ``ssp/``."""
+    from fmus.build import build_project_fmus
+
+    build_dir = Path(build_dir)
+    build_project_fmus(build_dir / "fmus", names, log=log)
+    if fmus_only:
+        return
+    for src in sorted(p for p in SSP_SOURCES.iterdir() if (p / "SystemStructure.ssd").is_file()):
+        path = build_ssp(src.name, build_dir / "fmus", build_dir / "ssp")
+        log(f"packed and validated {path}")
+
+
+__all__ = ["build_all", "build_ssp", "channel_model", "computed_parameters", "corner_quarter_car", "merge_ssv"]

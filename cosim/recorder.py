@@ -1,0 +1,398 @@
+"""Observers of a co-simulation run, and the :class:`Results` they produce (style.md: stepping, observing and
+manipulating are separate roles, as in libcosim's observers).
+
+An observer is any object with the three methods of :class:`Observer`; the master calls them and never the other way
+round, except that an observer may read values in batches (``master.sampler(names)``) and may ask the master to stop
+(``master.request_stop(reason)``).
+
+* :class:`Recorder` -- values of chosen variables at t0 and every ``decimation``-th step into preallocated numpy
+  chunks; with ``path`` the chunks are streamed to a CSV file as they fill (memory flat in simulated time);
+* :class:`ProgressBar` -- a tqdm bar, only for long runs or when asked;
+* :class:`StepHook` -- user code called every ``every`` steps; returning ``False`` stops the run cleanly.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+
+class Observer(Protocol):
+    """What the master calls on an observer (all three are required; see :class:`Recorder` for an example)."""
+
+    def on_start(self, master: Any) -> None:
+        """After initialization, before the first step (time t0, step counter n = 0)."""
+
+    def on_step(self, n: int, t: float, master: Any) -> None:
+        """After step n-1 -> n completed for every component; ``t = t0 + n*h`` (exact, never accumulated)."""
+
+    def on_finish(self, master: Any, status: str) -> None:
+        """Once, when the run ends: ``status`` is ``"completed"`` or ``"stopped"`` (failure, stop request)."""
+
+
+# ---------------------------------------------------------------------------------------------- CSV helpers
+_NUMPY_TYPES = {"Real": np.float64, "Integer": np.int64, "Boolean": np.bool_}
+
+
+def _row_format(types: list[str]) -> str:
+    # %r on Python floats is the shortest text that reads back bit-identically; integers/booleans as integers
+    return ",".join(["%r"] + ["%d" if t in ("Integer", "Boolean") else "%r" for t in types]) + "\n"
+
+
+def _write_rows(fh, fmt: str, times: np.ndarray, values: np.ndarray) -> None:
+    if len(times) == 0:
+        return
+    table = np.column_stack([times, values]).tolist()  # Python floats, for %r
+    fh.write("".join(fmt % tuple(row) for row in table))
+
+
+def sidecar_path(path: str | Path) -> Path:
+    """The JSON metadata file written next to a results CSV: ``<path>.json``."""
+    return Path(f"{path}.json")
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, float | int | str | bool) or value is None:
+        return value
+    return str(value)
+
+
+# ---------------------------------------------------------------------------------------------- results
+class Results:
+    """Recorded signals of one run.
+
+    Attributes
+    ----------
+    time : recorded times [s], ``t0 + n*h`` for the recorded step counters ``steps``.
+    data : ``"component.variable"`` -> values (float64 for Real, int64 for Integer, bool for Boolean).
+    units : ``"component.variable"`` -> unit (None if unknown / dimensionless without a unit).
+    meta : step size, algorithm, order, wall time, real-time factor, git revision, parameters, stop reason, ...
+    status : ``"completed"`` or ``"stopped"``.
+    error : the error text when stopped by a failure, else None; ``exception`` the :class:`CosimError` itself.
+
+    ``results["plant.arm_angle"]`` is ``results.data["plant.arm_angle"]``.
+    """
+
+    def __init__(self, time: np.ndarray | None, data: dict[str, np.ndarray] | None, units: dict[str, str | None],
+                 meta: dict[str, Any], status: str = "completed", error: str | None = None,
+                 exception: BaseException | None = None, steps: np.ndarray | None = None,
+                 types: dict[str, str] | None = None, csv_path: Path | None = None) -> None:
+        self._time = time
+        self._data = data
+        self._steps = steps
+        self.units = dict(units)
+        self.meta = dict(meta)
+        self.status = status
+        self.error = error
+        self.exception = exception
+        self.types = dict(types or {})
+        self.csv_path = csv_path
+
+    # -------------------------------------------------------------- lazy loading of streamed results
+    def _load(self) -> None:
+        if self._data is not None:
+            return
+        assert self.csv_path is not None
+        with open(self.csv_path) as fh:
+            header = fh.readline().rstrip("\n").split(",")
+        table = np.loadtxt(self.csv_path, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64)
+        if table.size == 0:
+            table = np.zeros((0, len(header)))
+        self._time = table[:, 0].copy()
+        self._data = {}
+        for i, name in enumerate(header[1:], 1):
+            self._data[name] = table[:, i].astype(_NUMPY_TYPES.get(self.types.get(name, "Real"), np.float64))
+
+    @property
+    def time(self) -> np.ndarray:
+        self._load()
+        return self._time
+
+    @property
+    def data(self) -> dict[str, np.ndarray]:
+        self._load()
+        return self._data
+
+    @property
+    def steps(self) -> np.ndarray:
+        """Recorded step counters n (t = t0 + n*h)."""
+        if self._steps is None:
+            h, t0 = self.meta.get("step_size"), self.meta.get("start_time", 0.0)
+            self._steps = np.rint((self.time - t0) / h).astype(np.int64) if h else np.arange(len(self.time))
+        return self._steps
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.data[name]
+        except KeyError:
+            import difflib
+
+            close = difflib.get_close_matches(name, list(self.data), n=3)
+            hint = f"; did you mean {' or '.join(map(repr, close))}?" if close else ""
+            raise KeyError(f"{name!r} was not recorded{hint}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.data
+
+    @property
+    def names(self) -> list[str]:
+        """Recorded variable names, in column order."""
+        return list(self.data)
+
+    def raise_for_status(self) -> Results:
+        """Raise the stored :class:`CosimError` if the run was stopped by a failure; return self otherwise."""
+        if self.exception is not None:
+            raise self.exception
+        return self
+
+    def __repr__(self) -> str:
+        n = len(self.time)
+        span = f"{self.time[0]!r}..{self.time[-1]!r} s" if n else "empty"
+        return f"<Results {self.status}: {n} rows, {len(self.data)} signals, {span}>"
+
+    # -------------------------------------------------------------- export
+    def metadata(self) -> dict[str, Any]:
+        """The JSON sidecar content: units, types, status, error and every meta entry."""
+        return _jsonable({**self.meta, "status": self.status, "error": self.error, "units": self.units,
+                          "types": self.types, "columns": ["time", *self.names]})
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write a CSV with one header row (``time``, then ``component.variable``) and a JSON sidecar
+        ``<path>.json`` (units, parameters, git revision, step size, algorithm, wall time, real-time factor,
+        status). Returns the CSV path."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        names = self.names
+        types = [self.types.get(n, "Real") for n in names]
+        values = np.column_stack([self.data[n].astype(np.float64) for n in names]) if names else \
+            np.zeros((len(self.time), 0))
+        with open(path, "w", newline="") as fh:
+            fh.write(",".join(["time", *names]) + "\n")
+            _write_rows(fh, _row_format(types), self.time, values)
+        write_sidecar(path, self.metadata())
+        return path
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> Results:
+        """Read results written by :meth:`to_csv` or a streaming :class:`Recorder` (uses the sidecar if present)."""
+        path = Path(path)
+        meta: dict[str, Any] = {}
+        if sidecar_path(path).is_file():
+            meta = json.loads(sidecar_path(path).read_text())
+        units = meta.pop("units", {}) or {}
+        types = meta.pop("types", {}) or {}
+        status = meta.pop("status", "completed")
+        error = meta.pop("error", None)
+        meta.pop("columns", None)
+        return cls(None, None, units, meta, status=status, error=error, types=types, csv_path=path)
+
+
+def write_sidecar(path: Path, metadata: dict[str, Any]) -> Path:
+    """Write the JSON metadata next to a results CSV."""
+    side = sidecar_path(path)
+    side.write_text(json.dumps(_jsonable(metadata), indent=2, sort_keys=True) + "\n")
+    return side
+
+
+# ---------------------------------------------------------------------------------------------- recorder
+class Recorder:
+    """Record variables at t0 and every ``decimation``-th step.
+
+    Parameters
+    ----------
+    variables : ``"component.variable"`` names (any readable variable: outputs and connected inputs are read from
+        the master's buffers, anything else with one batched FMI get per component and type); None = every output
+        of every component (String outputs excluded). An input is recorded as the value the master last set, i.e.
+        the value held over the step that ends at the row's time.
+    decimation : record every ``decimation``-th step (1 = every step).
+    path : stream the rows to this CSV (plus the JSON sidecar ``<path>.json`` at the end) in chunks, so memory stays
+        flat in simulated time; the :class:`Results` then read the CSV lazily.
+    chunk : rows per preallocated chunk.
+    """
+
+    def __init__(self, variables: Iterable[str] | None = None, decimation: int = 1, path: str | Path | None = None,
+                 chunk: int = 4096) -> None:
+        if int(decimation) != decimation or decimation < 1:
+            raise ValueError(f"Recorder.decimation must be an integer >= 1 (got {decimation!r})")
+        if chunk < 1:
+            raise ValueError(f"Recorder.chunk must be >= 1 (got {chunk!r})")
+        self.variables = None if variables is None else list(variables)
+        self.decimation = int(decimation)
+        self.path = Path(path) if path is not None else None
+        self.chunk = int(chunk)
+        self.names: list[str] = []
+        self.types: dict[str, str] = {}
+        self.units: dict[str, str | None] = {}
+        self._fh = None
+        self._chunks: list[tuple[np.ndarray, np.ndarray]] = []
+        self._buf: np.ndarray | None = None
+        self._steps: np.ndarray | None = None
+        self._rows = 0
+        self._fill: Callable[[np.ndarray], None] | None = None
+        self._t0 = 0.0
+        self._h = 1.0
+        self._fmt = ""
+        self._last_recorded = -1
+
+    # -------------------------------------------------------------- observer protocol
+    def on_start(self, master: Any) -> None:
+        self.names = list(self.variables) if self.variables is not None else master.output_names()
+        info = master.variable_info(self.names)
+        self.types = {n: info[n][0] for n in self.names}
+        self.units = {n: info[n][1] for n in self.names}
+        self._fill = master.sampler(self.names)
+        self._t0, self._h = master.start_time, master.step_size
+        self._buf = np.empty((self.chunk, len(self.names)), dtype=np.float64)
+        self._steps = np.empty(self.chunk, dtype=np.int64)
+        self._rows = 0
+        self._chunks = []
+        self._fmt = _row_format([self.types[n] for n in self.names])
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fh = open(self.path, "w", newline="")  # noqa: SIM115 - closed in on_finish
+            self._fh.write(",".join(["time", *self.names]) + "\n")
+        self._record(master.n)
+
+    def on_step(self, n: int, t: float, master: Any) -> None:
+        if n % self.decimation == 0:
+            self._record(n)
+
+    def on_finish(self, master: Any, status: str) -> None:
+        self._flush()
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    # -------------------------------------------------------------- internals
+    def _record(self, n: int) -> None:
+        if self._rows == self.chunk:
+            self._flush()
+        self._fill(self._buf[self._rows])
+        self._steps[self._rows] = n
+        self._rows += 1
+        self._last_recorded = n
+
+    def _flush(self) -> None:
+        if self._buf is None or self._rows == 0:
+            return
+        steps, values = self._steps[:self._rows], self._buf[:self._rows]
+        if self._fh is not None:
+            _write_rows(self._fh, self._fmt, self._t0 + steps * self._h, values)
+            self._fh.flush()
+        else:
+            self._chunks.append((steps.copy(), values.copy()))
+        self._rows = 0
+
+    def results(self, meta: dict[str, Any], status: str, error: str | None = None,
+                exception: BaseException | None = None) -> Results:
+        """The :class:`Results` of this recorder (after ``on_finish``); writes the sidecar when streaming."""
+        if self._fh is not None or self._rows:
+            self.on_finish(None, status)
+        if self.path is not None:
+            res = Results(None, None, self.units, meta, status, error, exception, types=self.types,
+                          csv_path=self.path)
+            write_sidecar(self.path, res.metadata())
+            return res
+        if self._chunks:
+            steps = np.concatenate([c[0] for c in self._chunks])
+            values = np.concatenate([c[1] for c in self._chunks])
+        else:
+            steps, values = np.zeros(0, np.int64), np.zeros((0, len(self.names)))
+        time = self._t0 + steps * self._h
+        data = {name: values[:, i].astype(_NUMPY_TYPES.get(self.types[name], np.float64))
+                for i, name in enumerate(self.names)}
+        return Results(time, data, self.units, meta, status, error, exception, steps=steps, types=self.types)
+
+
+# ---------------------------------------------------------------------------------------------- progress bar
+class ProgressBar:
+    """A tqdm progress bar over the steps of a run.
+
+    Parameters
+    ----------
+    enabled : True = always, False = never, None = only for long runs (at least ``min_steps`` steps) on a terminal.
+    min_steps : the "long run" threshold for ``enabled=None``.
+    """
+
+    def __init__(self, enabled: bool | None = None, min_steps: int = 100_000, file=None) -> None:
+        self.enabled = enabled
+        self.min_steps = min_steps
+        self.file = file
+        self._bar = None
+        self._done = 0
+        self._every = 1
+
+    def on_start(self, master: Any) -> None:
+        total = master.n_end - master.n
+        stream = self.file or sys.stderr
+        show = self.enabled if self.enabled is not None else (total >= self.min_steps and stream.isatty())
+        if not show:
+            return
+        from tqdm import tqdm
+
+        self._bar = tqdm(total=total, unit="step", file=stream, mininterval=0.5, dynamic_ncols=True,
+                         desc=f"{master.system.name} ({master.algorithm})")
+        self._every = max(1, total // 500)  # a bar update costs microseconds: update in ~500 increments
+        self._done = master.n
+
+    def on_step(self, n: int, t: float, master: Any) -> None:
+        if self._bar is not None and n - self._done >= self._every:
+            self._bar.update(n - self._done)
+            self._done = n
+
+    def on_finish(self, master: Any, status: str) -> None:
+        if self._bar is not None:
+            self._bar.update(master.n - self._done)
+            if status != "completed":
+                self._bar.set_postfix_str(status)
+            self._bar.close()
+            self._bar = None
+
+
+# ---------------------------------------------------------------------------------------------- user hook
+class StepHook:
+    """Call user code during a run.
+
+    Parameters
+    ----------
+    on_step : ``f(n, t, master)``, called after every ``every``-th step; returning ``False`` stops the run cleanly
+        (status ``"stopped"``, results kept).
+    every : call period in steps.
+    on_start : optional ``f(master)`` after initialization.
+    on_finish : optional ``f(master, status)`` at the end.
+    """
+
+    def __init__(self, on_step: Callable[[int, float, Any], bool | None] | None = None, every: int = 1,
+                 on_start: Callable[[Any], None] | None = None,
+                 on_finish: Callable[[Any, str], None] | None = None) -> None:
+        if int(every) != every or every < 1:
+            raise ValueError(f"StepHook.every must be an integer >= 1 (got {every!r})")
+        self._on_step = on_step
+        self.every = int(every)
+        self._on_start = on_start
+        self._on_finish = on_finish
+
+    def on_start(self, master: Any) -> None:
+        if self._on_start is not None:
+            self._on_start(master)
+
+    def on_step(self, n: int, t: float, master: Any) -> None:
+        if self._on_step is not None and n % self.every == 0 and self._on_step(n, t, master) is False:
+            master.request_stop(f"stopped by step hook {getattr(self._on_step, '__name__', 'callable')} at t={t!r} s")
+
+    def on_finish(self, master: Any, status: str) -> None:
+        if self._on_finish is not None:
+            self._on_finish(master, status)

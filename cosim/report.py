@@ -1,0 +1,286 @@
+"""The paper's question end to end: every road case, passive vs ALQ, through ``build/ssp/vehicle.ssp`` and our master.
+
+Cases (control-spec §5.1, §6): bump (eq. 11) and limited ramp (eq. 12) at 25 km/h, sinusoid (eq. 13) at 25 and
+70 km/h, each with an ideal actuator and with ``tau_max = 5 kN.m``. The roads are the fixed spatial profiles that
+eqs. 11-13 describe at 25 km/h (``road_mode = space``; identical to the time definition at 25 km/h, and the reading
+consistent with the paper's larger gains at 70 km/h, control-spec §5.1). Passive = the same SSP with every
+controller in ``mode = passive`` (zero torque). One controller parameter set for every case, plant defaults unchanged.
+
+Ride metrics (control-spec §4): heave, driver and crew vertical accelerations weighted with Wk (k = 1), pitch with We
+(k = 0.40 m/rad); weighted RMS over the whole run (eq. 10), weighted and unweighted peak, VDV, MTVV; reductions
+``100 (passive - active) / passive``.
+
+Writes ``out/ride_report.json``, one CSV per run (raw, unweighted signals) in ``out/runs/`` and PNG plots in
+``out/plots/``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time as _time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+VEHICLE_SSP = REPO / "build" / "ssp" / "vehicle.ssp"
+V25, V70 = 25.0 / 3.6, 70.0 / 3.6
+CORNERS = ("FL", "FR", "ML", "MR")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One paper road case."""
+
+    name: str
+    road_kind: str
+    speed: float  # m/s
+    stop_time: float  # s: event + decay; the RMS window is the whole run (same T for passive and active)
+    title: str
+    paper_rms: tuple[float, float]  # [JL] reduction range of the weighted RMS (heave, pitch, driver), percent
+    paper_peak: tuple[float, float] | None = None  # [JL] reduction range of the peaks, percent
+    figure: str = ""
+
+
+CASES: dict[str, Case] = {
+    "bump_25": Case("bump_25", "bump", V25, 8.0, "bump (eq. 11), h = 0.04 m, 25 km/h", (46.71, 59.05),
+                    (40.35, 49.81), "Figs. 11-14"),
+    "ramp_25": Case("ramp_25", "ramp", V25, 9.0, "limited ramp (eq. 12), h = 0.04 m, 25 km/h", (39.41, 65.09),
+                    None, "Figs. 15-19"),
+    "sine_25": Case("sine_25", "sine", V25, 12.0, "sinusoid (eq. 13), h = 0.04 m, 25 km/h", (28.36, 54.87), None,
+                    "Figs. 20-23"),
+    "sine_70": Case("sine_70", "sine", V70, 12.0, "sinusoid (eq. 13), h = 0.04 m, 70 km/h", (48.57, 73.97), None,
+                    "Figs. 24-26"),
+}
+IDEAL_TAU = 1e30
+ACTUATORS: dict[str, float] = {"ideal": IDEAL_TAU, "limited_5kNm": 5000.0}
+#: report signal -> (vehicle output, ISO 2631-1 weighting, multiplying factor k)
+SIGNALS: dict[str, tuple[str, str, float]] = {
+    "heave": ("acc_heave", "Wk", 1.0),
+    "pitch": ("acc_pitch", "We", 0.40),
+    "driver": ("acc_driver", "Wk", 1.0),
+    "crew": ("acc_crew", "Wk", 1.0),
+}
+METRICS = ("weighted_rms", "peak_weighted", "peak", "vdv", "mtvv")
+MODES = ("passive", "alq")
+
+#: recorded vehicle outputs (column name in the run CSV = the vehicle output name)
+VEHICLE_COLUMNS = (
+    ["acc_heave", "acc_pitch", "acc_roll", "acc_driver", "acc_crew", "acc_hull_mid", "heave", "pitch", "roll",
+     "driver_z", "crew_z"]
+    + [f"a_{c}" for c in CORNERS]
+    + [f"tau_app_{c}" for c in CORNERS]
+    + [f"defl_{c}" for c in ("FL", "FR", "ML", "MR", "RL", "RR")]
+    + [f"tyre_{c}" for c in ("FL", "FR", "ML", "MR", "RL", "RR")]
+    + [f"road_{c}" for c in ("FL", "ML", "RL")]
+)
+#: recorded controller outputs -> column name prefix (column = prefix_<corner>)
+CONTROLLER_COLUMNS = {"reference": "ref", "tau_cmd": "tau_cmd", "theta_hat_b0": "theta_b0",
+                      "theta_hat_a1": "theta_a1", "theta_hat_a0": "theta_a0"}
+
+
+def run_parameters(case: Case, actuator: str, mode: str) -> dict[str, object]:
+    """Master parameter overrides of one run (component.variable -> value)."""
+    tau = ACTUATORS[actuator]
+    params: dict[str, object] = {
+        "vehicle.road_kind": case.road_kind,
+        "vehicle.road_mode": "space",
+        "vehicle.road_speed": case.speed,
+        "vehicle.road_h": 0.04,
+        "vehicle.tau_max": tau,
+    }
+    for c in CORNERS:
+        params[f"ctrl_{c}.mode"] = mode
+        params[f"ctrl_{c}.tau_max"] = tau
+    return params
+
+
+def run_case(case_name: str, actuator: str, mode: str, out_dir: str, ssp: str = str(VEHICLE_SSP)) -> dict:
+    """Run one case through the SSP with our master; write its CSV; return metrics and paths (picklable)."""
+    from cosim.master import Master
+    from cosim.recorder import Recorder
+    from cosim.ride import ride_metrics
+
+    case = CASES[case_name]
+    names = [f"vehicle.{v}" for v in VEHICLE_COLUMNS]
+    names += [f"ctrl_{c}.{v}" for v in CONTROLLER_COLUMNS for c in CORNERS]
+    recorder = Recorder(names)
+    t0 = _time.perf_counter()
+    with Master(ssp, params=run_parameters(case, actuator, mode), observers=[recorder]) as master:
+        results = master.run(case.stop_time)
+    wall = _time.perf_counter() - t0
+    if results.status != "completed":
+        raise RuntimeError(f"run {case_name}/{actuator}/{mode} stopped: {results.error}")
+    columns = {"time": results.time}
+    for v in VEHICLE_COLUMNS:
+        columns[v] = results[f"vehicle.{v}"]
+    for v, prefix in CONTROLLER_COLUMNS.items():
+        for c in CORNERS:
+            columns[f"{prefix}_{c}"] = results[f"ctrl_{c}.{v}"]
+    csv = Path(out_dir) / "runs" / f"{case_name}_{actuator}_{mode}.csv"
+    write_csv(csv, columns)
+    fs = 1.0 / float(results.meta["step_size"])
+    metrics = {sig: ride_metrics(columns[out], fs, w, k=k) for sig, (out, w, k) in SIGNALS.items()}
+    summary = {
+        "max_abs_tau_app": float(max(np.max(np.abs(columns[f"tau_app_{c}"])) for c in CORNERS)),
+        "arm_min": float(min(np.min(columns[f"a_{c}"]) for c in CORNERS)),
+        "arm_max": float(max(np.max(columns[f"a_{c}"]) for c in CORNERS)),
+        "min_tyre_load": float(min(np.min(columns[f"tyre_{c}"]) for c in ("FL", "FR", "ML", "MR", "RL", "RR"))),
+        "wall_time_s": wall,
+        "real_time_factor": float(results.meta.get("real_time_factor", math.nan)),
+        "step_size": float(results.meta["step_size"]),
+        "algorithm": results.meta.get("algorithm"),
+        "stop_time": case.stop_time,
+    }
+    return {"case": case_name, "actuator": actuator, "mode": mode, "csv": str(csv), "metrics": metrics,
+            "summary": summary}
+
+
+def write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
+    """One header row (``time`` first), full float precision; written to a temporary file, then renamed."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    names = list(columns)
+    table = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    tmp = path.with_suffix(".csv.partial")
+    np.savetxt(tmp, table, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
+    os.replace(tmp, path)
+
+
+def _relative(path: str) -> str:
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(REPO))
+    except ValueError:
+        return str(p)
+
+
+def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int | None = None,
+            progress: bool = True) -> list[dict]:
+    """Run every (case, actuator, mode) in fresh worker processes (pythonfmu FMUs share one interpreter per
+    process, fmi-notes §1.3: spawned workers load the FMUs' own bundled code)."""
+    jobs = [(c, a, m) for c in cases for a in actuators for m in MODES]
+    workers = workers or min(len(jobs), os.cpu_count() or 1, 2)
+    results: list[dict] = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), desc="runs", unit="run", file=sys.stderr, leave=False)
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(run_case, c, a, m, str(out_dir)) for c, a, m in jobs]
+        for fut in futures:
+            results.append(fut.result())
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    return results
+
+
+def assemble(results: list[dict]) -> dict:
+    """The ride_report.json structure (issue #5): cases -> actuator -> signal -> metric -> passive/active/%."""
+    from cosim.master import git_revision
+    from cosim.ride import reduction_pct
+
+    by_key = {(r["case"], r["actuator"], r["mode"]): r for r in results}
+    report: dict = {"revision": git_revision(), "cases": {}, "runs": {}, "summary": {}, "paper": {},
+                    "settings": {"road_mode": "space", "road_h_m": 0.04, "rms_window": "whole run",
+                                 "weightings": {s: {"weighting": w, "k": k} for s, (_, w, k) in SIGNALS.items()},
+                                 "ssp": _relative(str(VEHICLE_SSP))}}
+    for (case, actuator, mode), r in by_key.items():
+        if mode != "passive" or (case, actuator, "alq") not in by_key:
+            continue
+        active = by_key[(case, actuator, "alq")]
+        block = report["cases"].setdefault(case, {}).setdefault(actuator, {})
+        for sig in SIGNALS:
+            block[sig] = {}
+            for metric in METRICS:
+                p, a = r["metrics"][sig][metric], active["metrics"][sig][metric]
+                block[sig][metric] = {"passive": p, "active": a, "reduction_pct": reduction_pct(p, a)}
+        report["runs"].setdefault(case, {})[actuator] = {"passive": _relative(r["csv"]),
+                                                        "alq": _relative(active["csv"])}
+        report["summary"].setdefault(case, {})[actuator] = {"passive": r["summary"], "alq": active["summary"]}
+        c = CASES[case]
+        report["paper"][case] = {"title": c.title, "figures": c.figure, "rms_reduction_pct": list(c.paper_rms),
+                                 "peak_reduction_pct": list(c.paper_peak) if c.paper_peak else None}
+    return report
+
+
+def format_table(report: dict, case: str, actuator: str) -> str:
+    """The paper-style table of one case (Figs. 12/18/22/25): weighted RMS and peaks, passive vs ALQ."""
+    block = report["cases"][case][actuator]
+    c = CASES[case]
+    lines = [f"{c.title} -- actuator: {actuator.replace('_', ' ')}  ([JL] {c.figure})"]
+    head = f"{'signal':8s} {'metric':14s} {'passive':>10s} {'ALQ':>10s} {'reduction':>10s}"
+    lines += [head, "-" * len(head)]
+    units = {"heave": "m/s2", "pitch": "m/s2*", "driver": "m/s2", "crew": "m/s2"}
+    for sig in SIGNALS:
+        for metric in ("weighted_rms", "peak_weighted", "peak", "vdv", "mtvv"):
+            v = block[sig][metric]
+            lines.append(f"{sig:8s} {metric:14s} {v['passive']:10.4f} {v['active']:10.4f} {v['reduction_pct']:9.1f}%")
+    rms = [block[s]["weighted_rms"]["reduction_pct"] for s in ("heave", "pitch", "driver")]
+    lines.append(f"weighted-RMS reduction heave/pitch/driver: {min(rms):.1f} % .. {max(rms):.1f} %   "
+                 f"[JL]: {c.paper_rms[0]:.2f} % .. {c.paper_rms[1]:.2f} %")
+    if c.paper_peak:
+        pk = [block[s]["peak"]["reduction_pct"] for s in ("heave", "pitch", "driver", "crew")]
+        lines.append(f"peak reduction heave/pitch/driver/crew: {min(pk):.1f} % .. {max(pk):.1f} %   "
+                     f"[JL]: {c.paper_peak[0]:.2f} % .. {c.paper_peak[1]:.2f} %")
+    s = report["summary"][case][actuator]["alq"]
+    lines.append(f"ALQ: max |tau| {s['max_abs_tau_app'] / 1e3:.2f} kN.m, arm angle {s['arm_min']:.3f}..{s['arm_max']:.3f} rad, "
+                 f"min tyre load {s['min_tyre_load'] / 1e3:.1f} kN, {s['real_time_factor']:.1f}x real time")
+    lines.append(f"{units['pitch']}: pitch is We-weighted rad/s2 times k = 0.40 m/rad; RMS window = whole run "
+                 f"({c.stop_time:g} s)")
+    return "\n".join(lines)
+
+
+def write_report(report: dict, out_dir: Path) -> Path:
+    path = out_dir / "ride_report.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.partial")
+    tmp.write_text(json.dumps(report, indent=2, sort_keys=False))
+    os.replace(tmp, path)
+    return path
+
+
+def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] | None = None,
+           plots: bool = True, workers: int | None = None) -> int:
+    """``trailarm report``: run the cases, print the tables, write the JSON, CSVs and plots."""
+    cases = cases or list(CASES)
+    actuators = actuators or list(ACTUATORS)
+    for name in cases:
+        if name not in CASES:
+            raise ValueError(f"unknown case {name!r}; known: {', '.join(CASES)}")
+    for name in actuators:
+        if name not in ACTUATORS:
+            raise ValueError(f"unknown actuator {name!r}; known: {', '.join(ACTUATORS)}")
+    if not VEHICLE_SSP.is_file():
+        raise FileNotFoundError(f"{VEHICLE_SSP} is missing: run `trailarm build` (make fmus) first")
+    out_dir = Path(out_dir)
+    t0 = _time.perf_counter()
+    results = run_all(cases, actuators, out_dir, workers=workers)
+    rep = assemble(results)
+    rep["wall_time_s"] = _time.perf_counter() - t0
+    for case in cases:
+        for actuator in actuators:
+            print(format_table(rep, case, actuator))
+            print()
+    path = write_report(rep, out_dir)
+    print(f"wrote {_relative(str(path))} and {len(results)} run CSVs in {_relative(str(out_dir / 'runs'))}")
+    if plots:
+        from cosim.plots import plot_report
+
+        written = plot_report(rep, out_dir / "plots")
+        print(f"wrote {len(written)} plots in {_relative(str(out_dir / 'plots'))}")
+    print(f"report wall time {rep['wall_time_s']:.1f} s")
+    return 0
+
+
+def demo(out_dir: Path) -> int:
+    """``make demo``: the full vehicle on the paper's bump at 25 km/h, ideal actuator, passive vs ALQ."""
+    return report(out_dir, cases=["bump_25"], actuators=["ideal"], plots=True)
