@@ -1,20 +1,22 @@
 """One adaptive-LQ trailing-arm channel: the per-sample update order of control-spec §1.7 (steps 1–11).
 
-Signal flow per call of :meth:`AlqChannel.step` at ``t_k`` (measurements ``y_k`` = arm angle, ``ÿ_k`` = vertical acceleration used by eq (4),
-and optionally the torque that the plant actually applied over ``[t_{k−1}, t_k)``):
+Signal flow per call of :meth:`AlqChannel.step` at ``t_k`` (measurements ``y_k`` = arm angle, ``ÿ_k`` = vertical
+acceleration used by eq (4), and optionally the torque that the plant actually applied over ``[t_{k−1}, t_k)``):
 
-1. finish the previous interval with the applied torque ``u_{k−1}`` (measured, else the channel's own saturated command):
-   ``ū_{k−1} = u_{k−1} − q1 w_{k−1}`` (the ū consistent with the applied torque, §1.6), propagate the four observers with it (step 10),
-   ``w_k = w_{k−1} + dt ū_{k−1}``, ``ξ_u`` with ``u_{k−1}`` (ZOH), then ``ξ_y`` from ``y_{k−1}`` to ``y_k`` (FOH, step 11);
-2. ``r_k`` from eq (4) (step 1) — or an externally given reference;
+1. finish the previous interval with the applied torque ``u_{k−1}`` (measured, else the channel's own saturated
+   command): ``ū_{k−1} = u_{k−1} − q1 w_{k−1}`` (the ū consistent with the applied torque, §1.6); propagate the four
+   observers with it (step 10); ``w_k = w_{k−1} + dt ū_{k−1}``; ``ξ_u`` with ``u_{k−1}`` (ZOH); then ``ξ_y`` from
+   ``y_{k−1}`` to ``y_k`` (FOH, step 11);
+2. ``r_k`` from eq (4) (step 1), or an externally given reference;
 3. regressor, normalisation, ε and ``θ̂_{k+1}`` with projection (steps 2–4), ``(B̂, K̂o) = build(θ̂_{k+1})`` (step 5);
 4. every ``gain_update_steps`` samples a guarded LQ update from ``(Â, B̂)`` (step 6);
 5. mode ``"alq"``: if ``|r_k − r_{k−1}| > δ_r`` then ``ê_k = F(X_k; r_k)`` (eq (2)–(3), step 7);
-6. ``ū_k = −K̂c ê_k``, ``u_cmd = ū_k + q1 w_k`` (``u = (Q1/Q_m) ū``, §1.6), clip to ±tau_max (0 in passive mode) (step 8).
+6. ``ū_k = −K̂c ê_k``, ``u_cmd = ū_k + q1 w_k`` (``u = (Q1/Q_m) ū``, §1.6), clipped to ±tau_max (to 0 in passive mode)
+   (step 8).
 
-Deferring step 10 to the next call lets the observers, the integrator and the estimator use the torque the plant really applied (anti-windup, §1.6);
-the result equals the order of §1.7 when the plant applies the command. Internally torque is normalised by ``torque_scale``; all public
-attributes are SI.
+Deferring step 10 to the next call lets the observers, the integrator and the estimator use the torque the plant really
+applied (anti-windup, §1.6); the result equals the order of §1.7 when the plant applies the command. Internally torque
+is normalised by ``torque_scale``; all public attributes are SI.
 """
 
 from __future__ import annotations
@@ -114,12 +116,12 @@ class AlqChannel:
         self._lq_initial = self._lq.get_state()
         self.reset(p.r_init)
 
-    # -- lifecycle ---------------------------------------------------------------------------------------------------------------
+    # -- lifecycle
     def reset(self, arm_angle: float, reference: float | None = None) -> None:
         """Initialise for a plant at rest at ``arm_angle`` with the static torque ``tau0`` (control-spec §2.3).
 
-        ``θ̂ = θ0``, estimator filters at steady state, ``X_j = v(θ0)(y0 − r_j)``, ``ê = v(θ0)(y0 − r0)``, ``w = tau0/q1`` (ū = 0),
-        the acceleration low-pass at 0 and the LQ gain of θ0.
+        ``θ̂ = θ0``, estimator filters at steady state, ``X_j = v(θ0)(y0 − r_j)``, ``ê = v(θ0)(y0 − r0)``, ``w =
+        tau0/q1`` (ū = 0), the acceleration low-pass at 0 and the LQ gain of θ0.
 
         Parameters
         ----------
@@ -150,24 +152,25 @@ class AlqChannel:
         p = self.params
         return p.r_min if r < p.r_min else (p.r_max if r > p.r_max else r)
 
-    # -- the per-sample update -----------------------------------------------------------------------------------------------------
+    # -- the per-sample update
     def step(
         self, arm_angle: float, acc_vertical: float, tau_applied: float = math.nan, reference: float | None = None
     ) -> float:
-        """One control sample at ``t_k`` (control-spec §1.7 update order); returns the torque command for ``[t_k, t_k+1)`` [N m].
+        """One control sample at ``t_k`` (control-spec §1.7 update order): the torque command for ``[t_k, t_k+1)``.
 
         Parameters
         ----------
         arm_angle : float
             Measured arm angle ``y_k`` [rad] (plant-spec §0 sign).
         acc_vertical : float
-            Measured vertical acceleration for eq (4) [m/s²] (gravity removed, up positive; driver or hull, control-spec §3).
+            Measured vertical acceleration for eq (4) [m/s²] (gravity removed, up positive; driver or hull, control-spec
+            §3).
         tau_applied : float, optional
-            Torque the plant applied over ``[t_{k−1}, t_k)`` [N m] (e.g. the plant's ``tau_applied`` output at ``t_k``). NaN (default):
-            use the channel's own saturated command. Used for anti-windup and estimation (§1.6).
+            Torque the plant applied over ``[t_{k−1}, t_k)`` [N m] (e.g. the plant's ``tau_applied`` output at ``t_k``).
+            NaN (default): use the channel's own saturated command. Used for anti-windup and estimation (§1.6).
         reference : float, optional
-            Externally given reference [rad] replacing eq (4) (tests, [JL] Fig. 5/6); clipped to ``[r_min, r_max]``. The eq (4)
-            low-pass still runs.
+            Externally given reference [rad] replacing eq (4) (tests, [JL] Fig. 5/6); clipped to ``[r_min, r_max]``. The
+            eq (4) low-pass still runs.
 
         Returns
         -------
@@ -232,7 +235,7 @@ class AlqChannel:
         self.estimation_error = eps
         return tau
 
-    # -- read-outs (SI) --------------------------------------------------------------------------------------------------------------
+    # -- read-outs (SI)
     @property
     def theta_hat(self) -> np.ndarray:
         """Current estimate ``θ̂ = (b_m … b_0, a_{n−1} … a_0)`` in SI units (copy)."""
@@ -284,9 +287,12 @@ class AlqChannel:
         """``(Â, B̂, K̂o)`` of the current estimate in normalised units (control-spec §1.5)."""
         return build(self._est.theta, self._n, self._m, self._q1, self._a_star)
 
-    # -- state save / restore -------------------------------------------------------------------------------------------------------
+    # -- state save / restore
     def get_state(self) -> AlqChannelState:
-        """Snapshot of the complete internal state (deep copy, picklable); ``set_state`` + identical inputs replays bit for bit."""
+        """Snapshot of the complete internal state (deep copy, picklable).
+
+        ``set_state`` of this snapshot followed by identical inputs replays bit for bit.
+        """
         data = {
             "est": self._est.get_state(),
             "bank": self._bank.get_state(),

@@ -1,22 +1,24 @@
-"""Initial controller model θ0 from the plant's linearised a/τ transfer function (offline design helper; control-spec §1.1, §1.7; plant-spec §2.5).
+"""Initial controller model θ0 from the plant's linearised a/τ (offline helper; control-spec §1.1, plant-spec §2.5).
 
 The quarter car's a/τ is 4th order with two zeros (plant-spec §2.5):
 
     G(s) = (b2 s² + b1 s + b0) / (s⁴ + a3 s³ + a2 s² + a1 s + a0)
 
-poles = body mode (≈ 1 Hz) and wheel hop (≈ 7 Hz), zeros = the lightly damped "arm locked" mode (≈ 2.6 Hz, ζ ≈ 0.01). The default controller
-model is ``n = 2, m = 0``: ``b0/(s² + a1 s + a0)``. Reductions offered (``method``):
+poles = body mode (≈ 1 Hz) and wheel hop (≈ 7 Hz), zeros = the lightly damped "arm locked" mode (≈ 2.6 Hz, ζ ≈ 0.01).
+The default controller model is ``n = 2, m = 0``: ``b0/(s² + a1 s + a0)``. Reductions offered (``method``):
 
 ``"eqerr"`` (default)
-    The fixed point of the controller's own normalised-gradient law (control-spec §1.4) under white torque excitation: least squares of the
-    equation error ``[(s^n + Σ a_j s^j) G(jω) − Σ b_i (jω)^i] / Λ_id(jω)`` over a flat band ``0 < f ≤ f_max`` with ``Λ_id = (s + filter_pole)^n``.
-    This is the "online estimator driven by a white-noise-like torque" identification that [JL] §II-B describes, done in closed form, so the
-    adaptive law does not pull θ̂ away from θ0 under broadband excitation when the controller uses the same Λ. Works for any (n, m).
-    With filter_pole = 60 rad/s, f_max = 50 Hz and the describing-function damping (v̂ = 0.15 m/s) it gives a 1.8 Hz, ζ ≈ 0.32 model whose
-    high-frequency gain is ≈ 0.32·b2 and DC gain ≈ 0.72·G(0): a compromise between the body mode and the arm-locked mode, which is the
-    frequency region where the closed loop crosses over.
+    The fixed point of the controller's own normalised-gradient law (control-spec §1.4) under white torque excitation:
+    least squares of the equation error ``[(s^n + Σ a_j s^j) G(jω) − Σ b_i (jω)^i] / Λ_id(jω)`` over a flat band
+    ``0 < f ≤ f_max`` with ``Λ_id = (s + filter_pole)^n``. This is the "online estimator driven by a white-noise-like
+    torque" identification that [JL] §II-B describes, done in closed form, so the adaptive law does not pull θ̂ away
+    from θ0 under broadband excitation when the controller uses the same Λ. Works for any (n, m). With
+    filter_pole = 60 rad/s, f_max = 50 Hz and the describing-function damping (v̂ = 0.15 m/s) it gives a 1.77 Hz,
+    ζ ≈ 0.32 model whose high-frequency gain is ≈ 0.32·b2 and DC gain ≈ 0.72·G(0): a compromise between the body mode
+    and the arm-locked mode, the frequency region where the closed loop crosses over.
 ``"dc_hf"``
-    DC gain and the first two Markov parameters (``b = b2``, ``a1 = a3 − b1/b2``, ``a0 = b/G(0)``): exact at s = 0 and s → ∞.
+    DC gain and the first two Markov parameters (``b = b2``, ``a1 = a3 − b1/b2``, ``a0 = b/G(0)``): exact at s = 0
+    and s → ∞.
 ``"dc_body"``
     DC gain and the dominant (lowest-frequency) pole pair, the ≈ 1 Hz body mode.
 ``"hop_hf"``
@@ -24,12 +26,13 @@ model is ``n = 2, m = 0``: ``b0/(s² + a1 s + a0)``. Reductions offered (``metho
 ``"exact"``
     The transfer function itself (requires ``n = len(den) − 1`` and ``m = len(num) − 1``).
 
-Closed-loop comparison on the nonlinear quarter car (bump, README "Choice of the initial model"): ``"eqerr"`` gives the best body-acceleration
-RMS at a given torque level and keeps the loop stable over the arm range; ``"dc_body"`` must be detuned strongly (its high-frequency gain is 7×
-too low → instability above the wheel hop), ``"hop_hf"`` and ``"dc_hf"`` destabilise the arm-locked mode for moderate λ.
+Closed-loop comparison on the nonlinear quarter car with the default tuning (controller/README.md "Initial model"):
+``"eqerr"`` gives the lowest body-acceleration RMS on the bump (0.233 m/s² vs 0.252 ``"dc_hf"``, 0.265 ``"dc_body"``;
+passive 0.715) and is the only reduction whose pure arm-angle regulator (k_ref = 0, observer pole 15 rad/s) is stable;
+``"hop_hf"`` leaves a persistent oscillation of the arm-locked mode.
 
-Only :func:`theta0_from_quarter_car` / :func:`initial_model_from_quarter_car` import the plant package (absolute import, lazily): this module
-is not loaded inside the controller FMU.
+Only :func:`theta0_from_quarter_car` / :func:`initial_model_from_quarter_car` import the plant package (absolute
+import, lazily): this module is not loaded inside the controller FMU.
 """
 
 from __future__ import annotations
@@ -78,7 +81,8 @@ class InitialModel:
     method: str
 
     def as_params_kwargs(self) -> dict:
-        """Keyword arguments for :class:`controller.params.AlqParams` (``theta0``, ``r_init``, ``tau0``, ``n``, ``m``)."""
+        """Keyword arguments for :class:`controller.params.AlqParams` (``theta0``, ``r_init``, ``tau0``, ``n``,
+        ``m``)."""
         return {"theta0": self.theta0, "r_init": self.r_init, "tau0": self.tau0, "n": self.n, "m": self.m}
 
 
@@ -113,7 +117,9 @@ def reduce_transfer_function(
     f_max: float = 50.0,
     n_freq: int = 5000,
 ) -> tuple[float, ...]:
-    """Reduce the plant transfer function ``num/den`` to the controller model ``Zp/Rp`` of orders (n, m) (module docstring).
+    """Reduce the plant transfer function ``num/den`` to the controller model ``Zp/Rp`` of orders (n, m).
+
+    The methods are described in the module docstring.
 
     Parameters
     ----------
@@ -208,7 +214,7 @@ def initial_model_from_quarter_car(
     v_hat: float = 0.15,
     **kwargs: float,
 ) -> InitialModel:
-    """Initial model of the quarter car of ``plant.quarter_car`` (plant-spec §2.5) at its static equilibrium for ``tau0``.
+    """Initial model of ``plant.quarter_car`` (plant-spec §2.5) at its static equilibrium for the torque ``tau0``.
 
     Parameters
     ----------
@@ -219,7 +225,8 @@ def initial_model_from_quarter_car(
     n, m, method, **kwargs
         See :func:`reduce_transfer_function`.
     v_hat : float
-        Strut velocity amplitude for the describing-function damping [m/s] (plant-spec §2.5; 0.15 → c_s ≈ 5.2 kN s/m). ``None``: c1 only.
+        Strut velocity amplitude for the describing-function damping [m/s] (plant-spec §2.5; 0.15 → c_s ≈ 5.2 kN s/m).
+        ``None``: c1 only.
     """
     from plant.params import QuarterCarParams  # lazy, absolute: not part of the FMU runtime
     from plant.quarter_car import static_equilibrium, transfer_function
@@ -238,7 +245,8 @@ def theta0_from_quarter_car(params: object | None = None, **kwargs: float) -> tu
 def lq_weight_for_crossover(
     theta0: tuple[float, ...], q1: float, f_c: float, n: int = 2, m: int = 0, torque_scale: float | None = None
 ) -> float:
-    """LQ weight from the return-difference rule ``λ = |G_e(jω_c)|²``, ``G_e = ZpQ1/(RpQm)`` (control-spec §1.7 "Default tuning").
+    """LQ weight from the return-difference rule ``λ = |G_e(jω_c)|²``, ``G_e = ZpQ1/(RpQm)`` (control-spec §1.7
+    "Default tuning").
 
     Parameters
     ----------
@@ -251,7 +259,8 @@ def lq_weight_for_crossover(
     n, m : int
         Model orders.
     torque_scale : float, optional
-        Normalisation used by the channel (default ``|a0/b0|``), so the result is in the units of ``AlqParams.lq_weight``.
+        Normalisation used by the channel (default ``|a0/b0|``), so the result is in the units of
+        ``AlqParams.lq_weight``.
     """
     b = np.asarray(theta0[: m + 1], dtype=float)
     a = np.asarray(theta0[m + 1 : m + 1 + n], dtype=float)

@@ -3,13 +3,15 @@
 The FMU runtime may not import scipy, so this module provides what the controller needs for matrices of size ≤ ~10:
 
 * :func:`expm` – matrix exponential by scaling and squaring with a diagonal [8/8] Padé approximant;
-* :func:`zoh` / :func:`foh` – exact discretisation of ``x' = A x + B v`` for a held (ZOH) or linearly interpolated (FOH) input;
+* :func:`zoh` / :func:`foh` – exact discretisation of ``x' = A x + B v`` for a held (ZOH) or linearly interpolated (FOH)
+  input;
 * :func:`lyap` – continuous Lyapunov equation by a Kronecker-product linear solve;
 * :func:`care` – continuous algebraic Riccati equation (Hamiltonian eigenvector method + Newton/Kleinman refinement);
 * :func:`kleinman_step` – one warm-started Newton (Kleinman) iteration of the CARE.
 
-References: N. J. Higham, *Functions of Matrices* (2008) §10.3 (Padé scaling and squaring); C. F. Van Loan, "Computing integrals involving the
-matrix exponential", IEEE TAC 23 (1978) (block-triangular expm for ZOH/FOH); D. L. Kleinman, IEEE TAC 13 (1968) (Newton iteration).
+References: N. J. Higham, *Functions of Matrices* (2008) §10.3 (Padé scaling and squaring); C. F. Van Loan, "Computing
+integrals involving the matrix exponential", IEEE TAC 23 (1978) (block-triangular expm for ZOH/FOH); D. L. Kleinman,
+IEEE TAC 13 (1968) (Newton iteration).
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ __all__ = ["expm", "zoh", "foh", "lyap", "care", "kleinman_step", "care_residual
 # Diagonal [q/q] Padé coefficients c_k = (2q-k)! q! / ((2q)! k! (q-k)!), q = 8.
 _PADE_Q = 8
 _PADE_C = tuple(
-    math.factorial(2 * _PADE_Q - k) * math.factorial(_PADE_Q)
+    math.factorial(2 * _PADE_Q - k)
+    * math.factorial(_PADE_Q)
     / (math.factorial(2 * _PADE_Q) * math.factorial(k) * math.factorial(_PADE_Q - k))
     for k in range(_PADE_Q + 1)
 )
@@ -69,7 +72,7 @@ def expm(a: np.ndarray) -> np.ndarray:
 
 
 def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation of ``x' = A x + B v`` with ``v`` held over ``[t_k, t_k + dt)`` (control-spec §1.7, §8).
+    """Exact zero-order-hold discretisation of ``x' = A x + B v``, v held over the step (control-spec §1.7, §8).
 
     Parameters
     ----------
@@ -81,8 +84,8 @@ def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
     Returns
     -------
     phi, gamma : ndarray
-        ``Φ = e^{A dt}`` and ``Γ = ∫_0^dt e^{Aσ} dσ · B`` (same trailing shape as ``b``), so ``x_{k+1} = Φ x_k + Γ v_k``.
-        Computed from one block-triangular exponential (Van Loan), so ``A`` may be singular.
+        ``Φ = e^{A dt}`` and ``Γ = ∫_0^dt e^{Aσ} dσ · B`` (same trailing shape as ``b``), so ``x_{k+1} = Φ x_k + Γ
+        v_k``. Computed from one block-triangular exponential (Van Loan), so ``A`` may be singular.
     """
     a = np.atleast_2d(np.asarray(a, dtype=float))
     b_in = np.asarray(b, dtype=float)
@@ -96,14 +99,15 @@ def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
 
 
 def foh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact first-order-hold (linear interpolation) discretisation of ``x' = A x + B v`` (control-spec §1.7 "FOH on y").
+    """Exact first-order-hold (linear-interpolation) discretisation of ``x' = A x + B v`` (control-spec §1.7).
 
     With ``v(t_k + τ) = v_k + (v_{k+1} − v_k) τ/dt``: ``x_{k+1} = Φ x_k + Γ_0 v_k + Γ_1 v_{k+1}``.
 
     Returns
     -------
     phi, gamma0, gamma1 : ndarray
-        ``Φ = e^{A dt}``, ``Γ_0 = F_0 − F_1``, ``Γ_1 = F_1`` with ``F_0 = ∫_0^dt e^{Aσ}dσ B`` and ``F_1 = ∫_0^dt e^{Aσ}(1 − σ/dt) dσ B``.
+        ``Φ = e^{A dt}``, ``Γ_0 = F_0 − F_1``, ``Γ_1 = F_1`` with ``F_0 = ∫_0^dt e^{Aσ}dσ B`` and ``F_1 = ∫_0^dt
+        e^{Aσ}(1 − σ/dt) dσ B``.
     """
     a = np.atleast_2d(np.asarray(a, dtype=float))
     b_in = np.asarray(b, dtype=float)
@@ -140,7 +144,9 @@ def lyap(a: np.ndarray, w: np.ndarray) -> np.ndarray:
     at = a.T
     # Row-major vec: vec(Aᵀ P) = (Aᵀ ⊗ I) vec P, vec(P A) = (I ⊗ Aᵀ) vec P  (Kronecker products by broadcasting: faster
     # than np.kron for the 3x3 case).
-    k = (at[:, None, :, None] * eye[None, :, None, :] + eye[:, None, :, None] * at[None, :, None, :]).reshape(n * n, n * n)
+    k = (at[:, None, :, None] * eye[None, :, None, :] + eye[:, None, :, None] * at[None, :, None, :]).reshape(
+        n * n, n * n
+    )
     p = np.linalg.solve(k, -np.asarray(w, dtype=float).reshape(n * n)).reshape(n, n)
     return 0.5 * (p + p.T)
 
@@ -154,7 +160,7 @@ def care_residual(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, p: np.n
 def kleinman_step(
     a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, k: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One Newton (Kleinman) iteration of the single-input CARE, warm-started from the gain ``k`` (control-spec §1.7 option 2).
+    """One Newton (Kleinman) iteration of the single-input CARE from the gain ``k`` (control-spec §1.7 option 2).
 
     Solves ``(A − b k)ᵀ P + P (A − b k) + Q + r kᵀk = 0`` and returns ``(k_new, P)`` with ``k_new = bᵀP / r``.
     Converges quadratically to the stabilising solution while ``A − b k`` is Hurwitz (Kleinman 1968).
@@ -178,9 +184,9 @@ def kleinman_step(
 def care(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, refine: int = 2, tol: float = 1e-11) -> np.ndarray:
     """Stabilising solution of the single-input CARE ``AᵀP + PA − r⁻¹ P b bᵀ P + Q = 0`` (control-spec §1.3, §1.7).
 
-    Hamiltonian eigenvector method: the stable invariant subspace ``[X1; X2]`` of
-    ``H = [[A, −b bᵀ/r], [−Q, −Aᵀ]]`` gives ``P = X2 X1⁻¹``; while the relative residual exceeds ``tol``, up to ``refine`` Newton
-    (Kleinman) steps polish the result.
+    Hamiltonian eigenvector method: the stable invariant subspace ``[X1; X2]`` of ``H = [[A, −b bᵀ/r], [−Q, −Aᵀ]]``
+    gives ``P = X2 X1⁻¹``; while the relative residual exceeds ``tol``, up to ``refine`` Newton (Kleinman) steps polish
+    the result.
 
     Parameters
     ----------
@@ -197,8 +203,9 @@ def care(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, refine: int = 2,
     Returns
     -------
     ndarray (n, n)
-        Symmetric ``P``. Raises ``numpy.linalg.LinAlgError`` if the Hamiltonian has eigenvalues on (or numerically at) the imaginary axis or the
-        stable subspace is not a graph (no stabilising solution, e.g. ``(A, b)`` not stabilisable).
+        Symmetric ``P``. Raises ``numpy.linalg.LinAlgError`` if the Hamiltonian has eigenvalues on (or numerically at)
+        the imaginary axis or the stable subspace is not a graph (no stabilising solution, e.g. ``(A, b)`` not
+        stabilisable).
     """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float).reshape(-1)

@@ -1,7 +1,7 @@
 """Certainty-equivalence construction and the guarded LQ gain (control-spec §1.2, §1.3, §1.5, §1.7 "Riccati", §8).
 
-Notation (control-spec §1.2–1.5): plant model ``y = Ẑp/R̂p u``, ``Q_m = s``, ``Q1 = s + q1``, ``N = n + 1``. The error system
-``e1 = ẐpQ1/(R̂pQm) ū`` in observer-canonical form is
+Notation (control-spec §1.2–1.5): plant model ``y = Ẑp/R̂p u``, ``Q_m = s``, ``Q1 = s + q1``, ``N = n + 1``. The error
+system ``e1 = ẐpQ1/(R̂pQm) ū`` in observer-canonical form is
 
     Â = [−θ̂1 | I_{N−1}; 0],   B̂ = θ̂2 = coeff(ẐpQ1) (left-padded),   C = e_1,   K̂o = a* − θ̂1,
 
@@ -13,6 +13,7 @@ The parameter vector uses the reduced ordering of control-spec §1.4: ``θ = [b_
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +31,7 @@ __all__ = [
 
 
 def poly_power(pole: float, degree: int) -> tuple[float, ...]:
-    """Coefficients of ``(s + pole)^degree`` after the leading 1, descending powers (``a*`` of ``A_o*`` or ``ℓ`` of ``Λ``).
+    """Coefficients of ``(s + pole)^degree`` after the leading 1, descending powers (``a*`` of ``A_o*``, ``ℓ`` of Λ).
 
     Parameters
     ----------
@@ -120,14 +121,14 @@ class LqResult:
 
 
 def _check(a: np.ndarray, b: np.ndarray, k: np.ndarray, p: np.ndarray, gain_bound: float, margin: float) -> str:
-    """Guards of control-spec §1.7: finite, P ≻ 0, ``max Re eig(Â − B̂K) < −margin``, ``‖K‖ ≤ gain_bound``."""
-    if not (np.all(np.isfinite(k)) and np.all(np.isfinite(p))):
+    """Guards of control-spec §1.7: finite, P ≻ 0, ``‖K‖ ≤ gain_bound``, ``max Re eig(Â − B̂K) < −margin``."""
+    if not math.isfinite(float(k.sum()) + float(p.sum())):  # any NaN/inf entry makes the sum non-finite
         return "non-finite solution"
     try:
         np.linalg.cholesky(p)
     except np.linalg.LinAlgError:
         return "P not positive definite"
-    if float(np.sqrt(k @ k)) > gain_bound:
+    if math.sqrt(float(k @ k)) > gain_bound:
         return "gain bound exceeded"
     if float(np.max(np.linalg.eigvals(a - np.outer(b, k)).real)) >= -margin:
         return "closed loop not Hurwitz"
@@ -155,8 +156,9 @@ def safe_lq(
     k_prev, p_prev : ndarray
         Last good gain and Riccati solution (kept on failure; ``k_prev`` warm-starts ``method="newton"``).
     method : {"are", "newton"}
-        ``"are"``: full CARE solve (:func:`controller.linalg.care`). ``"newton"``: one Kleinman step from ``k_prev``; falls back to the full
-        solve if ``Â − B̂ k_prev`` is not Hurwitz (then the Lyapunov solution is not positive definite).
+        ``"are"``: full CARE solve (:func:`controller.linalg.care`). ``"newton"``: one Kleinman step from ``k_prev``;
+        falls back to the full solve if ``Â − B̂ k_prev`` is not Hurwitz (then the Lyapunov solution is not positive
+        definite).
     gain_bound : float
         Reject gains with ``‖K‖₂`` above this.
     margin : float
@@ -165,7 +167,8 @@ def safe_lq(
     Returns
     -------
     LqResult
-        Never raises for numerical failures (``LinAlgError``/``ValueError``): the previous gain is returned with ``accepted=False``.
+        Never raises for numerical failures (``LinAlgError``/``ValueError``): the previous gain is returned with
+        ``accepted=False``.
     """
     if method not in ("are", "newton"):
         raise ValueError(f"safe_lq: unknown method {method!r} (use 'are' or 'newton')")
@@ -173,17 +176,15 @@ def safe_lq(
     q = np.zeros((big_n, big_n))
     q[0, 0] = 1.0  # C Cᵀ with C = e_1
     try:
+        reason = "not solved"
         if method == "newton":
-            k_new, p_new = kleinman_step(a, b, q, lam, k_prev)
             # P from the warm gain is positive definite iff A − B k_prev is Hurwitz ((C, A) is always observable here).
+            k_new, p_new = kleinman_step(a, b, q, lam, k_prev)
             reason = _check(a, b, k_new, p_new, gain_bound, margin)
-            if reason != "ok":
-                p_new = care(a, b, q, lam)
-                k_new = (b @ p_new) / lam
-        else:
+        if reason != "ok":
             p_new = care(a, b, q, lam)
             k_new = (b @ p_new) / lam
-        reason = _check(a, b, k_new, p_new, gain_bound, margin)
+            reason = _check(a, b, k_new, p_new, gain_bound, margin)
     except (np.linalg.LinAlgError, ValueError) as exc:
         reason = f"solver failed: {exc}"
     if reason == "ok":
@@ -234,7 +235,8 @@ class LqGainScheduler:
         res = safe_lq(a, b, self.lam, np.zeros(n), np.zeros((n, n)), "are", self.gain_bound, self.margin)
         if not res.accepted:
             raise ValueError(
-                f"initial LQ design failed ({res.reason}); check theta0 (b0 must be non-zero), lq_weight > 0 and gain bound"
+                f"initial LQ design failed ({res.reason}); check theta0 (b0 must be non-zero), lq_weight > 0 "
+                "and gain_bound"
             )
         self._set(res)
         self.accepted = 0

@@ -4,11 +4,11 @@ Parametric model (control-spec §1.4), from ``R̂p y = Ẑp u`` filtered by ``1/
 
     z = θ*ᵀφ,   z = s^n/Λ · y = y − ℓᵀ ξ_y,   φ = [ξ_u(b-part) ; −ξ_y],   ξ = [s^{n−1}, …, 1]ᵀ/Λ · (input)
 
-with controllable-canonical filter states (highest derivative first). Only the structurally non-zero numerator coefficients are kept:
-``θ = [b_m … b_0, a_{n−1} … a_0]`` (default n = 2, m = 0: ``φ = [1/Λ·u, −s/Λ·y, −1/Λ·y]``).
+with controllable-canonical filter states (highest derivative first). Only the structurally non-zero numerator
+coefficients are kept: ``θ = [b_m … b_0, a_{n−1} … a_0]`` (default n = 2, m = 0: ``φ = [1/Λ·u, −s/Λ·y, −1/Λ·y]``).
 
-Signals are deviation variables about the operating point (control-spec §1.7 "Operating-point bias"): ``ỹ = y − y_op`` [rad] and
-``ũ = (u − u_op)/torque_scale`` (normalised torque). θ here is in those units: ``b_i = b_i,SI·torque_scale``.
+Signals are deviation variables about the operating point (control-spec §1.7 "Operating-point bias"): ``ỹ = y − y_op``
+[rad] and ``ũ = (u − u_op)/torque_scale`` (normalised torque). θ here is in those units: ``b_i = b_i,SI·torque_scale``.
 
 Adaptive law, per sample (control-spec §1.7 steps 2–4):
 
@@ -16,12 +16,14 @@ Adaptive law, per sample (control-spec §1.7 steps 2–4):
     ε  = (z − θ̂ᵀφ)/m²
     θ̂ ← Proj_box(θ̂ + dt·(Γ φ (ε + g) − σ_s (θ̂ − θ0)))        Γ = γ·diag(θ0²)
 
-``g`` is the dead-zone correction and ``σ_s`` the switching-σ leakage of §1.8 (both optional). The projection set is the box
-``|θ̂_i − θ0_i| ≤ box_frac |θ0_i|`` intersected with ``sgn(b0)·b̂0 ≥ b0_min_frac·|b0(θ0)|``; with a diagonal Γ it is a clip.
+``g`` is the dead-zone correction and ``σ_s`` the switching-σ leakage of §1.8 (both optional). The projection set is the
+box ``|θ̂_i − θ0_i| ≤ box_frac |θ0_i|`` intersected with ``sgn(b0)·b̂0 ≥ b0_min_frac·|b0(θ0)|``; with a diagonal Γ it is
+a clip.
 
-Filter discretisation: exact ZOH for the ``u`` branch (u really is piecewise constant) and exact FOH (linear interpolation between samples)
-for the ``y`` branch; a ZOH on y adds a half-sample lag that biases θ̂ by ≈ 2.5 % (control-spec §1.7, §1.9 item 6).
-All per-step arithmetic uses Python floats (small-array numpy overhead would dominate).
+Filter discretisation: exact ZOH for the ``u`` branch (u really is piecewise constant) and exact FOH (linear
+interpolation between samples) for the ``y`` branch; a ZOH on y adds a half-sample lag that biases θ̂ by ≈ 2.5 %
+(control-spec §1.7, §1.9 item 6). All per-step arithmetic uses Python floats (small-array numpy overhead would
+dominate).
 """
 
 from __future__ import annotations
@@ -159,7 +161,7 @@ class GradientEstimator:
         self.y_prev = 0.0
         self.eps = 0.0
 
-    # -- state -------------------------------------------------------------------------------------------------------------------
+    # -- state
     def reset(self, y_dev: float, u_dev: float) -> None:
         """Filters at steady state for a plant at rest (``ỹ``, ``ũ`` constant since −∞); ``θ̂ = θ0``."""
         n = self.n
@@ -187,9 +189,9 @@ class GradientEstimator:
         self.y_prev = float(state["y_prev"])
         self.eps = float(state["eps"])
 
-    # -- per-sample updates --------------------------------------------------------------------------------------------------------
+    # -- per-sample updates
     def propagate_u(self, u_dev: float) -> None:
-        """``ξ_u ← Φ_Λ ξ_u + Γ_Λ ũ`` with the torque applied over the last interval (exact ZOH, control-spec §1.7 step 10)."""
+        """``ξ_u ← Φ_Λ ξ_u + Γ_Λ ũ`` with the torque applied over the last interval (exact ZOH, §1.7 step 10)."""
         x = self.xi_u
         self.xi_u = [sum(map(mul, row, x)) + g * u_dev for row, g in zip(self._phi, self._gam_u, strict=True)]
 
@@ -204,7 +206,7 @@ class GradientEstimator:
         self.y_prev = y_dev
 
     def adapt(self, y_dev: float) -> float:
-        """One gradient step with projection (control-spec §1.7 steps 2–4); returns ε. Call after :meth:`propagate_y`."""
+        """One gradient step with projection (control-spec §1.7 steps 2–4); returns ε. Call after ``propagate_y``."""
         xi_y = self.xi_y
         z = y_dev - sum(map(mul, self.lam, xi_y))
         phi = self.xi_u[self._ib :] + [-v for v in xi_y]
@@ -245,4 +247,3 @@ class GradientEstimator:
             new.append(lo if t < lo else (hi if t > hi else t))
         self.theta = new
         return eps
-

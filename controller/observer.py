@@ -2,14 +2,16 @@
 
 Every observer shares ``(Â, B̂, K̂o)`` and the applied ``ū`` ([JL] eq (5)) and differs only in its reference ``r_j``:
 
-    dX_j/dt = Â X_j + B̂ ū − K̂o (Cᵀ X_j − (y − r_j)) = A_o X_j + B̂ ū + K̂o (y − r_j),    A_o = Â − K̂oCᵀ = [−a* | I; 0]
+    dX_j/dt = Â X_j + B̂ ū − K̂o (Cᵀ X_j − (y − r_j)) = A_o X_j + B̂ ū + K̂o (y − r_j)
+    A_o     = Â − K̂oCᵀ = [−a* | I; 0]
 
 ``A_o`` is constant (its characteristic polynomial is ``A_o*(s)`` for every θ̂), so the exact ZOH discretisation
 ``X_{k+1} = Φ_o X_k + Γ_o (B̂ ū_k + K̂o (y_k − r_j))`` is precomputed once (control-spec §1.7).
 
-Interpolation, eq (2), with ``x1 ≡ X_min``, ``x2 ≡ X_mid``, ``x3 ≡ X_max`` (r clamped to ``[r_min, r_max]``), and the corrected reset rule
-eq (3) (control-spec §2.4): when the reference changes, ``ê ← F(X; r_new)``; otherwise ê is propagated like the others. Because the observer is
-affine in ``e1``, F is exact: it returns the state of an observer that had seen the constant reference r from t = 0 (control-spec §2.3).
+Interpolation, eq (2), with ``x1 ≡ X_min``, ``x2 ≡ X_mid``, ``x3 ≡ X_max`` (r clamped to ``[r_min, r_max]``), and the
+corrected reset rule eq (3) (control-spec §2.4): when the reference changes, ``ê ← F(X; r_new)``; otherwise ê is
+propagated like the others. Because the observer is affine in ``e1``, F is exact: it returns the state of an observer
+that had seen the constant reference r from t = 0 (control-spec §2.3).
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ __all__ = ["ObserverBank", "steady_state_direction"]
 def steady_state_direction(theta: tuple[float, ...] | list[float], n: int, m: int) -> tuple[float, ...]:
     """``v = [1, â_{n−1}, …, â_0]`` with ``A_o v = −K̂o`` (null vector of Â; control-spec §2.3 Corollary 3).
 
-    A plant at rest with tracking error ``e1`` has observer state ``v·e1``, and ``X_i − X_j → v (r_j − r_i)`` for constant θ̂.
+    A plant at rest with tracking error ``e1`` has observer state ``v·e1``, and ``X_i − X_j → v (r_j − r_i)`` for
+    constant θ̂.
     """
     return (1.0,) + tuple(float(theta[m + 1 + i]) for i in range(n))
 
@@ -71,14 +74,15 @@ class ObserverBank:
         self.x_hat = [0.0] * big_n
 
     def reset(self, v: tuple[float, ...], y: float, r: float) -> None:
-        """Consistent initial states for a plant at rest at ``y`` (control-spec §2.3): ``X_j = v (y − r_j)``, ``ê = v (y − r)``."""
+        """Consistent initial states for a plant at rest at ``y`` (control-spec §2.3).
+
+        ``X_j = v (y − r_j)`` and ``ê = v (y − r)``.
+        """
         self.x = [[vi * (y - rj) for vi in v] for rj in self.r_grid]
         self.x_hat = [vi * (y - r) for vi in v]
 
-    def propagate(
-        self, u_bar: float, y: float, r: float, b_hat: tuple[float, ...], k_o: tuple[float, ...]
-    ) -> None:
-        """Propagate all four observers over one sample with the applied ``ū``, measurement ``y`` and active reference ``r``.
+    def propagate(self, u_bar: float, y: float, r: float, b_hat: tuple[float, ...], k_o: tuple[float, ...]) -> None:
+        """Propagate all four observers over one sample (applied ``ū``, measurement ``y``, active reference ``r``).
 
         ``X_j ← Φ_o X_j + Γ_o(B̂ū + K̂o y) − (Γ_o K̂o) r_j`` (the shared terms are computed once).
         """
@@ -95,7 +99,7 @@ class ObserverBank:
         self.x_hat = [sum(map(mul, row, xh)) + gi - hi * r for row, gi, hi in zip(phi, g, h, strict=True)]
 
     def interpolate(self, r: float) -> list[float]:
-        """``F(X_min, X_mid, X_max; r)`` of eq (2) (r clamped to ``[r_min, r_max]``; the two branches agree at ``r_mid``)."""
+        """``F(X_min, X_mid, X_max; r)`` of eq (2); r is clamped to ``[r_min, r_max]``, the branches agree at r_mid."""
         r_min, r_mid, r_max = self.r_grid
         r = r_min if r < r_min else (r_max if r > r_max else r)
         x_min, x_mid, x_max = self.x

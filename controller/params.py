@@ -1,7 +1,8 @@
 """Parameters of one ALQ trailing-arm channel (control-spec §1, §2, §3; defaults and reasons in controller/README.md).
 
-All values SI. Torques inside the controller are normalised by ``torque_scale`` (control-spec §1.7 "Scaling"); ``lq_weight`` is the LQ
-weight λ in those normalised units, i.e. the cost is ``∫ e1² + λ (ū/torque_scale)² dt`` with e1 in rad.
+All values SI. Torques inside the controller are normalised by ``torque_scale`` (control-spec §1.7 "Scaling");
+``lq_weight`` is the LQ weight λ in those normalised units, i.e. the cost is ``∫ e1² + λ (ū/torque_scale)² dt`` with e1
+in rad.
 """
 
 from __future__ import annotations
@@ -15,10 +16,12 @@ __all__ = ["AlqParams", "DEFAULT_THETA0", "MODES", "GAIN_UPDATES"]
 MODES = ("alq", "ordinary_alq", "passive")
 GAIN_UPDATES = ("are", "newton")
 
-# Initial model of the default front corner: controller.design.theta0_from_quarter_car(QuarterCarParams()) with the default reduction
-# (DC gain + arm-locked high-frequency gain, see controller/design.py and README). A test (tests/test_controller_design.py) recomputes it
-# from the plant's transfer function, so this literal cannot drift from the plant. Order: (b0 [rad/(N m s^2)], a1 [1/s], a0 [1/s^2]).
-DEFAULT_THETA0: tuple[float, ...] = (9.23e-3, 10.0, 282.0)
+# Initial model of the default quarter car (plant-spec §2.5/§4.2 front corner at a0 = 0.45 rad, tau0 = 0):
+# controller.design.theta0_from_quarter_car() with the default reduction "eqerr" (white-torque equation-error fit, Λ_id
+# = (s + 60)², 0–50 Hz, describing-function strut damping at 0.15 m/s; see controller/design.py and README).
+# tests/test_controller_design.py recomputes it from plant.quarter_car.transfer_function, so this literal cannot drift
+# from the plant. Order: (b0 [rad/(N m s²)], a1 [1/s], a0 [1/s²]) of b0/(s² + a1 s + a0): 1.77 Hz, ζ = 0.32.
+DEFAULT_THETA0: tuple[float, ...] = (0.0029226441165525517, 7.182116235129779, 123.73765395545448)
 
 
 def _finite(name: str, value: float) -> None:
@@ -49,10 +52,12 @@ class AlqParams:
     dt : float
         Sample time [s] (control-spec §1.7: 1 kHz).
     mode : str
-        ``"alq"`` (amended ALQ with the reference-switching observer bank, eqs (2)–(3), control-spec §2), ``"ordinary_alq"`` (single observer,
-        no switching fix, [JL] Fig. 5) or ``"passive"`` (zero torque; all other computations unchanged).
+        ``"alq"`` (amended ALQ with the reference-switching observer bank, eqs (2)–(3), control-spec §2),
+        ``"ordinary_alq"`` (single observer, no switching fix, [JL] Fig. 5) or ``"passive"`` (zero torque; all other
+        computations unchanged).
     r_min, r_max, r_init : float
-        Arm-angle reference range and the initial reference r_i [rad] (eq (4), control-spec §3). Also the observer grid of eq (2).
+        Arm-angle reference range and the initial reference r_i [rad] (eq (4), control-spec §3). Also the observer grid
+        of eq (2).
     k_ref : float
         Gain k of eq (4) (≥ 0).
     acc_scale : float
@@ -60,14 +65,17 @@ class AlqParams:
     lpf_cutoff : float
         Cut-off of the first-order acceleration low-pass [Hz] (control-spec §3 step 1).
     hf_cutoff : float
-        Corner of an extra first-order guard section on the acceleration [Hz] (``inf`` disables; see controller/reference.py).
+        Corner of an extra first-order guard section on the acceleration [Hz] (``inf`` disables; see
+        controller/reference.py).
     tau_max : float
         Torque limit [N m] (``inf`` = ideal actuator). Commands are clipped to ±tau_max (control-spec §1.6).
     theta0 : tuple of float or None
-        Initial model ``(b_m … b_0, a_{n−1} … a_0)`` in SI units (rad, N m, s); default n = 2, m = 0: ``(b0, a1, a0)`` of
-        ``b0/(s² + a1 s + a0)``. ``None`` selects :data:`DEFAULT_THETA0` (computed from the default quarter car, see README).
+        Initial model ``(b_m … b_0, a_{n−1} … a_0)`` in SI units (rad, N m, s); default n = 2, m = 0: ``(b0, a1, a0)``
+        of ``b0/(s² + a1 s + a0)``. ``None`` selects :data:`DEFAULT_THETA0` (computed from the default quarter car, see
+        README).
     tau0 : float
-        Static torque at the operating point [N m]; the plant is assumed at rest with this torque at ``reset`` (control-spec §2.3).
+        Static torque at the operating point [N m]; the plant is assumed at rest with this torque at ``reset``
+        (control-spec §2.3).
     n, m : int
         Controller model orders: deg R̂p = n ≥ 1, deg Ẑp = m, 0 ≤ m ≤ n − 1 (control-spec §1.1, default 2 and 0).
     lq_weight : float
@@ -101,11 +109,13 @@ class AlqParams:
     stability_margin : float
         Reject LQ gains with ``max Re eig(Â − B̂K̂c) ≥ −stability_margin`` [1/s].
     foh : bool
-        Drive the 1/Λ filter of y with a first-order hold (True) or a zero-order hold (False, biased; control-spec §1.7).
+        Drive the 1/Λ filter of y with a first-order hold (True) or a zero-order hold (False, biased; control-spec
+        §1.7).
     torque_scale : float or None
         Torque normalisation [N m]; ``None`` = static torque per radian of θ0 (``a0/b0``).
     ref_change_tol : float
-        δ_r of control-spec §1.7 step 7: the observer reset (eq (3)) fires when ``|r_k − r_{k−1}| > ref_change_tol`` [rad].
+        δ_r of control-spec §1.7 step 7: the observer reset (eq (3)) fires when ``|r_k − r_{k−1}| > ref_change_tol``
+        [rad].
     """
 
     dt: float = 1e-3
@@ -122,11 +132,11 @@ class AlqParams:
     tau0: float = 0.0
     n: int = 2
     m: int = 0
-    lq_weight: float = 1e-2
-    q1: float = 10.0
-    observer_pole: float = 60.0
-    filter_pole: float = 30.0
-    gamma: float = 10.0
+    lq_weight: float = 1e-4
+    q1: float = 5.0
+    observer_pole: float = 30.0
+    filter_pole: float = 60.0
+    gamma: float = 1e3
     alpha_n: float = 1.0
     b0_min_frac: float = 0.2
     box_frac: float = 0.9
@@ -170,7 +180,11 @@ class AlqParams:
         _nonnegative("k_ref", self.k_ref)
         _positive("acc_scale", self.acc_scale, "m/s^2")
         _positive("lpf_cutoff", self.lpf_cutoff, "Hz")
-        if not isinstance(self.hf_cutoff, numbers.Real) or isinstance(self.hf_cutoff, bool) or math.isnan(self.hf_cutoff):
+        if (
+            not isinstance(self.hf_cutoff, numbers.Real)
+            or isinstance(self.hf_cutoff, bool)
+            or math.isnan(self.hf_cutoff)
+        ):
             raise ValueError(f"AlqParams.hf_cutoff must be a number > 0 or inf Hz (got {self.hf_cutoff!r})")
         if self.hf_cutoff <= 0.0:
             raise ValueError(f"AlqParams.hf_cutoff must be > 0 Hz (use inf to disable; got {self.hf_cutoff})")
@@ -185,7 +199,11 @@ class AlqParams:
         _positive("b0_min_frac", self.b0_min_frac)
         if self.b0_min_frac > 1.0:
             raise ValueError(f"AlqParams.b0_min_frac must be <= 1 (got {self.b0_min_frac})")
-        if not isinstance(self.gain_bound, numbers.Real) or isinstance(self.gain_bound, bool) or math.isnan(self.gain_bound):
+        if (
+            not isinstance(self.gain_bound, numbers.Real)
+            or isinstance(self.gain_bound, bool)
+            or math.isnan(self.gain_bound)
+        ):
             raise ValueError(f"AlqParams.gain_bound must be a number > 0 or inf (got {self.gain_bound!r})")
         if self.gain_bound <= 0.0:
             raise ValueError(f"AlqParams.gain_bound must be > 0 (got {self.gain_bound})")
@@ -198,12 +216,15 @@ class AlqParams:
         for i, v in enumerate(theta0):
             _finite(f"theta0[{i}]", v)
         if theta0[self.m] == 0.0:
-            raise ValueError("AlqParams.theta0: b0 (entry m) must be non-zero (static gain torque -> angle, control-spec §1.1)")
+            raise ValueError(
+                "AlqParams.theta0: b0 (entry m) must be non-zero (static gain torque -> angle, control-spec §1.1)"
+            )
         if self.torque_scale is not None:
             _positive("torque_scale", self.torque_scale, "N m")
         if self.resolved_torque_scale <= 0.0 or not math.isfinite(self.resolved_torque_scale):
             raise ValueError(
-                "AlqParams.torque_scale could not be derived as |a0/b0| from theta0 (a0 = 0?); give torque_scale explicitly"
+                "AlqParams.torque_scale could not be derived as |a0/b0| from theta0 (a0 = 0?); "
+                "give torque_scale explicitly"
             )
 
     @property

@@ -4,14 +4,16 @@
     r_Δ   = tanh(−ÿ_f / a_s) · min(r_max − r_i, r_i − r_min)                       (bounded increment, step 2)
     r     = clip(r_i + k·r_Δ, r_min, r_max)                                        (step 3, recommended form)
 
-The clip reproduces every defined case of eq (4) and closes its gaps (control-spec §3 "Observations"). Sign convention (plant-spec §0):
-the arm angle increases when the wheel moves down relative to the hull, so an upward hull acceleration lowers the reference (skyhook-like).
+The clip reproduces every defined case of eq (4) and closes its gaps (control-spec §3 "Observations"). Sign convention
+(plant-spec §0): the arm angle increases when the wheel moves down relative to the hull, so an upward hull acceleration
+lowers the reference (skyhook-like).
 
-High-frequency guard [A]: the measured body acceleration responds *instantly* to the actuator torque (the torque's reaction on the hull), and in
-the amended ALQ the reference reaches ū through the static term ``K̂c v r`` of ``ê = F(X; r)``. With the one-sample hold this closes a loop whose
-gain at the Nyquist frequency is ``(∂ÿ/∂τ)·(k·span/a_s)·(K̂c v)·|H_LPF(z = −1)|``. With the 2 Hz first-order section alone
-(``|H(−1)| ≈ α/2 ≈ 0.006``) it exceeds 1 on the default quarter car for LQ weights λ ≲ 5e-4 (observed as a 500 Hz limit cycle). An optional
-second first-order section at ``hf_cutoff`` (default 20 Hz, phase lag ≈ 3° at 1 Hz) divides that loop gain by ≈ 16.
+High-frequency guard [A]: the measured body acceleration responds *instantly* to the actuator torque (the torque's
+reaction on the hull), and in the amended ALQ the reference reaches ū through the static term ``K̂c v r`` of ``ê = F(X;
+r)``. With the one-sample hold this closes a loop whose gain at the Nyquist frequency is ``(∂ÿ/∂τ)·(k·span/a_s)·(K̂c
+v)·|H_LPF(z = −1)|``. With the 2 Hz first-order section alone (``|H(−1)| ≈ α/2 ≈ 0.006``) it exceeds 1 on the default
+quarter car for LQ weights λ ≲ 5e-4 (observed as a 500 Hz limit cycle). An optional second first-order section at
+``hf_cutoff`` (default 20 Hz, phase lag ≈ 3° at 1 Hz) divides that loop gain by ≈ 16.
 """
 
 from __future__ import annotations

@@ -62,7 +62,7 @@ class LogRecord(NamedTuple):
 
     def __str__(self) -> str:
         label = status_name(self.status).removeprefix("fmi2").lower()
-        return f"[{label}] {self.message}"
+        return f"[{label}] " + " ".join(self.message.split())  # one line (pythonfmu's fatal texts span several)
 
 
 class CosimError(RuntimeError):
@@ -191,7 +191,8 @@ def read_model(path: str | Path) -> ModelInfo:
         variables[v.name] = Variable(
             name=v.name, vr=int(v.valueReference), type=v.type, causality=v.causality or "local",
             variability=v.variability or ("continuous" if v.type == "Real" else "discrete"), initial=v.initial,
-            start=_typed_start(v.type, v.start), unit=getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None),
+            start=_typed_start(v.type, v.start),
+            unit=getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None),
             description=v.description)
     inputs = tuple(v.name for v in variables.values() if v.causality == "input")
     feedthrough: dict[str, tuple[str, ...]] = {}

@@ -27,7 +27,9 @@ from the current outputs (components earlier in the order have already stepped, 
 ones at t_n), set its inputs, ``fmi2DoStep(t_n, h)``, get its outputs. *Jacobi*: transfer all connections from the
 outputs at t_n, set all inputs, step all components, get all outputs: one step of delay per coupling. A transfer is
 ``end = gain*start + bias`` (``ssc:LinearTransformation`` including unit conversion). Value references are resolved
-once, values live in preallocated contiguous ctypes buses, and the loop calls FMPy's raw function pointers.
+once, values live in preallocated contiguous ctypes buses, and the loop calls FMPy's raw function pointers. After a
+step only the *connected* outputs are read, plus all outputs of a component some observer samples (observers call
+:meth:`Master.sampler` in ``on_start``, before the loop is planned).
 
 **Failures.** Every FMI status is checked. On fmi2Discard/fmi2Error/fmi2Fatal the run stops cleanly: the failing
 component, function, time and its last log messages go into a :class:`CosimError`, stored in the returned
@@ -251,7 +253,8 @@ class _Slot:
         self.name = name
         self.index = index
         self.instance = instance
-        self.outputs: list[ValueBlock] = []  # per type, views into the output buses
+        self.outputs: list[ValueBlock] = []  # per type, all outputs, views into the output buses
+        self.connected_outputs: list[ValueBlock] = []  # per type, the connected outputs (a prefix of the above)
         self.inputs: list[ValueBlock] = []  # per type, views into the input buses (connected inputs only)
         self.transfers: tuple[list, list, list] = ([], [], [])  # incoming (real identity, real linear, int)
 
@@ -279,7 +282,8 @@ class Master:
                  params: dict[str, object] | None = None, observers: Iterable[Any] | None = None,
                  log: Callable[[str], None] | None = None, max_init_iterations: int = 100,
                  init_tolerance: float = 1e-12) -> None:
-        if not isinstance(system, System):
+        self._own_system = not isinstance(system, System)
+        if self._own_system:
             system = load_system(system)
         elif any(c.model is None for c in system.components.values()):
             from .ssp import validate_system
@@ -337,6 +341,8 @@ class Master:
         self._init_time = 0.0
         self._wall_time = 0.0
         self._init_sweeps: list[int] = []
+        self._watched: set[str] = set()  # components whose unconnected outputs an observer samples
+        self._connected_outputs: set[str] = set()
 
     # ------------------------------------------------------------------------------------------ parameters
     def _override(self, qualified: str, value: Any) -> None:
@@ -385,8 +391,12 @@ class Master:
         return self.start_time + self.n * self.step_size
 
     # ------------------------------------------------------------------------------------------ initialization
-    def initialize(self) -> None:
-        """Instantiate, set parameters, initialize and propagate initial values (see module docstring)."""
+    def initialize(self, stop_time: float | None = None) -> None:
+        """Instantiate, set parameters, initialize and propagate initial values (see module docstring).
+
+        ``stop_time`` is passed to ``fmi2SetupExperiment`` (default: the system's stopTime; an FMU may refuse to step
+        beyond it). :meth:`run` calls this with its own stop time when the master is not initialized yet.
+        """
         if self.status != "created":
             raise CosimError(f"initialize() called on a master in state {self.status!r}")
         started = _time.perf_counter()
@@ -394,7 +404,7 @@ class Master:
         try:
             self._instantiate()
             self._layout()
-            stop = self.system.stop_time
+            stop = stop_time if stop_time is not None else self.system.stop_time
             for slot in self._slots.values():
                 inst = slot.instance
                 inst.check(inst.setup_experiment(self.start_time, stop), "fmi2SetupExperiment", self.start_time, 0)
@@ -441,8 +451,10 @@ class Master:
         ins: dict[str, list[tuple[_Slot, list[Variable]]]] = {"Real": [], "Integer": [], "Boolean": []}
         for name, slot in self._slots.items():
             model = slot.instance.model
+            used = {c.start_connector for c in system.connections if c.start_element == name}
             for type_ in outs:
                 ovars = [v for v in model.outputs if _bus_type(v) == type_]
+                ovars = [v for v in ovars if v.name in used] + [v for v in ovars if v.name not in used]
                 ivars = [model.variables[c] for c in system.components[name].connectors
                          if c in connected[name] and _bus_type(model.variables[c]) == type_]
                 outs[type_].append((slot, ovars))
@@ -461,10 +473,16 @@ class Master:
                         continue
                     block = ValueBlock(type_, variables, buses[bus], offset[bus])
                     (slot.outputs if kind == "out" else slot.inputs).append(block)
+                    if kind == "out":
+                        used = {c.start_connector for c in system.connections if c.start_element == slot.name}
+                        k = sum(1 for v in variables if v.name in used)
+                        if k:
+                            slot.connected_outputs.append(ValueBlock(type_, variables[:k], buses[bus], offset[bus]))
                     for j, v in enumerate(variables):
                         index[f"{slot.name}.{v.name}"] = (bus, offset[bus] + j)
                     offset[bus] += len(variables)
             self._buses[f"{kind}_real"], self._buses[f"{kind}_int"] = buses["real"], buses["int"]
+        self._connected_outputs = {c.start for c in system.connections}
         for conn in system.connections:
             bus, s = self._out_index[conn.start]
             _, d = self._in_index[conn.end]
@@ -505,7 +523,14 @@ class Master:
             for block in slot.outputs:
                 inst.check(inst.get(block), f"fmi2Get{block.type} of outputs {', '.join(block.names)}", t, self.n)
 
+    def _read_outputs(self, t: float) -> None:
+        for slot in self._slots.values():
+            inst = slot.instance
+            for block in slot.outputs:
+                inst.check(inst.get(block), f"fmi2Get{block.type} of outputs {', '.join(block.names)}", t, self.n)
+
     def _propagate(self, phase: str) -> None:
+        self._read_outputs(self.start_time)  # the first transfer must see the FMUs' outputs, not an empty bus
         ib, ii = self._buses["in_real"], self._buses["in_int"]
         in_real = np.frombuffer(ib, dtype=np.float64)
         max_sweeps = self.max_init_iterations if self.algebraic_loops else len(self._slots) + 1
@@ -584,6 +609,8 @@ class Master:
             if qualified in self._out_index:
                 bus, i = self._out_index[qualified]
                 src, dst = copies.setdefault(f"out_{bus}", ([], []))
+                if qualified not in self._connected_outputs:
+                    self._watched.add(cname)  # the step loop then reads all of its outputs
             elif qualified in self._in_index:
                 bus, i = self._in_index[qualified]
                 src, dst = copies.setdefault(f"in_{bus}", ([], []))
@@ -621,8 +648,9 @@ class Master:
         """Current value of ``"component.variable"`` (from the buses, or one FMI get)."""
         cname, var = self.variable(name)
         qualified = f"{cname}.{var.name}"
+        fresh_in_bus = self.status != "running" or qualified in self._connected_outputs or cname in self._watched
         for index, kind in ((self._out_index, "out"), (self._in_index, "in")):
-            if qualified in index:
+            if qualified in index and (kind == "in" or fresh_in_bus):
                 bus, i = index[qualified]
                 value = self._buses[f"{kind}_{bus}"][i]
                 return bool(value) if var.type == "Boolean" else value
@@ -643,6 +671,12 @@ class Master:
                              f"during a run; only unconnected inputs and tunable parameters can")
         inst = self._slots[cname].instance
         inst.check(inst.set_values([var], [value]), f"fmi2Set{var.type} of {var.name}", self.time, self.n)
+
+    def fmu_messages(self, component: str) -> list:
+        """Every log message the component's FMU instance sent (oldest first, last 200), as LogRecords."""
+        if component not in self._slots:
+            raise KeyError(f"no instantiated component {component!r} (components: {', '.join(self.system.components)})")
+        return list(self._slots[component].instance.messages)
 
     def request_stop(self, reason: str) -> None:
         """Ask the master to stop after the current step (status ``"stopped"``, results kept)."""
@@ -672,9 +706,9 @@ class Master:
         stop = float(stop)
         if not stop > self.start_time:
             raise SspError(f"stop time {stop!r} s must be greater than the start time {self.start_time!r} s")
-        if self.status == "created":
-            self.initialize()
         self.n_end = self._steps_to(stop)
+        if self.status == "created":
+            self.initialize(self.start_time + self.n_end * self.step_size)
         self.status = "running"
         status = "completed"
         started = False
@@ -726,6 +760,10 @@ class Master:
         inst.check(status, function, t, n, extra)
         raise CosimError(f"{function} returned {status_name(status)}")  # not reached: check raises
 
+    def _step_outputs(self, slot: _Slot) -> list[ValueBlock]:
+        """Output blocks read after each step: the connected outputs, or all if an observer samples the others."""
+        return slot.outputs if slot.name in self._watched else slot.connected_outputs
+
     def _loop_jacobi(self, n_end: int) -> None:
         ob, ib = self._buses["out_real"], self._buses["in_real"]
         oi, ii = self._buses["out_int"], self._buses["in_int"]
@@ -737,7 +775,7 @@ class Master:
                  f"fmi2Set{b.type}") for s in slots for b in s.inputs]
         steps = [(s.instance.functions["fmi2DoStep"], s.instance.component, s) for s in slots]
         gets = [(s.instance.functions[f"fmi2Get{b.type}"], s.instance.component, b.vrs, b.n, b.values, s,
-                 f"fmi2Get{b.type}") for s in slots for b in s.outputs]
+                 f"fmi2Get{b.type}") for s in slots for b in self._step_outputs(s)]
         on_step = [o.on_step for o in self.observers]
         t0, h, fail = self.start_time, self.step_size, self._fail
         for n in range(self.n, n_end):
@@ -775,7 +813,8 @@ class Master:
             s = self._slots[name]
             inst = s.instance
             sets = [(inst.functions[f"fmi2Set{b.type}"], b.vrs, b.n, b.values, f"fmi2Set{b.type}") for b in s.inputs]
-            gets = [(inst.functions[f"fmi2Get{b.type}"], b.vrs, b.n, b.values, f"fmi2Get{b.type}") for b in s.outputs]
+            gets = [(inst.functions[f"fmi2Get{b.type}"], b.vrs, b.n, b.values, f"fmi2Get{b.type}")
+                    for b in self._step_outputs(s)]
             plan.append((s.transfers[0], s.transfers[1], s.transfers[2], inst.component, sets,
                          inst.functions["fmi2DoStep"], gets, s))
         on_step = [o.on_step for o in self.observers]
@@ -852,6 +891,8 @@ class Master:
         self._free()
         self._instances = []
         self._archives = {}
+        if self._own_system:  # loaded from a path by this master: remove its unpacked archive
+            self.system.close()
         self.status = "closed"
 
 

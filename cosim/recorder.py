@@ -160,7 +160,7 @@ class Results:
 
     def __repr__(self) -> str:
         n = len(self.time)
-        span = f"{self.time[0]!r}..{self.time[-1]!r} s" if n else "empty"
+        span = f"{float(self.time[0])!r}..{float(self.time[-1])!r} s" if n else "empty"
         return f"<Results {self.status}: {n} rows, {len(self.data)} signals, {span}>"
 
     # -------------------------------------------------------------- export

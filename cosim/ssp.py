@@ -405,7 +405,8 @@ def _read_ssd(ssd: Path) -> System:
     if sys_el is None:
         raise SspError(f"{where}: no ssd:System element")
     base = ssd.parent
-    system = System(name=root.get("name") or sys_el.get("name") or ssd.stem, description=sys_el.get("description") or "")
+    system = System(name=root.get("name") or sys_el.get("name") or ssd.stem,
+                    description=sys_el.get("description") or "")
 
     for el in sys_el.iterfind(f"{_SSD}Connectors/{_SSD}Connector"):
         raise SspError(f"{where}: system connector {el.get('name')!r}: system-level connectors are not supported; "
@@ -572,8 +573,7 @@ def _annotations(*owners):
     for owner in owners:
         if owner is None:
             continue
-        for a in owner.iterfind(f"{_SSD}Annotations/{_SSC}Annotation"):
-            yield a
+        yield from owner.iterfind(f"{_SSD}Annotations/{_SSC}Annotation")
 
 
 def _read_annotations(system: System, root, sys_el, de, where: str) -> None:
@@ -719,13 +719,14 @@ def _check_connection(system: System, conn: Connection, where: str) -> None:
                                      ("end", conn.end_element, conn.end_connector)):
         comp = system.components.get(element)
         if comp is None:
+            names = ", ".join(system.components) or "none"
             raise SspError(f"{where}: {role}Element {element!r} is not a component of system '{system.name}' "
-                           f"(components: {', '.join(system.components) or 'none'}){_suggest(element, system.components)}")
+                           f"(components: {names}){_suggest(element, system.components)}")
         con = comp.connectors.get(connector)
         if con is None:
-            exists = comp.model is not None and connector in comp.model.variables
-            fix = (f"declare it: <ssd:Connector name=\"{connector}\" kind=\"{comp.model.variables[connector].causality}\">"
-                   f"<ssc:{comp.model.variables[connector].type}/></ssd:Connector>" if exists else
+            var = comp.model.variables.get(connector) if comp.model is not None else None
+            fix = (f"declare it: <ssd:Connector name=\"{connector}\" kind=\"{var.causality}\"><ssc:{var.type}/>"
+                   f"</ssd:Connector>" if var is not None else
                    f"the FMU has no such variable{_suggest(connector, comp.model.variables if comp.model else [])}")
             raise SspError(f"{where}: component '{element}' declares no connector {connector!r}; {fix}")
         ends.append(con)
@@ -823,8 +824,11 @@ def _literal(value: Any, type_: str) -> str:
 
 
 def _parameter_set(parent, values: Mapping[str, Any], name: str | None):
-    ps = etree.SubElement(parent, f"{_SSV}ParameterSet", version="1.0", name=name or "parameters") if parent is not None \
-        else etree.Element(f"{_SSV}ParameterSet", nsmap={"ssv": SSV_NS}, version="1.0", name=name or "parameters")
+    attrs = {"version": "1.0", "name": name or "parameters"}
+    if parent is None:
+        ps = etree.Element(f"{_SSV}ParameterSet", nsmap={"ssv": SSV_NS}, **attrs)
+    else:
+        ps = etree.SubElement(parent, f"{_SSV}ParameterSet", **attrs)
     params = etree.SubElement(ps, f"{_SSV}Parameters")
     for pname, value in values.items():
         pv = value if isinstance(value, ParameterValue) else ParameterValue(value, _ssv_type(value))

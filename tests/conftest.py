@@ -50,8 +50,9 @@ def make_ssp(tmp_path, tst_fmus):
     """Write an SSP of ``Tst*`` components; connectors are derived from the connections (every declared input is
     connected), and every written package is checked to load with ``fmpy.ssp.ssd.read_ssd`` (XSD-validated).
 
-    ``make_ssp(components={"g": "TstGain"}, connections=["src.y -> g.u", ("a.y", "b.u", 2.0, 0.5)], **system_fields,
-    bindings={"g": [ParameterBinding(...)]}, system_bindings=[...], resources={arcname: bytes|path}, name="x.ssp")``
+    ``make_ssp(components={"g": "TstGain"}, connections=["src.y -> g.u", ("a.y", "b.u", factor, offset), Connection],
+    bindings={"g": [ParameterBinding(...)]}, system_bindings=[...], resources={arcname: bytes|path}, name="x.ssp",
+    **system_fields)``
     """
     from fmpy.ssp.ssd import read_ssd
 
@@ -63,6 +64,9 @@ def make_ssp(tmp_path, tst_fmus):
         system = System(name=Path(name).stem, **{"step_size": 1e-3, **fields})
         conns = []
         for c in connections:
+            if isinstance(c, Connection):
+                conns.append(c)
+                continue
             if isinstance(c, str):
                 start, end = (s.strip() for s in c.split("->"))
                 factor, offset = 1.0, 0.0

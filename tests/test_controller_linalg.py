@@ -1,4 +1,4 @@
-"""controller.linalg against scipy (control-spec §1.7 exact discretisation and Riccati options, §7 item "expm/ZOH vs scipy")."""
+"""controller.linalg against scipy (control-spec §1.7 exact discretisation and Riccati options; §7 "expm/ZOH")."""
 
 import numpy as np
 import pytest

@@ -23,7 +23,7 @@ import pytest
 from cosim.fmi import CosimError
 from cosim.master import Master, algebraic_loops, simulate
 from cosim.recorder import ProgressBar, Recorder, Results, StepHook
-from cosim.ssp import ParameterBinding, load_system, ssv_xml
+from cosim.ssp import Connection, ParameterBinding, load_system, ssv_xml
 
 pytestmark = pytest.mark.fmu
 
@@ -67,7 +67,7 @@ def test_oscillator_converges_to_exact_solution_at_order_one(oscillator, algorit
         assert res.time[-1] == pytest.approx(2.0, abs=1e-12) and len(res.time) == round(2.0 / h) + 1
         errors.append(np.max(np.abs(res["wall.x"] - exact_oscillator(res.time))))
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    assert np.all((orders > 0.85) & (orders < 1.15)), (errors, orders)
+    assert np.all((orders > 0.9) & (orders < 1.1)), (errors, orders)
     assert errors[-1] < 0.03, errors
 
 
@@ -191,6 +191,10 @@ def test_time_is_an_integer_step_count(make_ssp):
     accumulated = np.cumsum(np.r_[0.1, np.full(1000, 1e-3)])
     assert np.any(accumulated != exact)  # accumulating t += h would have drifted
     assert res.meta["end_time"] == exact[-1] and res.meta["n_steps"] == 1000
+    # beyond the SSD's stopTime, off the grid: the first grid point at or after the requested time
+    longer = simulate(path, stop_time=1.2505, observers=[Recorder(["src.count"])])
+    assert longer.status == "completed" and longer.meta["n_steps"] == 1151
+    assert longer.time[-1] == 0.1 + 1151 * 1e-3
 
 
 # ---------------------------------------------------------------------------------------------- failures
@@ -221,6 +225,7 @@ def test_fatal_stops_and_nothing_more_is_called_on_that_fmu(make_ssp):
     with Master(path, algorithm="gauss-seidel") as m:
         res = m.run()
         states = {inst.name: inst.state for inst in m._instances}
+        assert any("scripted fatal error at step 3" in rec.message for rec in m.fmu_messages("src"))
     assert res.status == "stopped" and len(res.time) == 4
     assert "fmi2Fatal" in res.error and "scripted fatal error at step 3" in res.error
     # fmi2Fatal: no further call on any instance of that FMU (FMI 2.0 §2.1.3); the others are freed
@@ -235,7 +240,7 @@ def test_invalid_parameters_fail_initialization_with_the_fmu_message(make_ssp):
     err = info.value
     assert err.component == "g" and err.function == "fmi2ExitInitializationMode"
     assert "k must be > 0 (got -1.0)" in str(err)
-    assert m.status == "failed"
+    assert m.error is err and all(inst.state in ("freed", "fatal") for inst in m._instances)
 
 
 # ---------------------------------------------------------------------------------------------- observers
@@ -250,6 +255,9 @@ def test_recorder_decimation_streaming_and_csv_round_trip(chain, tmp_path):
     for name in mem.names:
         np.testing.assert_array_equal(streamed[name], mem[name])
         assert streamed[name].dtype == mem[name].dtype
+    text = (tmp_path / "s.csv").read_text()
+    streamed.to_csv(tmp_path / "s.csv")  # re-exporting streamed results onto their own file is harmless
+    assert (tmp_path / "s.csv").read_text() == text
     out = mem.to_csv(tmp_path / "mem.csv")
     lines = out.read_text().splitlines()
     assert lines[0] == "time,src.y,p1.yi,p1.yb,p1.u" and lines[2] == "0.003,3.0,3,1,3.0"
@@ -271,6 +279,7 @@ def test_step_hook_progress_bar_and_manipulation(make_ssp):
         seen.append((n, t))
         if n == 2:
             master.set("p.tuned", 7.0)  # a tunable parameter, between steps
+            assert master.get("p.a_out") == 0.0  # an output nobody samples: read from the FMU
         return n < 6
 
     bar = io.StringIO()
@@ -278,8 +287,10 @@ def test_step_hook_progress_bar_and_manipulation(make_ssp):
                                     ProgressBar(enabled=True, file=bar)])
     assert res.status == "stopped" and "step hook" in res.meta["stop_reason"]
     assert seen[0] == (1, 0.001) and seen[-1][0] == 6 and len(res.time) == 7
-    np.testing.assert_array_equal(res["p.tuned"], [0, 0, 7, 7, 7, 7, 7])  # read with an FMI get (not an output)
-    np.testing.assert_array_equal(res["p.tuned_out"], [0, 0, 0, 7, 7, 7, 7])  # refreshed by the next step
+    # the Recorder observes row 2 before the hook (listed after it) sets the parameter; p.tuned is read with an FMI
+    # get (not an output), p.tuned_out is refreshed by the FMU in the next step
+    np.testing.assert_array_equal(res["p.tuned"], [0, 0, 0, 7, 7, 7, 7])
+    np.testing.assert_array_equal(res["p.tuned_out"], [0, 0, 0, 7, 7, 7, 7])
     assert "step" in bar.getvalue()
 
 
@@ -317,8 +328,10 @@ def test_jacobi_matches_libcosim(make_ssp, tmp_path):
     """Same SSP (a .ssv binding, an inline binding, a LinearTransformation) run by libcosim (subprocess)."""
     files = {"resources/gain.ssv": ssv_xml({"k": 2.0})}
     path = make_ssp({"wall": "TstWallMass", "coupled": "TstCoupledMass", "gain": "TstGain"},
-                    ["wall.x -> coupled.x1", ("coupled.F", "gain.u", 0.5, 0.0), "gain.y -> wall.F"],
-                    stop_time=0.5, resources=files,
+                    ["wall.x -> coupled.x1", Connection("coupled", "F", "gain", "u", factor=0.5,
+                                                        suppress_unit_conversion=True),
+                     Connection("gain", "y", "wall", "F", suppress_unit_conversion=True)],
+                    stop_time=0.5, resources=files, algorithm="jacobi",  # libcosim must accept our annotation
                     bindings={"gain": [ParameterBinding(source="resources/gain.ssv")],
                               "coupled": [ParameterBinding({"k": _real(3.0), "x0": _real(0.25)})]})
     names = ["wall.x", "wall.v", "coupled.x2", "coupled.F", "gain.y"]
