@@ -43,13 +43,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     with Master(system, algorithm=args.algorithm, step_size=args.step, params=_parse_params(args.param),
                 observers=observers) as master:
         results = master.run(args.stop_time)
-    if args.output:
-        results.to_csv(args.output)
+    if args.output:  # the Recorder streamed the CSV and wrote its JSON sidecar
         print(f"wrote {args.output} and {args.output}.json")
     meta = results.meta
     print(f"{results.status}: {len(results.time)} samples to t = {results.time[-1]:.6g} s, "
-          f"step {meta.get('step_size')} s, {meta.get('algorithm')}, "
-          f"wall {meta.get('wall_time_s', float('nan')):.3f} s, real-time factor {meta.get('real_time_factor', float('nan')):.1f}")
+          f"step {meta.get('step_size')} s, {meta.get('algorithm')}, wall {meta.get('wall_time', float('nan')):.3f} s, "
+          f"real-time factor {meta.get('real_time_factor', float('nan')):.1f}")
     if results.status != "completed":
         print(f"error: {results.error}", file=sys.stderr)
         return 1

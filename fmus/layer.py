@@ -104,6 +104,7 @@ class TrailarmSlave(Fmi2Slave):
         self._n_steps = 0  # communication steps taken since initialization
         self._t0 = 0.0
         self._ready = False
+        self._initializing = False
 
     # ------------------------------------------------------------------ registration
     def add_real(
@@ -181,7 +182,15 @@ class TrailarmSlave(Fmi2Slave):
             self._deps[name] = list(depends_on or [])
         elif causality == "local":
             kwargs["initial"] = Fmi2Initial.calculated
-        self.register_variable(cls(name, **kwargs))
+        setter = None
+        if causality == "input" and type(self).inputs_changed is not TrailarmSlave.inputs_changed:
+            # direct-feedthrough FMUs: refresh the outputs whenever an input is set (needed for initial-value
+            # propagation through chains of feedthrough outputs, and for reading outputs before the next doStep)
+            def setter(value, _name=name):
+                setattr(self, _name, value)
+                if self._ready or self._initializing:
+                    self.inputs_changed()
+        self.register_variable(cls(name, setter=setter, **kwargs))
         if unit is not None:
             self._units[name] = unit
 
@@ -193,6 +202,12 @@ class TrailarmSlave(Fmi2Slave):
     def advance(self, t: float, h: float) -> None:  # pragma: no cover - abstract
         """Advance the model over one communication step [t, t+h] and refresh the output attributes."""
         raise NotImplementedError
+
+    def inputs_changed(self) -> None:
+        """Override in FMUs with direct feedthrough: recompute the outputs that depend instantly on the inputs.
+
+        Called after every input set during initialization and step mode (never for FMUs that do not override it).
+        """
 
     def model_state(self) -> Any:
         """Hidden model state (picklable, a copy) for FMU state save/restore."""
@@ -210,10 +225,12 @@ class TrailarmSlave(Fmi2Slave):
         # so a failure is only reported at exitInitializationMode, where the model is rebuilt from the final values.
         try:
             self.build_model()
+            self._initializing = True
         except Exception:
             pass
 
     def exit_initialization_mode(self) -> None:
+        self._initializing = False
         try:
             self.build_model()
         except Exception as exc:  # refused parameter set: log it, then fail the call with a clean text

@@ -25,7 +25,7 @@ from cosim.master import Master, algebraic_loops, simulate
 from cosim.recorder import ProgressBar, Recorder, Results, StepHook
 from cosim.ssp import Connection, ParameterBinding, load_system, ssv_xml
 
-pytestmark = pytest.mark.fmu
+
 
 ALGOS = ("jacobi", "gauss-seidel")
 

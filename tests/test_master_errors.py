@@ -18,7 +18,7 @@ from cosim.master import Master, simulate
 from cosim.recorder import Recorder
 from cosim.ssp import ParameterBinding, ParameterValue, SspError, load_system, ssv_xml
 
-pytestmark = pytest.mark.fmu
+
 
 CONNECTION_SRC_P = '<ssd:Connection startElement="src" startConnector="y" endElement="p" endConnector="u"/>'
 CONNECTION_P_G = '<ssd:Connection startElement="p" startConnector="y" endElement="g" endConnector="u"/>'

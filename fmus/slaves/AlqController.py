@@ -31,6 +31,7 @@ TUNING = {
     "k_ref": ("1", "gain k of eq. 4 (reaction of the reference to the filtered acceleration)"),
     "acc_scale": ("m/s2", "tanh scale of eq. 4 (paper: 1.5 m/s2)"),
     "lpf_cutoff": ("Hz", "cut-off of the first-order low-pass on the acceleration (eq. 4)"),
+    "hf_cutoff": ("Hz", "cut-off of the extra high-frequency stage on the acceleration (1e30 = off, spec filter)"),
     "tau0": ("N.m", "static torque at the operating point"),
     "lq_weight": ("1", "LQ control weight lambda (normalised torque units)"),
     "q1": ("1/s", "integral action Q1(s) = s + q1"),
