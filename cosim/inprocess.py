@@ -123,3 +123,60 @@ def run_vehicle(road=None, stop_time: float = 8.0, h: float = 1e-3, vehicle_para
         sample(n + 1)
     out["time"] = np.arange(n_steps + 1) * h
     return out
+
+
+def quarter_car_values(overrides: dict[str, Any] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(plant, controller) FMU parameter values of ``build/ssp/quarter_car.ssp`` (sources + computed θ0)."""
+    from cosim.project import computed_parameters
+
+    res = REPO / "ssp" / "quarter_car" / "resources"
+    plant = read_ssv(res / "plant.ssv")
+    ctrl = read_ssv(res / "controller.ssv")
+    ctrl.update(computed_parameters()["quarter_car"]["controller.ssv"])
+    for key, value in (overrides or {}).items():
+        comp, name = key.split(".", 1)
+        (plant if comp == "plant" else ctrl)[name] = value
+    return plant, ctrl
+
+
+def run_quarter_car(stop_time: float = 8.0, h: float = 1e-3, overrides: dict[str, Any] | None = None,
+                    actuation_delay: int = 0) -> dict[str, np.ndarray]:
+    """The quarter car + one ALQ channel of ``quarter_car.ssp``, in-process.
+
+    ``actuation_delay = 0`` is the Gauss-Seidel semantics of our master (controller first); ``1`` holds each torque
+    command one more step before the plant sees it -- exactly what a Jacobi master does (the plant steps from the
+    controller output of the previous communication point).
+    """
+    from controller.channel import AlqChannel
+    from plant.params import QuarterCarParams
+    from plant.quarter_car import QuarterCar
+    from plant.roads import make_road
+
+    plant_values, ctrl_values = quarter_car_values(overrides)
+    kind = plant_values.get("road_kind", "bump")
+    road = None if kind == "flat" else make_road(kind, h=plant_values.get("road_h", 0.04),
+                                                  mode=plant_values.get("road_mode", "time"),
+                                                  speed=plant_values.get("road_speed", 25 / 3.6))
+    qc = QuarterCar(QuarterCarParams(), road=road)
+    ch = AlqChannel(alq_params(ctrl_values))
+    ch.reset(qc.arm_angle)
+    measured = bool(ctrl_values.get("use_measured_torque", False))
+    n_steps = int(round(stop_time / h))
+    names = ("arm_angle", "acc_body", "tau_applied", "tau_cmd", "reference")
+    out = {name: np.empty(n_steps + 1) for name in names}
+
+    def sample(i: int) -> None:
+        out["arm_angle"][i], out["acc_body"][i], out["tau_applied"][i] = qc.arm_angle, qc.acc_body, qc.tau_applied
+        out["tau_cmd"][i], out["reference"][i] = ch.tau_cmd, ch.reference
+
+    sample(0)
+    pending = [ch.tau_cmd] * actuation_delay
+    for n in range(n_steps):
+        tau = ch.step(qc.arm_angle, qc.acc_body, qc.tau_applied if measured else math.nan)
+        if actuation_delay:
+            pending.append(tau)
+            tau = pending.pop(0)
+        qc.step(n * h, h, tau)
+        sample(n + 1)
+    out["time"] = np.arange(n_steps + 1) * h
+    return out

@@ -311,9 +311,14 @@ class TrailarmSlave(Fmi2Slave):
             root.insert(pos, unit_defs)
 
         for sv in root.find("ModelVariables"):
+            real = sv.find("Real")
+            if real is None:
+                continue
             unit = self._units.get(sv.get("name"))
             if unit is not None and unit != "1":
-                sv.find("Real").set("unit", unit)
+                real.set("unit", unit)
+            if real.get("start") is not None:  # 17 significant digits: the start value round-trips exactly
+                real.set("start", repr(float(getattr(self, sv.get("name")))))
 
         structure = root.find("ModelStructure")
         outputs = structure.find("Outputs")

@@ -14,7 +14,8 @@ from pythonfmu import DefaultExperiment
 from Vehicle_impl.layer import TrailarmSlave
 from Vehicle_impl.plant.params import ArmParams, StrutParams, TyreParams
 from Vehicle_impl.plant.roads import V_REF, make_road
-from Vehicle_impl.plant.vehicle import ARM_CORNERS, OUTPUT_UNITS, Vehicle as VehicleModel
+from Vehicle_impl.plant.vehicle import ARM_CORNERS, OUTPUT_UNITS
+from Vehicle_impl.plant.vehicle import Vehicle as VehicleModel
 from Vehicle_impl.plant.vehicle_params import RearCornerParams, VehicleParams
 from Vehicle_impl.plant_vars import ARM, STRUT, TYRE, add_road_parameters, make_road_from
 
