@@ -232,7 +232,8 @@ def format_table(report: dict, case: str, actuator: str) -> str:
         lines.append(f"peak reduction heave/pitch/driver/crew: {min(pk):.1f} % .. {max(pk):.1f} %   "
                      f"[JL]: {c.paper_peak[0]:.2f} % .. {c.paper_peak[1]:.2f} %")
     s = report["summary"][case][actuator]["alq"]
-    lines.append(f"ALQ: max |tau| {s['max_abs_tau_app'] / 1e3:.2f} kN.m, arm angle {s['arm_min']:.3f}..{s['arm_max']:.3f} rad, "
+    lines.append(f"ALQ: max |tau| {s['max_abs_tau_app'] / 1e3:.2f} kN.m, "
+                 f"arm angle {s['arm_min']:.3f}..{s['arm_max']:.3f} rad, "
                  f"min tyre load {s['min_tyre_load'] / 1e3:.1f} kN, {s['real_time_factor']:.1f}x real time")
     lines.append(f"{units['pitch']}: pitch is We-weighted rad/s2 times k = 0.40 m/rad; RMS window = whole run "
                  f"({c.stop_time:g} s)")

@@ -19,7 +19,8 @@ def run_isolated(code: str, timeout: float = 300.0) -> dict:
     proc = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True,
                           timeout=timeout, cwd=REPO)
     if proc.returncode != 0:
-        raise AssertionError(f"isolated run failed (rc {proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}")
+        raise AssertionError(f"isolated run failed (rc {proc.returncode}):\n"
+                             f"{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}")
     lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]
     return json.loads(lines[-1])
 
@@ -30,3 +31,39 @@ def project_fmu(name: str) -> Path:
     if not path.is_file():
         subprocess.run([sys.executable, "-m", "cosim", "build", "--fmus-only", "--only", name], check=True, cwd=REPO)
     return path
+
+
+def fmpy_cli(*args: str) -> subprocess.CompletedProcess:
+    """Run the fmpy command line (``fmpy validate|simulate ...``) in a fresh process."""
+    return subprocess.run([sys.executable, "-m", "fmpy.cli", *args], capture_output=True, text=True, cwd=REPO)
+
+
+_LIBCOSIM = """
+import json, sys
+from libcosimpy.CosimLogging import log_output_level, CosimLogLevel
+log_output_level(CosimLogLevel.WARNING)
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimObserver import CosimObserver
+path, steps, wanted = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3])
+ex = CosimExecution.from_ssp_file(path)
+obs = CosimObserver.create_last_value()
+ex.add_observer(obs)
+index = {s.name.decode(): s.index for s in ex.slave_infos()}
+rows = []
+for _ in range(steps):
+    assert ex.step()
+    rows.append([obs.last_real_values(index[c], [vr])[0] for c, vr in wanted])
+print(json.dumps(rows))
+"""
+
+
+def run_libcosim(path: Path, wanted: list[tuple[str, int]], steps: int, timeout: float = 600.0):
+    """Run an SSP with libcosim (an independent C++ master) in a fresh process for ``steps`` steps of the SSP's own
+    step size; returns the (steps x len(wanted)) array of the Real variables ``wanted`` = [(component, vr), ...]."""
+    import numpy as np
+
+    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(_LIBCOSIM), str(path), str(steps),
+                           json.dumps(wanted)], capture_output=True, text=True, timeout=timeout)
+    if proc.returncode != 0:
+        raise AssertionError(f"libcosim run failed (rc {proc.returncode}):\n{proc.stderr[-3000:]}")
+    return np.array(json.loads(proc.stdout.strip().splitlines()[-1]))

@@ -3,22 +3,16 @@ channel, state save/restore, refusal of bad parameters and step sizes (FMU loadi
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
-from tests.isolated import REPO, project_fmu, run_isolated
+from tests.isolated import fmpy_cli as _fmpy
+from tests.isolated import project_fmu, run_isolated
 
 
 @pytest.fixture(scope="module")
 def fmu():
     return project_fmu("AlqController")
-
-
-def _fmpy(*args):
-    return subprocess.run([sys.executable, "-m", "fmpy.cli", *args], capture_output=True, text=True, cwd=REPO)
 
 
 def test_fmpy_validate_and_interface(fmu):
@@ -95,7 +89,8 @@ def test_state_restore_is_bitwise_and_bad_inputs_are_refused(fmu):
         def run(n0, n1):
             out = []
             for n in range(n0, n1):
-                s.setReal([vr['arm_angle'], vr['acc_vertical']], [0.45 + 0.05 * math.sin(n * 0.01), 2.0 * math.cos(n * 0.013)])
+                s.setReal([vr['arm_angle'], vr['acc_vertical']],
+                          [0.45 + 0.05 * math.sin(n * 0.01), 2.0 * math.cos(n * 0.013)])
                 s.doStep(n * 1e-3, 1e-3)
                 out.append(s.getReal([vr['tau_cmd'], vr['theta_hat_b0'], vr['lq_gain_1'], vr['reference']]))
             return out

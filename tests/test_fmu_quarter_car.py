@@ -112,7 +112,8 @@ def test_wrong_step_size_is_refused_with_a_message(fmu):
     res = run_isolated(f"""
         import json
         from fmpy import read_model_description, extract
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, calloc, free
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
+                               fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, calloc, free)
         from fmpy.logging import addLoggerProxy
         from ctypes import byref, c_double
         msgs = []

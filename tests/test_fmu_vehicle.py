@@ -3,22 +3,16 @@ bit for bit (built-in road, external torque input), road parameters, refusal of 
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
-from tests.isolated import REPO, project_fmu
+from tests.isolated import fmpy_cli as _fmpy
+from tests.isolated import project_fmu
 
 
 @pytest.fixture(scope="module")
 def fmu():
     return project_fmu("Vehicle")
-
-
-def _fmpy(*args):
-    return subprocess.run([sys.executable, "-m", "fmpy.cli", *args], capture_output=True, text=True, cwd=REPO)
 
 
 def test_fmpy_validate_and_interface(fmu):

@@ -13,9 +13,6 @@ from __future__ import annotations
 
 import io
 import json
-import subprocess
-import sys
-import textwrap
 
 import numpy as np
 import pytest
@@ -24,8 +21,7 @@ from cosim.fmi import CosimError
 from cosim.master import Master, algebraic_loops, simulate
 from cosim.recorder import ProgressBar, Recorder, Results, StepHook
 from cosim.ssp import Connection, ParameterBinding, load_system, ssv_xml
-
-
+from tests.isolated import run_libcosim
 
 ALGOS = ("jacobi", "gauss-seidel")
 
@@ -305,25 +301,6 @@ def test_context_manager_frees_instances_and_extraction_folders(chain):
 
 
 # ---------------------------------------------------------------------------------------------- libcosim parity
-_LIBCOSIM = """
-import json, sys
-from libcosimpy.CosimLogging import log_output_level, CosimLogLevel
-log_output_level(CosimLogLevel.WARNING)
-from libcosimpy.CosimExecution import CosimExecution
-from libcosimpy.CosimObserver import CosimObserver
-path, steps, wanted = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3])
-ex = CosimExecution.from_ssp_file(path)
-obs = CosimObserver.create_last_value()
-ex.add_observer(obs)
-index = {s.name.decode(): s.index for s in ex.slave_infos()}
-rows = []
-for _ in range(steps):
-    assert ex.step()
-    rows.append([obs.last_real_values(index[c], [vr])[0] for c, vr in wanted])
-print(json.dumps(rows))
-"""
-
-
 def test_jacobi_matches_libcosim(make_ssp, tmp_path):
     """Same SSP (a .ssv binding, an inline binding, a LinearTransformation) run by libcosim (subprocess)."""
     files = {"resources/gain.ssv": ssv_xml({"k": 2.0})}
@@ -339,10 +316,7 @@ def test_jacobi_matches_libcosim(make_ssp, tmp_path):
     system = load_system(path)
     wanted = [(n.split(".")[0], system.components[n.split(".")[0]].model.variables[n.split(".")[1]].vr)
               for n in names]
-    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(_LIBCOSIM), str(path), "500", json.dumps(wanted)],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    theirs = np.array(json.loads(proc.stdout.strip().splitlines()[-1]))
+    theirs = run_libcosim(path, wanted, 500)
     mine = np.column_stack([ours[n][1:] for n in names])
     assert theirs.shape == mine.shape == (500, len(names))
     assert np.max(np.abs(theirs - mine)) <= 1e-12, np.max(np.abs(theirs - mine))

@@ -18,8 +18,6 @@ from cosim.master import Master, simulate
 from cosim.recorder import Recorder
 from cosim.ssp import ParameterBinding, ParameterValue, SspError, load_system, ssv_xml
 
-
-
 CONNECTION_SRC_P = '<ssd:Connection startElement="src" startConnector="y" endElement="p" endConnector="u"/>'
 CONNECTION_P_G = '<ssd:Connection startElement="p" startConnector="y" endElement="g" endConnector="u"/>'
 G_U = '<ssd:Connector name="u" kind="input"><ssc:Real unit="m"/>'

@@ -11,13 +11,12 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import textwrap
 import zipfile
 
 import numpy as np
 import pytest
 
-from tests.isolated import BUILD_SSP, REPO
+from tests.isolated import BUILD_SSP, REPO, run_libcosim
 
 SSPS = ["quarter_car", "vehicle"]
 
@@ -76,35 +75,13 @@ def test_vehicle_cosimulation_equals_in_process_loop_bitwise(built):
         np.testing.assert_array_equal(res[name], ref[name.split(".")[1]], err_msg=name)
 
 
-_LIBCOSIM = """
-import json, sys
-from libcosimpy.CosimLogging import log_output_level, CosimLogLevel
-log_output_level(CosimLogLevel.WARNING)
-from libcosimpy.CosimExecution import CosimExecution
-from libcosimpy.CosimObserver import CosimObserver
-path, steps, wanted = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3])
-ex = CosimExecution.from_ssp_file(path)
-obs = CosimObserver.create_last_value()
-ex.add_observer(obs)
-index = {s.name.decode(): s.index for s in ex.slave_infos()}
-rows = []
-for _ in range(steps):
-    assert ex.step()
-    rows.append([obs.last_real_values(index[c], [vr])[0] for c, vr in wanted])
-print(json.dumps(rows))
-"""
-
-
 def _libcosim(path, names, steps):
     from cosim.ssp import load_system
 
     system = load_system(path)
     wanted = [(n.split(".")[0], system.components[n.split(".")[0]].model.variables[n.split(".")[1]].vr)
               for n in names]
-    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(_LIBCOSIM), str(path), str(steps),
-                           json.dumps(wanted)], capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return np.array(json.loads(proc.stdout.strip().splitlines()[-1]))
+    return run_libcosim(path, wanted, steps)
 
 
 @pytest.mark.parametrize("name,steps,names", [

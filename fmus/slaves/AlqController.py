@@ -85,7 +85,8 @@ class AlqController(TrailarmSlave):
         self.add_boolean("use_measured_torque", "parameter", "true: input tau_applied is the measured applied torque "
                          "(anti-windup, estimation); false: use the controller's own saturated command", start=False)
 
-        self.add_real("arm_angle", "input", "rad", "measured arm angle a (absolute, + = rebound)", start=defaults.r_init)
+        self.add_real("arm_angle", "input", "rad", "measured arm angle a (absolute, + = rebound)",
+                      start=defaults.r_init)
         self.add_real("acc_vertical", "input", "m/s2", "measured vertical acceleration, kinematic, up positive "
                       "(driver seat for a front arm, hull above the middle axle for a middle arm)")
         self.add_real("tau_applied", "input", "N.m", "measured applied torque (used if use_measured_torque)")

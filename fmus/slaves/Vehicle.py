@@ -39,7 +39,8 @@ REAR = {
 TRIPLES = {  # tuple fields of VehicleParams, exposed one FMI variable per entry
     "x_axles": (("x_axle_front", "x_axle_middle", "x_axle_rear"), "wheel-centre x of the axle from the hull CG "
                 "(x forward)"),
-    "driver_seat": (("driver_seat_x", "driver_seat_y", "driver_seat_z"), "driver seat reference point in the hull frame"),
+    "driver_seat": (("driver_seat_x", "driver_seat_y", "driver_seat_z"),
+                    "driver seat reference point in the hull frame"),
     "crew_seat": (("crew_seat_x", "crew_seat_y", "crew_seat_z"), "crew seat reference point in the hull frame"),
 }
 ROAD_KINDS = ("bump", "ramp", "sine", "iso8608", "flat")

@@ -1,0 +1,92 @@
+"""The ride report end to end (issue #5): every paper case, passive vs ALQ, ideal and 5 kN.m actuators, through
+build/ssp/vehicle.ssp and our master; JSON shape, run CSVs, plots, and the headline claim that the ALQ beats passive
+on weighted RMS of heave, pitch and driver acceleration in every case with the ideal actuator."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tests.isolated import BUILD_SSP, REPO
+
+CASES = ("bump_25", "ramp_25", "sine_25", "sine_70")
+ACTUATORS = ("ideal", "limited_5kNm")
+SIGNALS = ("heave", "pitch", "driver", "crew")
+METRICS = ("weighted_rms", "peak_weighted", "peak", "vdv", "mtvv")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    if not (BUILD_SSP / "vehicle.ssp").is_file():
+        subprocess.run([sys.executable, "-m", "cosim", "build"], check=True, cwd=REPO)
+    out = tmp_path_factory.mktemp("report")
+    proc = subprocess.run([sys.executable, "-m", "cosim", "report", "--out", str(out)], capture_output=True,
+                          text=True, cwd=REPO, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out, json.loads((out / "ride_report.json").read_text()), proc.stdout
+
+
+def test_json_has_the_documented_shape(report):
+    out, rep, _ = report
+    assert rep["revision"] is None or len(rep["revision"]) >= 7
+    assert set(rep["cases"]) == set(CASES)
+    for case in CASES:
+        assert set(rep["cases"][case]) == set(ACTUATORS)
+        for actuator in ACTUATORS:
+            block = rep["cases"][case][actuator]
+            assert set(block) == set(SIGNALS)
+            for sig in SIGNALS:
+                assert set(METRICS) <= set(block[sig])
+                for metric in METRICS:
+                    v = block[sig][metric]
+                    assert set(v) == {"passive", "active", "reduction_pct"}
+                    assert np.isfinite([v["passive"], v["active"], v["reduction_pct"]]).all()
+                    assert v["reduction_pct"] == pytest.approx(100 * (v["passive"] - v["active"]) / v["passive"])
+            runs = rep["runs"][case][actuator]
+            assert set(runs) == {"passive", "alq"}
+
+
+def test_run_csvs_hold_the_raw_signals(report):
+    out, rep, _ = report
+    csv = rep["runs"]["bump_25"]["ideal"]["alq"]
+    path = REPO / csv if not csv.startswith("/") else csv
+    header = open(path).readline().strip().split(",")
+    assert header[0] == "time"
+    for name in ("acc_heave", "acc_pitch", "acc_driver", "acc_crew", "a_FL", "a_FR", "a_ML", "a_MR", "ref_FL",
+                 "ref_ML", "tau_app_FL", "tau_cmd_MR"):
+        assert name in header, name
+    data = np.loadtxt(path, delimiter=",", skiprows=1)
+    assert data.shape[0] == 8001 and np.all(np.diff(data[:, 0]) > 0)
+
+
+def test_plots_are_written(report):
+    out, _, _ = report
+    pngs = sorted(p.name for p in (out / "plots").glob("*.png"))
+    for case in CASES:
+        for kind in ("time", "arm_reference", "deflection", "bars"):
+            assert f"{case}_ideal_{kind}.png" in pngs
+    assert "reductions.png" in pngs
+
+
+def test_torque_limit_is_respected_and_arms_stay_in_range(report):
+    _, rep, _ = report
+    for case in CASES:
+        lim = rep["summary"][case]["limited_5kNm"]["alq"]
+        assert lim["max_abs_tau_app"] <= 5000.0 + 1e-9
+        for actuator in ACTUATORS:
+            s = rep["summary"][case][actuator]["alq"]
+            assert 0.25 - 0.05 < s["arm_min"] and s["arm_max"] < 0.70 + 0.05
+            assert s["min_tyre_load"] > 0.0
+
+
+def test_alq_beats_passive_in_every_case_with_the_ideal_actuator(report):
+    _, rep, stdout = report
+    for case in CASES:
+        for sig in ("heave", "pitch", "driver"):
+            red = rep["cases"][case]["ideal"][sig]["weighted_rms"]["reduction_pct"]
+            assert red > 0.0, f"{case} {sig}: ALQ weighted RMS reduction {red:.1f} %"
+    assert "[JL]" in stdout  # the paper's reductions are printed beside ours
