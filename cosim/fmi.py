@@ -43,6 +43,12 @@ _SET = {"Real": "fmi2SetReal", "Integer": "fmi2SetInteger", "Boolean": "fmi2SetB
 _fmi2Terminated = 3
 _fmi2LastSuccessfulTime = 2
 
+#: Lean prototypes of the step-loop calls (:meth:`Instance.hot`): untyped pointers (no per-call type checks) and
+#: PYFUNCTYPE, i.e. the GIL stays held during the call -- a pythonfmu FMU re-enters the interpreter at once
+#: (PyGILState_Ensure on the holding thread) instead of a release/re-acquire per call. ~0.3 us less per call.
+_HOT_VALUES = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p)
+_HOT_STEP = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+
 
 def status_name(status: int) -> str:
     """``"fmi2Discard"`` for 2 etc.; an out-of-range code is named as such."""
@@ -351,6 +357,18 @@ class Instance:
                              messages=list(self.messages))
         self.component = component
         self.state = "instantiated"
+
+    def hot(self, function: str):
+        """``fmi2DoStep`` / ``fmi2Get*`` / ``fmi2Set*`` (not String) on a lean prototype for step loops: call it as
+        ``f(instance.hot_component, vrs, ctypes.c_size_t(n), values)`` or ``f(hot_component, t, h, 1)``; returns the
+        status like the FMPy pointer it wraps."""
+        proto = _HOT_STEP if function == "fmi2DoStep" else _HOT_VALUES
+        return proto(ctypes.cast(self.functions[function], ctypes.c_void_p).value)
+
+    @property
+    def hot_component(self) -> ctypes.c_void_p:
+        """The instance handle as a ready ``c_void_p`` argument for :meth:`hot` functions."""
+        return ctypes.c_void_p(self.component)
 
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> int:

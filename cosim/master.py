@@ -28,8 +28,9 @@ ones at t_n), set its inputs, ``fmi2DoStep(t_n, h)``, get its outputs. *Jacobi*:
 outputs at t_n, set all inputs, step all components, get all outputs: one step of delay per coupling. A transfer is
 ``end = gain*start + bias`` (``ssc:LinearTransformation`` including unit conversion). Value references are resolved
 once, values live in preallocated contiguous ctypes buses, and the loop calls FMPy's raw function pointers. After a
-step only the *connected* outputs are read, plus all outputs of a component some observer samples (observers call
-:meth:`Master.sampler` in ``on_start``, before the loop is planned).
+step the *connected* outputs are read, together (same FMI call) with the unconnected outputs an every-step
+:class:`~cosim.recorder.Recorder` samples; an observer reads any other variable it samples when it samples it, with
+one batched get per component and type (:meth:`Master.sampler`).
 
 **Failures.** Every FMI status is checked. On fmi2Discard/fmi2Error/fmi2Fatal the run stops cleanly: the failing
 component, function, time and its last log messages go into a :class:`CosimError`, stored in the returned
@@ -254,7 +255,8 @@ class _Slot:
         self.index = index
         self.instance = instance
         self.outputs: list[ValueBlock] = []  # per type, all outputs, views into the output buses
-        self.connected_outputs: list[ValueBlock] = []  # per type, the connected outputs (a prefix of the above)
+        self.connected_outputs: list[ValueBlock] = []  # per type, the outputs read after each step (a prefix of the
+        # above): the connected ones, then those an every-step Recorder samples
         self.inputs: list[ValueBlock] = []  # per type, views into the input buses (connected inputs only)
         self.transfers: tuple[list, list, list] = ([], [], [])  # incoming (real identity, real linear, int)
 
@@ -341,7 +343,6 @@ class Master:
         self._init_time = 0.0
         self._wall_time = 0.0
         self._init_sweeps: list[int] = []
-        self._watched: set[str] = set()  # components whose unconnected outputs an observer samples
         self._connected_outputs: set[str] = set()
 
     # ------------------------------------------------------------------------------------------ parameters
@@ -443,9 +444,29 @@ class Master:
             inst.instantiate(logging_on=True)
             self._slots[name] = _Slot(name, i, inst)
 
+    def _prefetch(self) -> set[str]:
+        """Unconnected outputs read after every step together with the connected ones (one FMI get per component
+        and type instead of two): those a :class:`Recorder` with ``decimation == 1`` samples."""
+        wanted: set[str] = set()
+        for obs in self.observers:
+            if not isinstance(obs, Recorder) or obs.decimation != 1:
+                continue
+            if obs.variables is None:
+                wanted.update(self.output_names())
+                continue
+            for name in obs.variables:
+                try:
+                    cname, var = self.variable(name)
+                except KeyError:  # reported by the Recorder's on_start
+                    continue
+                if var.causality == "output" and _bus_type(var) is not None:
+                    wanted.add(f"{cname}.{var.name}")
+        return wanted
+
     def _layout(self) -> None:
         """Resolve value references once and lay out the contiguous output/input buses."""
         system = self.system
+        prefetch = self._prefetch()
         connected = _connected_inputs(system)
         outs: dict[str, list[tuple[_Slot, list[Variable]]]] = {"Real": [], "Integer": [], "Boolean": []}
         ins: dict[str, list[tuple[_Slot, list[Variable]]]] = {"Real": [], "Integer": [], "Boolean": []}
@@ -454,7 +475,9 @@ class Master:
             used = {c.start_connector for c in system.connections if c.start_element == name}
             for type_ in outs:
                 ovars = [v for v in model.outputs if _bus_type(v) == type_]
-                ovars = [v for v in ovars if v.name in used] + [v for v in ovars if v.name not in used]
+                ovars = ([v for v in ovars if v.name in used]
+                         + [v for v in ovars if v.name not in used and f"{name}.{v.name}" in prefetch]
+                         + [v for v in ovars if v.name not in used and f"{name}.{v.name}" not in prefetch])
                 ivars = [model.variables[c] for c in system.components[name].connectors
                          if c in connected[name] and _bus_type(model.variables[c]) == type_]
                 outs[type_].append((slot, ovars))
@@ -475,14 +498,14 @@ class Master:
                     (slot.outputs if kind == "out" else slot.inputs).append(block)
                     if kind == "out":
                         used = {c.start_connector for c in system.connections if c.start_element == slot.name}
-                        k = sum(1 for v in variables if v.name in used)
+                        k = sum(1 for v in variables if v.name in used or f"{slot.name}.{v.name}" in prefetch)
                         if k:
                             slot.connected_outputs.append(ValueBlock(type_, variables[:k], buses[bus], offset[bus]))
                     for j, v in enumerate(variables):
                         index[f"{slot.name}.{v.name}"] = (bus, offset[bus] + j)
                     offset[bus] += len(variables)
             self._buses[f"{kind}_real"], self._buses[f"{kind}_int"] = buses["real"], buses["int"]
-        self._connected_outputs = {c.start for c in system.connections}
+        self._connected_outputs = {c.start for c in system.connections} | prefetch
         for conn in system.connections:
             bus, s = self._out_index[conn.start]
             _, d = self._in_index[conn.end]
@@ -596,8 +619,9 @@ class Master:
     def sampler(self, names: list[str]) -> Callable[[np.ndarray], None]:
         """A function filling a float64 row with the current values of ``names`` (batched reads).
 
-        Outputs and connected inputs are copied from the buses with one numpy take per bus; other variables are read
-        with one FMI get per component and type (status checked). String variables cannot be sampled.
+        Connected outputs and connected inputs are copied from the buses with one numpy take per bus; other variables
+        (unconnected outputs included) are read when sampled, with one FMI get per component and type (status
+        checked). String variables cannot be sampled.
         """
         views = {key: np.frombuffer(bus, dtype=np.float64 if key.endswith("real") else np.int32)
                  for key, bus in self._buses.items()}
@@ -606,11 +630,9 @@ class Master:
         for col, name in enumerate(names):
             cname, var = self.variable(name)
             qualified = f"{cname}.{var.name}"
-            if qualified in self._out_index:
+            if qualified in self._connected_outputs:  # connected or prefetched: refreshed in the buses every step
                 bus, i = self._out_index[qualified]
                 src, dst = copies.setdefault(f"out_{bus}", ([], []))
-                if qualified not in self._connected_outputs:
-                    self._watched.add(cname)  # the step loop then reads all of its outputs
             elif qualified in self._in_index:
                 bus, i = self._in_index[qualified]
                 src, dst = copies.setdefault(f"in_{bus}", ([], []))
@@ -644,11 +666,46 @@ class Master:
 
         return fill
 
+    def bus_rows(self, names: list[str]) -> tuple[list[tuple[int, ctypes.Array, int]], int, np.ndarray] | None:
+        """Raw-snapshot recording plan, when every one of ``names`` is a Real kept fresh in a bus (connected or
+        prefetched output, connected input); else None (use :meth:`sampler`).
+
+        Returns ``(segments, width, columns)``: copying each bus ``ctypes.memmove(row + offset, bus, nbytes)`` for
+        ``(offset, bus, nbytes)`` in ``segments`` fills a float64 row of ``width`` values, and ``row[columns]`` are
+        the values of ``names`` -- one memmove per bus and step, the column selection once per chunk.
+        """
+        src: list[int] = []
+        buses: dict[str, int] = {}
+        for name in names:
+            cname, var = self.variable(name)
+            qualified = f"{cname}.{var.name}"
+            if qualified in self._connected_outputs:
+                bus, i = self._out_index[qualified]
+                key = f"out_{bus}"
+            elif qualified in self._in_index:
+                bus, i = self._in_index[qualified]
+                key = f"in_{bus}"
+            else:
+                return None
+            if bus != "real" or var.type != "Real":
+                return None
+            buses.setdefault(key, 0)
+            src.append((key, i))
+        width = 0
+        segments = []
+        for key in buses:
+            bus = self._buses[key]
+            buses[key] = width
+            segments.append((width * 8, bus, ctypes.sizeof(bus)))
+            width += len(bus)
+        columns = np.array([buses[key] + i for key, i in src], dtype=np.intp)
+        return segments, width, columns
+
     def get(self, name: str) -> Any:
         """Current value of ``"component.variable"`` (from the buses, or one FMI get)."""
         cname, var = self.variable(name)
         qualified = f"{cname}.{var.name}"
-        fresh_in_bus = self.status != "running" or qualified in self._connected_outputs or cname in self._watched
+        fresh_in_bus = self.status != "running" or qualified in self._connected_outputs
         for index, kind in ((self._out_index, "out"), (self._in_index, "in")):
             if qualified in index and (kind == "in" or fresh_in_bus):
                 bus, i = index[qualified]
@@ -761,8 +818,8 @@ class Master:
         raise CosimError(f"{function} returned {status_name(status)}")  # not reached: check raises
 
     def _step_outputs(self, slot: _Slot) -> list[ValueBlock]:
-        """Output blocks read after each step: the connected outputs, or all if an observer samples the others."""
-        return slot.outputs if slot.name in self._watched else slot.connected_outputs
+        """Output blocks read after each step: the connected outputs (observers read what else they sample)."""
+        return slot.connected_outputs
 
     def _loop_jacobi(self, n_end: int) -> None:
         ob, ib = self._buses["out_real"], self._buses["in_real"]
@@ -771,10 +828,11 @@ class Master:
         rid = [tr for s in slots for tr in s.transfers[0]]
         rlin = [tr for s in slots for tr in s.transfers[1]]
         iid = [tr for s in slots for tr in s.transfers[2]]
-        sets = [(s.instance.functions[f"fmi2Set{b.type}"], s.instance.component, b.vrs, b.n, b.values, s,
+        comp = {s.name: s.instance.hot_component for s in slots}
+        sets = [(s.instance.hot(f"fmi2Set{b.type}"), comp[s.name], b.vrs, ctypes.c_size_t(b.n), b.values, s,
                  f"fmi2Set{b.type}") for s in slots for b in s.inputs]
-        steps = [(s.instance.functions["fmi2DoStep"], s.instance.component, s) for s in slots]
-        gets = [(s.instance.functions[f"fmi2Get{b.type}"], s.instance.component, b.vrs, b.n, b.values, s,
+        steps = [(s.instance.hot("fmi2DoStep"), comp[s.name], s) for s in slots]
+        gets = [(s.instance.hot(f"fmi2Get{b.type}"), comp[s.name], b.vrs, ctypes.c_size_t(b.n), b.values, s,
                  f"fmi2Get{b.type}") for s in slots for b in self._step_outputs(s)]
         on_step = [o.on_step for o in self.observers]
         t0, h, fail = self.start_time, self.step_size, self._fail
@@ -812,11 +870,12 @@ class Master:
         for name in self.order:
             s = self._slots[name]
             inst = s.instance
-            sets = [(inst.functions[f"fmi2Set{b.type}"], b.vrs, b.n, b.values, f"fmi2Set{b.type}") for b in s.inputs]
-            gets = [(inst.functions[f"fmi2Get{b.type}"], b.vrs, b.n, b.values, f"fmi2Get{b.type}")
+            sets = [(inst.hot(f"fmi2Set{b.type}"), b.vrs, ctypes.c_size_t(b.n), b.values, f"fmi2Set{b.type}")
+                    for b in s.inputs]
+            gets = [(inst.hot(f"fmi2Get{b.type}"), b.vrs, ctypes.c_size_t(b.n), b.values, f"fmi2Get{b.type}")
                     for b in self._step_outputs(s)]
-            plan.append((s.transfers[0], s.transfers[1], s.transfers[2], inst.component, sets,
-                         inst.functions["fmi2DoStep"], gets, s))
+            plan.append((s.transfers[0], s.transfers[1], s.transfers[2], inst.hot_component, sets,
+                         inst.hot("fmi2DoStep"), gets, s))
         on_step = [o.on_step for o in self.observers]
         t0, h, fail = self.start_time, self.step_size, self._fail
         for n in range(self.n, n_end):

@@ -13,6 +13,7 @@ round, except that an observer may read values in batches (``master.sampler(name
 
 from __future__ import annotations
 
+import ctypes
 import json
 import sys
 from collections.abc import Callable, Iterable
@@ -34,6 +35,8 @@ class Observer(Protocol):
     def on_finish(self, master: Any, status: str) -> None:
         """Once, when the run ends: ``status`` is ``"completed"`` or ``"stopped"`` (failure, stop request)."""
 
+
+_memmove = ctypes.memmove
 
 # ---------------------------------------------------------------------------------------------- CSV helpers
 _NUMPY_TYPES = {"Real": np.float64, "Integer": np.int64, "Boolean": np.bool_}
@@ -149,7 +152,10 @@ class Results:
 
     @property
     def names(self) -> list[str]:
-        """Recorded variable names, in column order."""
+        """Recorded variable names, in column order (for streamed results: from the CSV header, without loading)."""
+        if self._data is None and self.csv_path is not None:
+            with open(self.csv_path) as fh:
+                return fh.readline().rstrip("\n").split(",")[1:]
         return list(self.data)
 
     def raise_for_status(self) -> Results:
@@ -246,6 +252,12 @@ class Recorder:
         self._h = 1.0
         self._fmt = ""
         self._last_recorded = -1
+        # raw-snapshot path (Master.bus_rows): one memmove per bus and step, columns selected per chunk
+        self._raw: np.ndarray | None = None
+        self._raw_base = 0
+        self._raw_stride = 0
+        self._segments: list[tuple[int, Any, int]] = []
+        self._columns: np.ndarray | None = None
 
     # -------------------------------------------------------------- observer protocol
     def on_start(self, master: Any) -> None:
@@ -257,6 +269,14 @@ class Recorder:
         self._t0, self._h = master.start_time, master.step_size
         self._buf = np.empty((self.chunk, len(self.names)), dtype=np.float64)
         self._steps = np.empty(self.chunk, dtype=np.int64)
+        plan = master.bus_rows(self.names) if hasattr(master, "bus_rows") and self.names else None
+        if plan is not None:
+            self._segments, width, self._columns = plan
+            self._raw = np.empty((self.chunk, width), dtype=np.float64)
+            self._raw_base = self._raw.ctypes.data
+            self._raw_stride = self._raw.strides[0]
+        else:
+            self._raw = None
         self._rows = 0
         self._chunks = []
         self._fmt = _row_format([self.types[n] for n in self.names])
@@ -280,7 +300,12 @@ class Recorder:
     def _record(self, n: int) -> None:
         if self._rows == self.chunk:
             self._flush()
-        self._fill(self._buf[self._rows])
+        if self._raw is not None:
+            row = self._raw_base + self._rows * self._raw_stride
+            for offset, bus, nbytes in self._segments:
+                _memmove(row + offset, bus, nbytes)
+        else:
+            self._fill(self._buf[self._rows])
         self._steps[self._rows] = n
         self._rows += 1
         self._last_recorded = n
@@ -288,6 +313,8 @@ class Recorder:
     def _flush(self) -> None:
         if self._buf is None or self._rows == 0:
             return
+        if self._raw is not None:
+            self._buf[:self._rows] = self._raw[:self._rows, self._columns]
         steps, values = self._steps[:self._rows], self._buf[:self._rows]
         if self._fh is not None:
             _write_rows(self._fh, self._fmt, self._t0 + steps * self._h, values)

@@ -93,6 +93,9 @@ class TrailarmSlave(Fmi2Slave):
 
     #: the only communication step size the FMU accepts [s]
     fixed_step: ClassVar[float] = 1e-3
+    #: Real outputs computed only when read: after :meth:`mark_stale`, the first read of one of them (fmi2GetReal,
+    #: FMU state) calls :meth:`refresh_outputs` first
+    lazy_outputs: ClassVar[frozenset[str]] = frozenset()
     author = "trailarm"
     license = "MIT"
     version = "0.1.0"
@@ -105,6 +108,12 @@ class TrailarmSlave(Fmi2Slave):
         self._t0 = 0.0
         self._ready = False
         self._initializing = False
+        # fast Real get/set (docs/performance.md): value reference -> attribute name, for variables whose value is a
+        # plain instance attribute (default pythonfmu getter/setter); anything else takes pythonfmu's generic path
+        self._fast_get: dict[int, str] = {}
+        self._fast_set: dict[int, str] = {}
+        self._lazy_vrs: frozenset[int] = frozenset()
+        self._stale = False
 
     # ------------------------------------------------------------------ registration
     def add_real(
@@ -190,7 +199,14 @@ class TrailarmSlave(Fmi2Slave):
                 setattr(self, _name, value)
                 if self._ready or self._initializing:
                     self.inputs_changed()
-        self.register_variable(cls(name, setter=setter, **kwargs))
+        var = cls(name, setter=setter, **kwargs)
+        self.register_variable(var)
+        if cls is Real and "." not in name and not hasattr(type(self), name):
+            self._fast_get[var.value_reference] = name
+            if setter is None:
+                self._fast_set[var.value_reference] = name
+            if name in self.lazy_outputs:
+                self._lazy_vrs = self._lazy_vrs | {var.value_reference}
         if unit is not None:
             self._units[name] = unit
 
@@ -208,6 +224,13 @@ class TrailarmSlave(Fmi2Slave):
 
         Called after every input set during initialization and step mode (never for FMUs that do not override it).
         """
+
+    def refresh_outputs(self) -> None:
+        """Override with :data:`lazy_outputs`: set the lazily computed output attributes from the model."""
+
+    def mark_stale(self) -> None:
+        """The lazy outputs no longer match the model (call after each step); they are refreshed when read."""
+        self._stale = True
 
     def model_state(self) -> Any:
         """Hidden model state (picklable, a copy) for FMU state save/restore."""
@@ -245,14 +268,14 @@ class TrailarmSlave(Fmi2Slave):
         if not self._ready:
             self.log(escape_log(f"{self.modelName}: doStep before exitInitializationMode"), Fmi2Status.error)
             return False
-        if not math.isclose(step_size, h, rel_tol=_STEP_TOL, abs_tol=0.0):
+        if step_size != h and not math.isclose(step_size, h, rel_tol=_STEP_TOL, abs_tol=0.0):
             self.log(escape_log(
                 f"{self.modelName} '{self.instance_name}': communication step size {step_size!r} s refused at "
                 f"t={current_time!r} s; this FMU runs at a fixed step of {h!r} s. Fix: set the master's step to "
                 f"{h!r} s (fmpy simulate: --output-interval {h!r})."), Fmi2Status.error)
             return False
         expected = self._t0 + self._n_steps * h
-        if not math.isclose(current_time, expected, rel_tol=_STEP_TOL, abs_tol=1e-12):
+        if current_time != expected and not math.isclose(current_time, expected, rel_tol=_STEP_TOL, abs_tol=1e-12):
             self.log(escape_log(
                 f"{self.modelName} '{self.instance_name}': expected currentCommunicationPoint = {expected!r} s "
                 f"but got {current_time!r} s (communication points must continue the last one)."), Fmi2Status.error)
@@ -267,8 +290,36 @@ class TrailarmSlave(Fmi2Slave):
         self._n_steps += 1
         return True
 
+    # ------------------------------------------------------------------ fast Real access
+    def get_real(self, vrs: list[int]) -> list[float]:
+        """fmi2GetReal: plain attributes straight from the instance dict (one dict lookup per value); lazy outputs
+        refreshed first; anything else (and every error) through pythonfmu's generic path."""
+        if self._stale and not self._lazy_vrs.isdisjoint(vrs):
+            self._stale = False
+            self.refresh_outputs()
+        names = self._fast_get
+        d = self.__dict__
+        try:
+            return [float(d[names[vr]]) for vr in vrs]
+        except KeyError:
+            return super().get_real(vrs)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        """fmi2SetReal: plain attributes straight into the instance dict; variables with their own setter (inputs of
+        feedthrough FMUs) and every error through pythonfmu's generic path."""
+        names = self._fast_set
+        d = self.__dict__
+        try:
+            for vr, value in zip(vrs, values):  # noqa: B905 - fmi2SetReal passes equal lengths
+                d[names[vr]] = value
+        except KeyError:
+            super().set_real(vrs, values)  # re-applies the plain ones (idempotent), then the rest in order
+
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self) -> dict[str, Any]:
+        if self._stale:
+            self._stale = False
+            self.refresh_outputs()
         state = super()._get_fmu_state()
         state["__layer"] = (self._n_steps, self._t0, self._ready)
         state["__model"] = copy.deepcopy(self.model_state()) if self._ready else None

@@ -26,8 +26,6 @@ from .elements import (
     saturate,
     stop_potential,
     stop_torque,
-    strut_force,
-    tyre_force,
 )
 from .geometry import ArmGeometry, design_corner, static_strut_moment
 from .params import QuarterCarParams, StrutDesign
@@ -74,18 +72,45 @@ def _make_accel(params: QuarterCarParams, geo: ArmGeometry, sd: StrutDesign):
     m_T_g = m_T * g
     S_g = S * g
     mI = m_T * I_P
-    lever = geo.strut_lever
-    cos, sin = math.cos, math.sin
+    cos, sin, sqrt = math.cos, math.sin, math.sqrt
+    # geometry.strut_lever, elements.strut_force / gas_state / tyre_force / stop_torque are inlined below with
+    # their exact operation order (same bits, no per-call overhead); a gas-volume violation is raised by gas_state
+    xi_D, eta_D, x_U, z_U = geo.xi_D, geo.eta_D, geo.x_U, geo.z_U
+    V_s, A_p, l_s, p_s, n_poly, p_atm = sd.V_s, sd.A_p, sd.l_s, sd.p_s, sd.n_poly, sd.p_atm
+    V_min = sd.V_min_frac * sd.V_s
+    c1, c2_bump, c2_reb = sd.c1, sd.c2_bump, sd.c2_reb
 
     def accel(y: float, a: float, yd: float, ad: float, tau: float, zr: float, zrd: float):
         ca = cos(a)
         sa = sin(a)
-        ln, l1 = lever(a)
-        F_s, p = strut_force(ln, l1 * ad, sd)
+        xd = -xi_D * ca - eta_D * sa
+        zd = -xi_D * sa + eta_D * ca
+        rx = xd - x_U
+        rz = zd - z_U
+        ln = sqrt(rx * rx + rz * rz)
+        l1 = (rz * xd - rx * zd) / ln
+        V = V_s + A_p * (ln - l_s)
+        if not V >= V_min:  # also catches NaN
+            gas_state(ln, sd)
+        p = p_s * (V_s / V) ** n_poly
+        ldot = l1 * ad
+        F_s = (p - p_atm) * A_p - (c1 + (c2_reb if ldot > 0.0 else c2_bump) * abs(ldot)) * ldot
         LCa = L_a * ca
-        F_t = tyre_force(zr - y + L_a * sa - z_c, zrd - yd + LCa * ad, k_t, c_t)
+        defl = zr - y + L_a * sa - z_c
+        if defl <= 0.0:
+            F_t = 0.0
+        else:
+            F_t = k_t * defl + c_t * (zrd - yd + LCa * ad)
+            if not F_t > 0.0:
+                F_t = 0.0
+        if a < a_lo:
+            tst = k_stop * (a_lo - a) - (c_stop * ad if ad < 0.0 else 0.0)
+        elif a > a_hi:
+            tst = -k_stop * (a - a_hi) - (c_stop * ad if ad > 0.0 else 0.0)
+        else:
+            tst = 0.0
         Q1 = F_t - m_T_g - S * sa * ad * ad
-        Q2 = S_g * ca + F_s * l1 - F_t * LCa + tau + stop_torque(a, ad, a_lo, a_hi, k_stop, c_stop)
+        Q2 = S_g * ca + F_s * l1 - F_t * LCa + tau + tst
         Sc = S * ca
         det = mI - Sc * Sc
         return (I_P * Q1 + Sc * Q2) / det, (m_T * Q2 + Sc * Q1) / det, F_t, p, ln, F_s

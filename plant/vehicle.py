@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from .elements import gas_potential, saturate, stop_potential, stop_torque, strut_force, tyre_force
+from .elements import gas_potential, gas_state, saturate, stop_potential, stop_torque, tyre_force
 from .roads import FlatRoad, axle_delays
 from .vehicle_params import VehicleDesign, VehicleParams, design_vehicle
 
@@ -201,6 +201,9 @@ class Vehicle:
                 # derived products (hot-path constants)
                 m0 * xP, m1 * xP, m1 * zP, m0 * (xP * xP + zP * zP) + m2 + arm.I_arm_cg, m0 * (y * y + zP * zP),
                 m0 * y, m0 * g, g * m1, m2 + arm.I_arm_cg,
+                # the strut (plant.elements.gas_state / strut_force, inlined in _partial)
+                sd.V_s, sd.A_p, sd.l_s, sd.V_min_frac * sd.V_s, sd.p_s, sd.n_poly, sd.p_atm, sd.c1, sd.c2_bump,
+                sd.c2_reb,
             ))
         self._arm_c = tuple(arm_c)
         rear_c = []
@@ -215,11 +218,12 @@ class Vehicle:
         self._out_c = (p.driver_seat[0], p.driver_seat[1], p.crew_seat[0], p.crew_seat[1], xs[1], arm.L_a,
                        math.sin(arm.a0))
         self._l_s = tuple(sd.l_s for sd in self._arm_design)
-        # per-corner record of the last right-hand-side evaluation (outputs)
-        self._rec_Ft = [0.0] * 6
-        self._rec_zr = [0.0] * 6
-        self._rec_p = [0.0] * 4
-        self._rec_len = [0.0] * 4
+        # (axle delay, side) of the six wheels FL FR ML MR RL RR, and the one-entry road cache of _road_values
+        self._wheels = tuple((c[17], c[18]) for c in self._arm_c) + tuple((c[11], c[12]) for c in self._rear_c)
+        self._road_t: float | None = None
+        self._road_vals: list[tuple[float, float]] | None = None
+        # the last end-of-step evaluation (state list, road values, _partial result): the next step's first stage
+        self._part: tuple | None = None
 
     @property
     def q0(self) -> np.ndarray:
@@ -232,11 +236,33 @@ class Vehicle:
         return np.array(self._x)
 
     # ------------------------------------------------------------------------------------------------ RHS
-    def _accel(self, t: float, x: Sequence[float], tau: Sequence[float]) -> list[float]:
-        """Generalised accelerations q_ddot (9) at state x (18 floats) with applied torques tau (4, saturated).
+    def _road_values(self, t: float) -> list[tuple[float, float]] | None:
+        """Road ``(z, z_dot)`` under the six wheels at time t (FL FR ML MR RL RR), evaluated once per distinct t.
 
-        Plant-spec §3.2, arrowhead Schur-complement solve.  Records tyre forces, road heights, gas pressures and
-        strut lengths of this evaluation for the outputs.
+        The roads are pure functions of (t, delay, side), so the RK4 stages at the same time (2 and 3; 4 and the
+        end-of-step outputs) share one evaluation.  None on the flat-road fast path.
+        """
+        road = self._road
+        if road is None:
+            return None
+        if t == self._road_t:
+            return self._road_vals
+        zz = road.z_zdot
+        vals = [zz(t, delay, side) for delay, side in self._wheels]
+        self._road_t = t
+        self._road_vals = vals
+        return vals
+
+    def _partial(self, x: Sequence[float], rv: list[tuple[float, float]] | None) -> tuple:
+        """The torque-independent part of the right-hand side at state x (18 floats) and road values rv.
+
+        Plant-spec §3.2: everything of the arrowhead system except the applied torques, which enter each arm's
+        generalised force Q_a linearly; :meth:`_finish` adds them and solves.  Splitting there (and not earlier)
+        keeps every floating-point operation of the one-piece evaluation in its order, so the result is bit-for-bit
+        the same; the end-of-step output evaluation is then reused as the first RK4 stage of the next step.
+
+        Returns ``(arms, rear, C00, C01, C02, C11, C12, C22, idet, r0, records)`` where ``records = (F_t (6),
+        z_r (6), p (4), l (4))`` are the tyre forces, road heights, gas pressures and strut lengths of this state.
         """
         cos = math.cos
         sin = math.sin
@@ -248,14 +274,13 @@ class Vehicle:
         zd = x[9]
         thd = x[10]
         phd = x[11]
-        road = self._road
         hcg_R0 = self._hcg_R0
         kt = self._kt
         ct = self._ct
-        rec_Ft = self._rec_Ft
-        rec_zr = self._rec_zr
-        rec_p = self._rec_p
-        rec_len = self._rec_len
+        rec_Ft = [0.0] * 6
+        rec_zr = [0.0] * 6
+        rec_p = [0.0] * 4
+        rec_len = [0.0] * 4
         th2p1 = 1.0 + th * th
         # reduced hull system A qh_ddot = r, starting with the hull's own inertia and weight
         Ms = self._Ms
@@ -265,13 +290,11 @@ class Vehicle:
         A01 = 0.0
         A02 = 0.0
         A12 = 0.0
-        r0 = -Ms * g
-        r1 = 0.0
-        r2 = 0.0
-        back = []  # per suspension DOF: (b0/m, b1/m, b2/m, Q/m)
+        arms = []  # per arm: Q_z, Q_theta, Q_phi, the parts of Q_a without tau, b, 1/m_ii, b/m_ii
         i = 0
-        for (xP, zP, y, m0, m1, m2, Icg, L, xiD, etD, xU, zU, sd, alo, ahi, kst, cst, delay, side,
-             m0xP, m1xP, m1zP, Htt0, Hpp0, m0y, m0g, gm1, m2I) in self._arm_c:
+        for (xP, zP, y, m0, m1, m2, Icg, L, xiD, etD, xU, zU, sd, alo, ahi, kst, cst, _delay, _side,
+             m0xP, m1xP, m1zP, Htt0, Hpp0, m0y, m0g, gm1, m2I,
+             V_s, A_p, l_s, V_min, p_s, n_poly, p_atm, c1, c2_bump, c2_reb) in self._arm_c:
             a = x[3 + i]
             ad = x[12 + i]
             c = cos(a)
@@ -293,30 +316,48 @@ class Vehicle:
             KZ = sc * ad2 - 2.0 * s * ad * thd
             KX = cs * ad2 - 2.0 * c * ad * thd
             KY = 2.0 * c * ad * phd - s * ph * ad2
-            # tyre (wheel centre xi = L_a)
+            # tyre (wheel centre xi = L_a): elements.tyre_force, inlined
             xW = xP - L * c
             ZW = z + zP - L * s - xW * th + y * ph
             ZWd = zd - L * cs * ad - xW * thd + y * phd
-            if road is None:
+            if rv is None:
                 zr = 0.0
                 zrd = 0.0
             else:
-                zr, zrd = road.z_zdot(t, delay, side)
-            Ft = tyre_force(zr - (ZW + hcg_R0), zrd - ZWd, kt, ct)
-            # strut: lower mount D relative to the pivot, U hull-fixed
+                zr, zrd = rv[i]
+            defl = zr - (ZW + hcg_R0)
+            if defl <= 0.0:
+                Ft = 0.0
+            else:
+                Ft = kt * defl + ct * (zrd - ZWd)
+                if not Ft > 0.0:
+                    Ft = 0.0
+            # strut: lower mount D relative to the pivot, U hull-fixed; elements.strut_force/gas_state, inlined
             xD = -xiD * c - etD * s
             zD = -xiD * s + etD * c
             rx = xD - xU
             rz = zD - zU
             ln = sqrt(rx * rx + rz * rz)
             lp = (rz * xD - rx * zD) / ln  # D' = (-z_D, x_D)
-            Fs, pg = strut_force(ln, lp * ad, sd)
-            tst = stop_torque(a, ad, alo, ahi, kst, cst)
-            # generalised forces minus velocity-product terms
+            V = V_s + A_p * (ln - l_s)
+            if not V >= V_min:  # also catches NaN: let gas_state raise its StrutVolumeError
+                gas_state(ln, sd)
+            pg = p_s * (V_s / V) ** n_poly
+            ldot = lp * ad
+            Fs = (pg - p_atm) * A_p - (c1 + (c2_reb if ldot > 0.0 else c2_bump) * abs(ldot)) * ldot
+            # end stops: elements.stop_torque, inlined
+            if a < alo:
+                tst = kst * (alo - a) - (cst * ad if ad < 0.0 else 0.0)
+            elif a > ahi:
+                tst = -kst * (a - ahi) - (cst * ad if ad > 0.0 else 0.0)
+            else:
+                tst = 0.0
+            # generalised forces minus velocity-product terms (Q_a = Qa0 + tau + tst - Qa2, see _finish)
             Qz = Ft - m0g - m1 * KZ
             Qt = g * Sx - Ft * xW - (m1zP * KX - m1xP * KZ + m2 * (c * KZ - s * KX))
             Qp = Qz * y + m1zP_m2s * KY
-            Qa = (gm1 - Ft * L) * cs + Fs * lp + tau[i] + tst - m2 * (sc * KX - cs * KZ + c * ph * KY)
+            Qa0 = (gm1 - Ft * L) * cs + Fs * lp
+            Qa2 = m2 * (sc * KX - cs * KZ + c * ph * KY)
             inv = 1.0 / mii
             bzi = bz * inv
             bti = bt * inv
@@ -327,17 +368,15 @@ class Vehicle:
             A11 += Htt - bt * bti
             A12 += -y * Sx - bt * bpi
             A22 += Hpp - bp * bpi
-            r0 += Qz - bz * Qa * inv
-            r1 += Qt - bt * Qa * inv
-            r2 += Qp - bp * Qa * inv
-            back.append((bzi, bti, bpi, Qa * inv))
+            arms.append((Qz, Qt, Qp, Qa0, tst, Qa2, bz, bt, bp, inv, bzi, bti, bpi))
             rec_Ft[i] = Ft
             rec_zr[i] = zr
             rec_p[i] = pg
             rec_len[i] = ln
             i += 1
+        rear = []  # per rear corner: its (tau-free) contributions to r and its back-substitution entry
         j = 4
-        for (xW, y, zW0, m, Fr0, kr, crb, crr, slo, shi, krs, delay, side) in self._rear_c:
+        for (xW, y, zW0, m, Fr0, kr, crb, crr, slo, shi, krs, _delay, _side) in self._rear_c:
             sj = x[3 + j]
             sdj = x[12 + j]
             zk = zW0 - sj
@@ -349,11 +388,11 @@ class Vehicle:
             kY = 2.0 * sdj * phd
             ZW = z + zk - xW * th + y * ph
             ZWd = zd - sdj - xW * thd + y * phd
-            if road is None:
+            if rv is None:
                 zr = 0.0
                 zrd = 0.0
             else:
-                zr, zrd = road.z_zdot(t, delay, side)
+                zr, zrd = rv[j]
             Ft = tyre_force(zr - (ZW + hcg_R0), zrd - ZWd, kt, ct)
             # passive spring/damper with one-sided stops (the stop law of the arms, on s, without damping)
             Fr = Fr0 - kr * sj - (crr if sdj > 0.0 else crb) * sdj + stop_torque(sj, sdj, slo, shi, krs, 0.0)
@@ -372,10 +411,7 @@ class Vehicle:
             A11 += m * (xW * xW + zk * zk) - bt * bti
             A12 += -m * xW * y - bt * bpi
             A22 += m * (y * y + zk * zk) - bp * bpi
-            r0 += Qz - bz * Qs * inv
-            r1 += Qt - bt * Qs * inv
-            r2 += Qp - bp * Qs * inv
-            back.append((bzi, bti, bpi, Qs * inv))
+            rear.append((Qz - bz * Qs * inv, Qt - bt * Qs * inv, Qp - bp * Qs * inv, (bzi, bti, bpi, Qs * inv)))
             rec_Ft[j] = Ft
             rec_zr[j] = zr
             j += 1
@@ -387,13 +423,61 @@ class Vehicle:
         C12 = A01 * A02 - A00 * A12
         C22 = A00 * A11 - A01 * A01
         idet = 1.0 / (A00 * C00 + A01 * C01 + A02 * C02)
+        return (arms, rear, C00, C01, C02, C11, C12, C22, idet, -Ms * g, (rec_Ft, rec_zr, rec_p, rec_len))
+
+    @staticmethod
+    def _finish(part: tuple, tau: Sequence[float]) -> list[float]:
+        """Generalised accelerations q_ddot (9) from a :meth:`_partial` evaluation and applied torques tau (4).
+
+        Unrolled over the four arms and two rear corners, in the accumulation order of the one-piece solve.
+        """
+        (a1, a2, a3, a4), (e1, e2), C00, C01, C02, C11, C12, C22, idet, r0, _ = part
+        Qz, Qt, Qp, Qa0, tst, Qa2, bz, bt, bp, inv, z1, t1, p1 = a1
+        Qa = Qa0 + tau[0] + tst - Qa2
+        r0 += Qz - bz * Qa * inv
+        r1 = 0.0 + (Qt - bt * Qa * inv)
+        r2 = 0.0 + (Qp - bp * Qa * inv)
+        q1 = Qa * inv
+        Qz, Qt, Qp, Qa0, tst, Qa2, bz, bt, bp, inv, z2, t2, p2 = a2
+        Qa = Qa0 + tau[1] + tst - Qa2
+        r0 += Qz - bz * Qa * inv
+        r1 += Qt - bt * Qa * inv
+        r2 += Qp - bp * Qa * inv
+        q2 = Qa * inv
+        Qz, Qt, Qp, Qa0, tst, Qa2, bz, bt, bp, inv, z3, t3, p3 = a3
+        Qa = Qa0 + tau[2] + tst - Qa2
+        r0 += Qz - bz * Qa * inv
+        r1 += Qt - bt * Qa * inv
+        r2 += Qp - bp * Qa * inv
+        q3 = Qa * inv
+        Qz, Qt, Qp, Qa0, tst, Qa2, bz, bt, bp, inv, z4, t4, p4 = a4
+        Qa = Qa0 + tau[3] + tst - Qa2
+        r0 += Qz - bz * Qa * inv
+        r1 += Qt - bt * Qa * inv
+        r2 += Qp - bp * Qa * inv
+        q4 = Qa * inv
+        d0, d1, d2, (z5, t5, p5, q5) = e1
+        r0 += d0
+        r1 += d1
+        r2 += d2
+        d0, d1, d2, (z6, t6, p6, q6) = e2
+        r0 += d0
+        r1 += d1
+        r2 += d2
         zdd = (C00 * r0 + C01 * r1 + C02 * r2) * idet
         thdd = (C01 * r0 + C11 * r1 + C12 * r2) * idet
         phdd = (C02 * r0 + C12 * r1 + C22 * r2) * idet
-        acc = [zdd, thdd, phdd]
-        for bzi, bti, bpi, Qi in back:
-            acc.append(Qi - (bzi * zdd + bti * thdd + bpi * phdd))
-        return acc
+        return [zdd, thdd, phdd,
+                q1 - (z1 * zdd + t1 * thdd + p1 * phdd), q2 - (z2 * zdd + t2 * thdd + p2 * phdd),
+                q3 - (z3 * zdd + t3 * thdd + p3 * phdd), q4 - (z4 * zdd + t4 * thdd + p4 * phdd),
+                q5 - (z5 * zdd + t5 * thdd + p5 * phdd), q6 - (z6 * zdd + t6 * thdd + p6 * phdd)]
+
+    def _accel(self, t: float, x: Sequence[float], tau: Sequence[float]) -> list[float]:
+        """Generalised accelerations q_ddot (9) at state x (18 floats) with applied torques tau (4, saturated).
+
+        Plant-spec §3.2, arrowhead Schur-complement solve (:meth:`_partial` + :meth:`_finish`).
+        """
+        return self._finish(self._partial(x, self._road_values(t)), tau)
 
     def rhs(self, t: float, x: Sequence[float], tau: Sequence[float]) -> np.ndarray:
         """State derivative ``dx/dt = [q_dot, q_ddot]`` (plant-spec §3.2).
@@ -423,26 +507,33 @@ class Vehicle:
         if len(tau_cmd) != 4:
             raise ValueError(f"tau_cmd must hold 4 torques (FL, FR, ML, MR) [N m] (got {len(tau_cmd)})")
         tm = self._tau_max
-        return [saturate(float(tau_cmd[0]), tm), saturate(float(tau_cmd[1]), tm),
-                saturate(float(tau_cmd[2]), tm), saturate(float(tau_cmd[3]), tm)]
+        a, b, c, d = float(tau_cmd[0]), float(tau_cmd[1]), float(tau_cmd[2]), float(tau_cmd[3])
+        if -tm <= a <= tm and -tm <= b <= tm and -tm <= c <= tm and -tm <= d <= tm:  # within the limit (no NaN)
+            return [a, b, c, d]
+        return [saturate(a, tm), saturate(b, tm), saturate(c, tm), saturate(d, tm)]
 
     def _rk4(self, t: float, h: float, x: list[float], tau: list[float]) -> list[float]:
-        f = self._accel
+        partial = self._partial
+        finish = self._finish
+        roads = self._road_values
         hh = 0.5 * h
-        v1 = x[9:]
-        a1 = f(t, x, tau)
-        x2 = [xi + hh * di for xi, di in zip(x, v1 + a1, strict=True)]
-        v2 = x2[9:]
-        a2 = f(t + hh, x2, tau)
-        x3 = [xi + hh * di for xi, di in zip(x, v2 + a2, strict=True)]
-        v3 = x3[9:]
-        a3 = f(t + hh, x3, tau)
-        x4 = [xi + h * di for xi, di in zip(x, v3 + a3, strict=True)]
-        v4 = x4[9:]
-        a4 = f(t + h, x4, tau)
+        rv = roads(t)
+        part = self._part
+        if part is not None and part[0] is x and part[1] == rv:  # the end-of-step evaluation of the last step
+            p1 = part[2]
+        else:
+            p1 = partial(x, rv)
+        d1 = x[9:] + finish(p1, tau)
+        x2 = [xi + hh * di for xi, di in zip(x, d1)]  # noqa: B905 - 18 and 18
+        rv = roads(t + hh)
+        d2 = x2[9:] + finish(partial(x2, rv), tau)
+        x3 = [xi + hh * di for xi, di in zip(x, d2)]  # noqa: B905
+        d3 = x3[9:] + finish(partial(x3, rv), tau)
+        x4 = [xi + h * di for xi, di in zip(x, d3)]  # noqa: B905
+        d4 = x4[9:] + finish(partial(x4, roads(t + h)), tau)
         h6 = h / 6.0
         return [xi + h6 * (k1 + 2.0 * (k2 + k3) + k4)
-                for xi, k1, k2, k3, k4 in zip(x, v1 + a1, v2 + a2, v3 + a3, v4 + a4, strict=True)]
+                for xi, k1, k2, k3, k4 in zip(x, d1, d2, d3, d4)]  # noqa: B905
 
     def step(self, t: float, dt: float, tau_cmd: Sequence[float]) -> None:
         """Advance the state from ``t`` to ``t + dt`` with the torque commands held (plant-spec §5).
@@ -556,16 +647,16 @@ class Vehicle:
     def _update_outputs(self) -> None:
         x = self._x
         tau = self._tau
-        acc = self._accel(self.t, x, tau)
+        rv = self._road_values(self.t)
+        part = self._partial(x, rv)
+        self._part = (x, rv, part)  # reused as the first RK4 stage of the next step (same state and road values)
+        acc = self._finish(part, tau)
         zdd, thdd, phdd = acc[0], acc[1], acc[2]
         z, th, ph = x[0], x[1], x[2]
         aFL, aFR, aML, aMR = x[3], x[4], x[5], x[6]
         wFL, wFR, wML, wMR = x[12], x[13], x[14], x[15]
         xd, yd, xc, yc, x_mid, L, s0 = self._out_c
-        Ft = self._rec_Ft
-        zr = self._rec_zr
-        pg = self._rec_p
-        ln = self._rec_len
+        Ft, zr, pg, ln = part[10]
         ls = self._l_s
         sin = math.sin
         self._outputs = {

@@ -201,7 +201,9 @@ rec = Recorder(names, decimation={dec})
 with Master({ssp!r}, params=json.loads({params!r}), observers=[rec], algorithm="gauss-seidel") as m:
     res = m.run({stop!r})
 assert res.status == "completed", res.error
-print(json.dumps({{n: res[n].tolist() for n in names}}))
+print(json.dumps({{n: res[n].tolist() for n in names}}), flush=True)
+import os
+os._exit(0)  # skip exit handlers: pythonfmu 0.7.0 can corrupt the heap at exit (docs/performance.md)
 """
 
 

@@ -117,19 +117,26 @@ class AlqController(TrailarmSlave):
         self.channel.reset(float(self.arm_angle))
         self._publish()
 
+    #: array-valued read-outs (numpy copies in the channel): computed only when an importer reads them
+    lazy_outputs = frozenset(("theta_hat_b0", "theta_hat_a1", "theta_hat_a0", "lq_gain_1", "lq_gain_2", "lq_gain_3"))
+
     def _publish(self) -> None:
         ch = self.channel
-        self.tau_cmd = float(ch.tau_cmd)
-        self.reference = float(ch.reference)
-        theta = ch.theta_hat
-        self.theta_hat_b0, self.theta_hat_a1, self.theta_hat_a0 = (float(x) for x in theta)
-        gain = ch.lq_gain
-        self.lq_gain_1, self.lq_gain_2, self.lq_gain_3 = (float(x) for x in gain)
-        self.estimation_error = float(ch.estimation_error)
+        d = self.__dict__
+        d["tau_cmd"] = float(ch.tau_cmd)
+        d["reference"] = float(ch.reference)
+        d["estimation_error"] = float(ch.estimation_error)
+        self.mark_stale()
+
+    def refresh_outputs(self) -> None:
+        ch = self.channel
+        self.theta_hat_b0, self.theta_hat_a1, self.theta_hat_a0 = (float(x) for x in ch.theta_hat)
+        self.lq_gain_1, self.lq_gain_2, self.lq_gain_3 = (float(x) for x in ch.lq_gain)
 
     def advance(self, t: float, h: float) -> None:
-        measured = float(self.tau_applied) if self.use_measured_torque else math.nan
-        self.channel.step(float(self.arm_angle), float(self.acc_vertical), measured)
+        d = self.__dict__
+        measured = float(d["tau_applied"]) if d["use_measured_torque"] else math.nan
+        self.channel.step(float(d["arm_angle"]), float(d["acc_vertical"]), measured)
         self._publish()
 
     def model_state(self):

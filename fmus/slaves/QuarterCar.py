@@ -98,24 +98,26 @@ class QuarterCar(TrailarmSlave):
 
     def _publish(self) -> None:
         m = self.model
-        self.arm_angle = m.arm_angle
-        self.arm_rate = m.arm_rate
-        self.acc_body = m.acc_body
-        self.body_z = m.body_z
-        self.wheel_z = m.wheel_z
-        self.tyre_force = m.tyre_force
-        self.strut_pressure = m.strut_pressure
-        self.strut_length = m.strut_length
-        self.suspension_deflection = m.suspension_deflection
-        self.tau_applied = m.tau_applied
-        self.road_z_used = m.road_z_used
+        d = self.__dict__
+        d["arm_angle"] = m.arm_angle
+        d["arm_rate"] = m.arm_rate
+        d["acc_body"] = m.acc_body
+        d["body_z"] = m.body_z
+        d["wheel_z"] = m.wheel_z
+        d["tyre_force"] = m.tyre_force
+        d["strut_pressure"] = m.strut_pressure
+        d["strut_length"] = m.strut_length
+        d["suspension_deflection"] = m.suspension_deflection
+        d["tau_applied"] = m.tau_applied
+        d["road_z_used"] = m.road_z_used
 
     def advance(self, t: float, h: float) -> None:
-        tau = float(self.tau_cmd)
+        d = self.__dict__
+        tau = float(d["tau_cmd"])
         if not math.isfinite(tau):
             raise ValueError(f"input tau_cmd is not finite ({tau!r} N.m)")
         if self._external:
-            z, zd = float(self.road_z), float(self.road_zdot)
+            z, zd = float(d["road_z"]), float(d["road_zdot"])
             if not (math.isfinite(z) and math.isfinite(zd)):
                 raise ValueError(f"input road_z/road_zdot is not finite ({z!r} m, {zd!r} m/s)")
             self.model.step(t, h, tau, road_z=z, road_zdot=zd)

@@ -108,6 +108,8 @@ class Vehicle(TrailarmSlave):
             self.add_real(f"tau_{c}", "input", "N.m", f"actuator torque command {c}, + increases the arm angle")
         self._outputs = [name for name in OUTPUT_UNITS]
         for name, unit in OUTPUT_UNITS.items():
+            if hasattr(type(self), name):
+                raise TypeError(f"Vehicle output {name!r} would shadow a class attribute of the FMU slave")
             self.add_real(name, "output", unit, _describe(name), depends_on=[])
         self.model = None
 
@@ -128,14 +130,15 @@ class Vehicle(TrailarmSlave):
         self._publish()
 
     def _publish(self) -> None:
-        for name, value in self.model.outputs.items():
-            setattr(self, name, value)
+        self.__dict__.update(self.model.outputs)  # output names are plain attributes (checked in __init__)
 
     def advance(self, t: float, h: float) -> None:
-        tau = [float(getattr(self, n)) for n in self._tau_names]
-        for name, value in zip(self._tau_names, tau, strict=True):
-            if not math.isfinite(value):
-                raise ValueError(f"input {name} is not finite ({value!r} N.m)")
+        d = self.__dict__
+        tau = [float(d[n]) for n in self._tau_names]
+        if not (math.isfinite(tau[0]) and math.isfinite(tau[1]) and math.isfinite(tau[2]) and math.isfinite(tau[3])):
+            for name, value in zip(self._tau_names, tau, strict=True):
+                if not math.isfinite(value):
+                    raise ValueError(f"input {name} is not finite ({value!r} N.m)")
         self.model.step(t, h, tau)
         self._publish()
 
