@@ -246,23 +246,6 @@ def w_controller_fmu(args: dict) -> dict:
         system.close()
 
 
-class _CpuClock:
-    """Observer measuring the process CPU time of the stepping loop (a second opinion on a loaded machine)."""
-
-    def __init__(self) -> None:
-        self.cpu_s = 0.0
-        self._t = 0.0
-
-    def on_start(self, master: Any) -> None:
-        self._t = time.process_time()
-
-    def on_step(self, n: int, t: float, master: Any) -> None:
-        pass
-
-    def on_finish(self, master: Any, status: str) -> None:
-        self.cpu_s = time.process_time() - self._t
-
-
 def w_cosim(args: dict) -> dict:
     """One run of an SSP through our master (recording ``names`` every step); loop wall = the stepping only."""
     from cosim.master import Master
@@ -270,8 +253,7 @@ def w_cosim(args: dict) -> dict:
 
     t0 = time.perf_counter()
     rec = Recorder(args["names"], path=args.get("csv"))
-    cpu = _CpuClock()
-    with Master(args["ssp"], algorithm=args.get("algorithm", "gauss-seidel"), observers=[rec, cpu]) as master:
+    with Master(args["ssp"], algorithm=args.get("algorithm", "gauss-seidel"), observers=[rec]) as master:
         res = master.run(float(args["stop"]))
     total = time.perf_counter() - t0
     if res.status != "completed":
@@ -279,7 +261,7 @@ def w_cosim(args: dict) -> dict:
     meta = res.meta
     if args.get("save"):
         _save({n: res[n] for n in args["names"]}, args["save"])
-    return {"wall_s": meta["wall_time"], "cpu_s": cpu.cpu_s, "total_s": total, "init_s": meta["init_time"],
+    return {"wall_s": meta["wall_time"], "cpu_s": meta["cpu_time"], "total_s": total, "init_s": meta["init_time"],
             "steps": meta["n_steps"],
             "sim_s": meta["n_steps"] * meta["step_size"],
             "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}
@@ -620,7 +602,8 @@ def table(bench: dict) -> str:
              f"`{bench['git_revision']}`) on {m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB, {m['os']}, "
              f"{m['implementation']} {m['python']}, numpy {m['numpy']}, FMPy {m['fmpy']}, pythonfmu {m['pythonfmu']}, "
              f"libcosimpy {m['libcosimpy']}; load average {', '.join(f'{x:.2f}' for x in m['load_average_start'])} "
-             f"at the start. Median over {bench['settings']['repeats']} repeats (min .. max).", "",
+             f"at the start, {', '.join(f'{x:.2f}' for x in m.get('load_average_end', []))} at the end. Median over "
+             f"{bench['settings']['repeats']} repeats (min .. max).", "",
              "| key | what | target | median | min .. max | met |", "|---|---|---|---|---|---|"]
     for key, (unit, what, target) in KEYS.items():
         r = bench.get(key)
@@ -641,11 +624,16 @@ def table(bench: dict) -> str:
     for system in ("quarter_car", "vehicle"):
         if system in ex:
             s = ex[system]
+            cpu = ""
+            if "cpu_overhead_ratio" in s:
+                cpu = (f"; CPU time of the loops: master {s['master_cpu_us_per_step']['median']:.1f}, in-process "
+                       f"{s['inprocess_cpu_us_per_step']['median']:.1f} us/step, ratio "
+                       f"{s['cpu_overhead_ratio']['median']:.2f}")
             lines.append(f"{system}.ssp: co-simulation equals the in-process loop bit for bit: "
                          f"{s['cosim_equals_inprocess_bitwise']}; master {s['master_us_per_step']['median']:.1f} "
                          f"us/step, in-process {s['inprocess_us_per_step']['median']:.1f}, libcosim "
                          f"{s['libcosim_us_per_step']['median']:.0f} ({s['stop_time_s']:g} s runs, libcosim pairs "
-                         f"{s['libcosim_stop_time_s']:g} s).")
+                         f"{s['libcosim_stop_time_s']:g} s){cpu}.")
     if "rss" in ex:
         r = ex["rss"]
         lines.append(f"RSS: {r['short_s']:g} s run {r['short_maxrss_mib']['median']:.0f} MiB, {r['long_s']:g} s run "
@@ -678,8 +666,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=OUT, help="JSON output (default out/bench.json)")
     p.add_argument("--doc", type=Path, default=DOC, help="markdown file whose table is rewritten")
     p.add_argument("--no-doc", action="store_true", help="do not touch the markdown file")
+    p.add_argument("--table-only", action="store_true", help="rewrite the table from the JSON; measure nothing")
     p.add_argument("--worker", nargs=2, metavar=("NAME", "ARGS"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    if args.table_only:
+        text = table(json.loads(args.out.read_text()))
+        print(text)
+        if not args.no_doc:
+            write_doc(text, args.doc)
+        return 0
     if args.worker:
         sys.path.insert(0, str(REPO))
         name, wargs = args.worker

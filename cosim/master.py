@@ -342,6 +342,7 @@ class Master:
         self._buses: dict[str, ctypes.Array] = {}
         self._init_time = 0.0
         self._wall_time = 0.0
+        self._cpu_time = 0.0
         self._init_sweeps: list[int] = []
         self._connected_outputs: set[str] = set()
 
@@ -773,7 +774,7 @@ class Master:
             for obs in self.observers:
                 obs.on_start(self)
             started = True
-            t_loop = _time.perf_counter()
+            t_loop, c_loop = _time.perf_counter(), _time.process_time()
             try:
                 if self.algorithm == "jacobi":
                     self._loop_jacobi(self.n_end)
@@ -781,6 +782,7 @@ class Master:
                     self._loop_gauss_seidel(self.n_end)
             finally:
                 self._wall_time = _time.perf_counter() - t_loop
+                self._cpu_time = _time.process_time() - c_loop
             if self._stop_request is not None:
                 status, self.stop_reason = "stopped", self._stop_request
             else:
@@ -927,6 +929,7 @@ class Master:
             "init_time": self._init_time,
             "init_sweeps": list(self._init_sweeps),
             "wall_time": wall,
+            "cpu_time": self._cpu_time,
             "us_per_step": (wall / self.n * 1e6) if self.n else None,
             "real_time_factor": (sim_time / wall) if wall > 0 else None,
             "git_revision": git_revision(),

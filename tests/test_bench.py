@@ -41,3 +41,29 @@ def test_quick_bench_writes_valid_json(tmp_path):
     text = doc.read_text()
     assert text.startswith("# notes kept") and text.rstrip().endswith("tail kept") and "old table" not in text
     assert "| `vehicle_rtf` |" in text
+
+
+@pytest.mark.fmu
+def test_streamed_results_stay_on_disk(tmp_path):
+    """The premise of ``rss_growth_ratio``: a streaming Recorder's run never loads its CSV back (writing the sidecar
+    once read the whole file, so peak memory grew with simulated time)."""
+    from tests.isolated import BUILD_SSP, run_isolated
+
+    ssp = BUILD_SSP / "quarter_car.ssp"
+    if not ssp.is_file():
+        subprocess.run([sys.executable, "-m", "cosim", "build"], check=True, cwd=REPO)
+    res = run_isolated(f"""
+        import json
+        from cosim.master import Master
+        from cosim.recorder import Recorder
+        with Master({str(ssp)!r}, observers=[Recorder(path={str(tmp_path / "qc.csv")!r})]) as m:
+            res = m.run(0.5)
+        loaded = res._data is not None
+        side = json.load(open({str(tmp_path / "qc.csv.json")!r}))
+        print(json.dumps(dict(loaded=loaded, columns=side["columns"], rows=len(res.time))), flush=True)
+        import os
+        os._exit(0)  # pythonfmu 0.7.0 can abort at exit (docs/performance.md, "Found on the way")
+    """)
+    assert res["loaded"] is False
+    assert res["columns"][0] == "time" and "plant.arm_angle" in res["columns"]
+    assert res["rows"] == 501

@@ -62,6 +62,8 @@ class AlqController(TrailarmSlave):
     description = ("Adaptive LQ trailing-arm controller channel (Jung & Lee): gradient estimator, LQ from the Riccati "
                    "equation, reference-switching observer bank, eq. 4 reference, torque and range limits")
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=5.0, step_size=1e-3)
+    #: array-valued read-outs (numpy copies in the channel): computed only when an importer reads them
+    lazy_outputs = frozenset(("theta_hat_b0", "theta_hat_a1", "theta_hat_a0", "lq_gain_1", "lq_gain_2", "lq_gain_3"))
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -116,9 +118,6 @@ class AlqController(TrailarmSlave):
         self.channel = AlqChannel(self._params())
         self.channel.reset(float(self.arm_angle))
         self._publish()
-
-    #: array-valued read-outs (numpy copies in the channel): computed only when an importer reads them
-    lazy_outputs = frozenset(("theta_hat_b0", "theta_hat_a1", "theta_hat_a0", "lq_gain_1", "lq_gain_2", "lq_gain_3"))
 
     def _publish(self) -> None:
         ch = self.channel
