@@ -1,7 +1,5 @@
 """``python -m cosim`` = the ``trailarm`` command."""
 
-import sys
+from cosim.cli import entry
 
-from cosim.cli import main
-
-sys.exit(main())
+entry()

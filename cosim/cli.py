@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -127,5 +128,17 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def entry() -> None:
+    """Console-script entry: ``main()``, then end the process without interpreter exit handlers.
+
+    pythonfmu 0.7.0's library destructor can corrupt the heap at process exit and abort a finished run
+    (docs/performance.md); everything the CLI writes is closed before ``main`` returns.
+    """
+    rc = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(rc)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

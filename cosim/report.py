@@ -160,6 +160,13 @@ def _relative(path: str) -> str:
         return str(p)
 
 
+def _worker_init() -> None:
+    """Worker processes end without C++ static destructors: pythonfmu 0.7.0's can corrupt the heap at exit."""
+    import atexit
+
+    atexit.register(os._exit, 0)
+
+
 def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int | None = None,
             progress: bool = True) -> list[dict]:
     """Run every (case, actuator, mode) in fresh worker processes (pythonfmu FMUs share one interpreter per
@@ -172,7 +179,8 @@ def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int 
         from tqdm import tqdm
 
         bar = tqdm(total=len(jobs), desc="runs", unit="run", file=sys.stderr, leave=False)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
+                             initializer=_worker_init) as pool:
         futures = [pool.submit(run_case, c, a, m, str(out_dir)) for c, a, m in jobs]
         for fut in futures:
             results.append(fut.result())

@@ -14,10 +14,15 @@ BUILD_FMUS = REPO / "build" / "fmus"
 BUILD_SSP = REPO / "build" / "ssp"
 
 
+#: appended to every isolated script: skip interpreter exit handlers, where pythonfmu 0.7.0's library destructor
+#: can corrupt the heap and abort an otherwise finished process (docs/performance.md)
+_CLEAN_EXIT = "\nimport os as _os, sys as _sys\n_sys.stdout.flush(); _sys.stderr.flush(); _os._exit(0)\n"
+
+
 def run_isolated(code: str, timeout: float = 300.0) -> dict:
     """Run ``code`` in a new interpreter; it must print one JSON object as its last stdout line."""
-    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True,
-                          timeout=timeout, cwd=REPO)
+    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(code) + _CLEAN_EXIT], capture_output=True,
+                          text=True, timeout=timeout, cwd=REPO)
     if proc.returncode != 0:
         raise AssertionError(f"isolated run failed (rc {proc.returncode}):\n"
                              f"{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}")
@@ -33,9 +38,27 @@ def project_fmu(name: str) -> Path:
     return path
 
 
+_FMPY_MAIN = """
+import os, sys, traceback
+from fmpy.cli import main
+sys.argv = ["fmpy", *sys.argv[1:]]
+rc = 0
+try:
+    main()
+except SystemExit as exc:
+    rc = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+except BaseException:
+    traceback.print_exc()
+    rc = 1
+sys.stdout.flush(); sys.stderr.flush()
+os._exit(rc)
+"""
+
+
 def fmpy_cli(*args: str) -> subprocess.CompletedProcess:
-    """Run the fmpy command line (``fmpy validate|simulate ...``) in a fresh process."""
-    return subprocess.run([sys.executable, "-m", "fmpy.cli", *args], capture_output=True, text=True, cwd=REPO)
+    """Run the fmpy command line (``fmpy validate|simulate ...``) in a fresh process (fmpy's own ``main``; the
+    process ends with ``os._exit`` so that pythonfmu's exit-time heap corruption cannot fail a finished run)."""
+    return subprocess.run([sys.executable, "-c", _FMPY_MAIN, *args], capture_output=True, text=True, cwd=REPO)
 
 
 _LIBCOSIM = """
@@ -54,6 +77,9 @@ for _ in range(steps):
     assert ex.step()
     rows.append([obs.last_real_values(index[c], [vr])[0] for c, vr in wanted])
 print(json.dumps(rows))
+sys.stdout.flush()
+import os
+os._exit(0)
 """
 
 

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from tests.isolated import REPO, project_fmu, run_isolated
+from tests.isolated import REPO, fmpy_cli, project_fmu, run_isolated
 
 
 @pytest.fixture(scope="module")
@@ -19,8 +19,7 @@ def fmu():
 
 
 def test_fmpy_validate_finds_no_problems(fmu):
-    out = subprocess.run([sys.executable, "-m", "fmpy.cli", "validate", str(fmu)], capture_output=True,
-                         text=True)
+    out = fmpy_cli("validate", str(fmu))
     assert "No problems found" in out.stdout + out.stderr, out.stdout + out.stderr
 
 
@@ -41,9 +40,7 @@ def test_units_and_descriptions_on_every_variable(fmu):
 
 def test_fmpy_cli_runs_builtin_bump_and_matches_in_process_model(fmu, tmp_path):
     out = tmp_path / "qc.csv"
-    proc = subprocess.run([sys.executable, "-m", "fmpy.cli", "simulate", str(fmu), "--output-interval",
-                           "1e-3", "--stop-time", "5", "--output-file", str(out)], capture_output=True, text=True,
-                          cwd=REPO)
+    proc = fmpy_cli("simulate", str(fmu), "--output-interval", "1e-3", "--stop-time", "5", "--output-file", str(out))
     assert proc.returncode == 0, proc.stderr
     data = np.genfromtxt(out, delimiter=",", names=True)
     assert len(data) == 5001
@@ -142,8 +139,7 @@ def test_wrong_step_size_is_refused_with_a_message(fmu):
 
 
 def test_invalid_parameter_is_refused_naming_the_parameter(fmu):
-    proc = subprocess.run([sys.executable, "-m", "fmpy.cli", "simulate", str(fmu), "--output-interval",
-                           "1e-3", "--stop-time", "0.01", "--start-values", "m_w", "-5", "--debug-logging"],
-                          capture_output=True, text=True, cwd=REPO)
+    proc = fmpy_cli("simulate", str(fmu), "--output-interval", "1e-3", "--stop-time", "0.01", "--start-values",
+                    "m_w", "-5", "--debug-logging")
     assert proc.returncode != 0
     assert "m_w" in proc.stdout + proc.stderr and "invalid parameters" in proc.stdout + proc.stderr
