@@ -7,7 +7,10 @@ The FMU runtime may not import scipy, so this module provides what the controlle
   input;
 * :func:`lyap` – continuous Lyapunov equation by a Kronecker-product linear solve;
 * :func:`care` – continuous algebraic Riccati equation (Hamiltonian eigenvector method + Newton/Kleinman refinement);
-* :func:`kleinman_step` – one warm-started Newton (Kleinman) iteration of the CARE.
+* :func:`kleinman_step` – one warm-started Newton (Kleinman) iteration of the CARE;
+* scalar 3×3 kernels for the per-update LQ work of the default n = 2 error system (no numpy call overhead):
+  :func:`lyap3` (6 unknowns of the symmetric P, Gaussian elimination with partial pivoting), :func:`hurwitz3`
+  (Routh–Hurwitz with a stability margin), :func:`pd3` (leading principal minors) and :func:`kleinman3`.
 
 References: N. J. Higham, *Functions of Matrices* (2008) §10.3 (Padé scaling and squaring); C. F. Van Loan, "Computing
 integrals involving the matrix exponential", IEEE TAC 23 (1978) (block-triangular expm for ZOH/FOH); D. L. Kleinman,
@@ -20,7 +23,10 @@ import math
 
 import numpy as np
 
-__all__ = ["expm", "zoh", "foh", "lyap", "care", "kleinman_step", "care_residual", "max_real_eig"]
+__all__ = [
+    "expm", "zoh", "foh", "lyap", "care", "kleinman_step", "care_residual", "max_real_eig",
+    "lyap3", "hurwitz3", "pd3", "kleinman3",
+]  # fmt: skip
 
 # Diagonal [q/q] Padé coefficients c_k = (2q-k)! q! / ((2q)! k! (q-k)!), q = 8.
 _PADE_Q = 8
@@ -237,3 +243,125 @@ def care(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, refine: int = 2,
 def max_real_eig(a: np.ndarray) -> float:
     """Largest real part of the eigenvalues of a square matrix (closed-loop stability check, control-spec §7 item 3)."""
     return float(np.max(np.linalg.eigvals(a).real))
+
+
+# -- scalar 3×3 kernels (control-spec §1.7 "Riccati", option 2; §8). Matrices are row-major tuples of 3 row tuples.
+
+Mat3 = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+
+
+def lyap3(m: Mat3 | list, w: Mat3 | list) -> Mat3 | None:
+    """Solve ``Mᵀ P + P M + W = 0`` for a 3×3 ``M`` and symmetric ``W`` in plain Python floats.
+
+    The six unknowns ``(p00, p01, p02, p11, p12, p22)`` of the symmetric ``P`` satisfy a 6×6 linear system (the
+    equations ``(i, j)``, ``i ≤ j``), solved by Gaussian elimination with partial pivoting.
+
+    Parameters
+    ----------
+    m : 3×3 nested sequence of float
+        Should be Hurwitz for a positive definite solution (not checked here).
+    w : 3×3 nested sequence of float
+        Symmetric right-hand side (only the upper triangle is read).
+
+    Returns
+    -------
+    tuple of 3 row tuples, or None
+        Symmetric ``P``; ``None`` if the system is (numerically) singular, i.e. ``M`` and ``−M`` share an eigenvalue.
+    """
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m
+    (w00, w01, w02), (_, w11, w12), (_, _, w22) = w
+    rows = [
+        [2.0 * m00, 2.0 * m10, 2.0 * m20, 0.0, 0.0, 0.0, -w00],
+        [m01, m00 + m11, m21, m10, m20, 0.0, -w01],
+        [m02, m12, m00 + m22, 0.0, m10, m20, -w02],
+        [0.0, 2.0 * m01, 0.0, 2.0 * m11, 2.0 * m21, 0.0, -w11],
+        [0.0, m02, m01, m12, m11 + m22, m21, -w12],
+        [0.0, 0.0, 2.0 * m02, 0.0, 2.0 * m12, 2.0 * m22, -w22],
+    ]
+    scale = max(abs(m00), abs(m01), abs(m02), abs(m10), abs(m11), abs(m12), abs(m20), abs(m21), abs(m22))
+    tiny = 1e-14 * scale
+    if not tiny > 0.0:  # zero or NaN matrix
+        return None
+    for c in range(6):
+        piv = c
+        best = abs(rows[c][c])
+        for r in range(c + 1, 6):
+            v = abs(rows[r][c])
+            if v > best:
+                best = v
+                piv = r
+        if not best > tiny:
+            return None
+        if piv != c:
+            rows[c], rows[piv] = rows[piv], rows[c]
+        rc = rows[c]
+        inv = 1.0 / rc[c]
+        for r in range(c + 1, 6):
+            rr = rows[r]
+            f = rr[c]
+            if f != 0.0:
+                f *= inv
+                rows[r] = [u - f * v for u, v in zip(rr, rc, strict=True)]  # cols < c: ignored
+    r0, r1, r2, r3, r4, r5 = rows
+    p22 = r5[6] / r5[5]
+    p12 = (r4[6] - r4[5] * p22) / r4[4]
+    p11 = (r3[6] - r3[4] * p12 - r3[5] * p22) / r3[3]
+    p02 = (r2[6] - r2[3] * p11 - r2[4] * p12 - r2[5] * p22) / r2[2]
+    p01 = (r1[6] - r1[2] * p02 - r1[3] * p11 - r1[4] * p12 - r1[5] * p22) / r1[1]
+    p00 = (r0[6] - r0[1] * p01 - r0[2] * p02 - r0[3] * p11 - r0[4] * p12 - r0[5] * p22) / r0[0]
+    return ((p00, p01, p02), (p01, p11, p12), (p02, p12, p22))
+
+
+def hurwitz3(m: Mat3 | list, margin: float = 0.0) -> bool:
+    """Whether every eigenvalue of the 3×3 ``M`` has real part ``< −margin`` (Routh–Hurwitz, control-spec §1.7).
+
+    With ``M_s = M + margin·I`` and ``det(sI − M_s) = s³ + c2 s² + c1 s + c0``: ``c2 > 0``, ``c1 > 0``, ``c0 > 0``
+    and ``c2 c1 > c0``. NaN entries give ``False``.
+    """
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m
+    m00 += margin
+    m11 += margin
+    m22 += margin
+    c2 = -(m00 + m11 + m22)
+    c1 = (m00 * m11 - m01 * m10) + (m00 * m22 - m02 * m20) + (m11 * m22 - m12 * m21)
+    c0 = -(m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20) + m02 * (m10 * m21 - m11 * m20))
+    return c2 > 0.0 and c1 > 0.0 and c0 > 0.0 and c2 * c1 > c0
+
+
+def pd3(p: Mat3 | list) -> bool:
+    """Whether the symmetric 3×3 ``P`` is positive definite (leading principal minors > 0; NaN → ``False``)."""
+    (p00, p01, p02), (_, p11, p12), (_, _, p22) = p
+    d2 = p00 * p11 - p01 * p01
+    d3 = p00 * (p11 * p22 - p12 * p12) - p01 * (p01 * p22 - p12 * p02) + p02 * (p01 * p12 - p11 * p02)
+    return p00 > 0.0 and d2 > 0.0 and d3 > 0.0
+
+
+def kleinman3(
+    a: Mat3 | list, b: tuple[float, float, float] | list, q00: float, r: float, k: tuple[float, float, float] | list
+) -> tuple[tuple[float, float, float], Mat3] | None:
+    """One Kleinman step of the single-input 3-state CARE with ``Q = q00·e1e1ᵀ`` in scalar floats (cf. kleinman_step).
+
+    Solves ``(A − b k)ᵀ P + P (A − b k) + Q + r kᵀk = 0`` by :func:`lyap3` and returns ``(k_new, P)`` with
+    ``k_new = bᵀP / r``, or ``None`` if the Lyapunov system is singular.
+    """
+    k0, k1, k2 = k
+    b0, b1, b2 = b
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+    ac = (
+        (a00 - b0 * k0, a01 - b0 * k1, a02 - b0 * k2),
+        (a10 - b1 * k0, a11 - b1 * k1, a12 - b1 * k2),
+        (a20 - b2 * k0, a21 - b2 * k1, a22 - b2 * k2),
+    )
+    rk0 = r * k0
+    rk1 = r * k1
+    w = ((q00 + rk0 * k0, rk0 * k1, rk0 * k2), (0.0, r * k1 * k1, rk1 * k2), (0.0, 0.0, r * k2 * k2))
+    p = lyap3(ac, w)
+    if p is None:
+        return None
+    (p00, p01, p02), (_, p11, p12), (_, _, p22) = p
+    k_new = (
+        (b0 * p00 + b1 * p01 + b2 * p02) / r,
+        (b0 * p01 + b1 * p11 + b2 * p12) / r,
+        (b0 * p02 + b1 * p12 + b2 * p22) / r,
+    )
+    return k_new, p

@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
+import zipfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
@@ -22,6 +24,18 @@ LAYER = Path(__file__).resolve().parent / "layer.py"
 PLANT_VARS = Path(__file__).resolve().parent / "plant_vars.py"
 
 _IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "README.md", "design.py", "*.egg-info")
+
+
+_BUILDER = """
+import sys
+from pathlib import Path
+sys.path.insert(0, str(Path(sys.argv[1]).parent))
+from pythonfmu.builder import FmuBuilder
+fmu = FmuBuilder.build_FMU(Path(sys.argv[1]), dest=Path(sys.argv[2]), project_files=[Path(sys.argv[3])],
+                           needsExecutionTool="false", canHandleVariableCommunicationStepSize="false",
+                           canGetAndSetFMUstate="true", canSerializeFMUstate="true")
+print(fmu)
+"""
 
 
 class FmuBuildError(RuntimeError):
@@ -44,7 +58,6 @@ def build_fmu(script: Path, out_dir: Path, bundle: dict[str, Path] | None = None
     Path of the validated FMU.
     """
     from fmpy.validation import validate_fmu
-    from pythonfmu.builder import FmuBuilder
 
     script = Path(script).resolve()
     if not script.is_file():
@@ -67,26 +80,18 @@ def build_fmu(script: Path, out_dir: Path, bundle: dict[str, Path] | None = None
                 raise FmuBuildError(f"bundle entry {package!r}: {src} is not a Python package")
             shutil.copytree(src, impl / package, ignore=_IGNORE)
         built_dir = Path(tmp) / "out"
-        # pythonfmu imports the script at build time (by module name): make the staged copy win over stale ones.
-        for mod in [m for m in sys.modules if m == name or m.startswith(f"{name}_impl")]:
-            sys.modules.pop(mod)
-        sys.path.insert(0, str(stage))
-        try:
-            fmu = FmuBuilder.build_FMU(
-                stage / script.name,
-                dest=built_dir,
-                project_files=[impl],
-                needsExecutionTool="false",
-                canHandleVariableCommunicationStepSize="false",
-                canGetAndSetFMUstate="true",
-                canSerializeFMUstate="true",
-            )
-        except Exception as exc:
-            raise FmuBuildError(f"building {script.name} failed: {type(exc).__name__}: {exc}") from exc
-        finally:
-            sys.path.remove(str(stage))
-            for mod in [m for m in sys.modules if m == name or m.startswith(f"{name}_impl")]:
-                sys.modules.pop(mod)
+        # pythonfmu imports and instantiates the script at build time. Do it in a fresh interpreter: in a process
+        # that has loaded a pythonfmu FMU, ``pythonfmu`` is that FMU's bundled copy (no binaries to package), and
+        # the script's modules must not linger in this process's sys.modules (fmi-notes §1.3).
+        proc = subprocess.run([sys.executable, "-c", _BUILDER, str(stage / script.name), str(built_dir),
+                               str(impl)], capture_output=True, text=True, cwd=stage)
+        if proc.returncode != 0:
+            raise FmuBuildError(f"building {script.name} failed:\n{proc.stderr.strip()[-3000:]}")
+        fmu = Path(proc.stdout.strip().splitlines()[-1])
+        with zipfile.ZipFile(fmu) as zf:
+            binaries = [n for n in zf.namelist() if n.startswith("binaries/")]
+        if not any(n.endswith(f"/{fmu.stem}.so") for n in binaries):
+            raise FmuBuildError(f"{fmu.name}: no binaries/linux64/{fmu.stem}.so in the built FMU ({binaries})")
         problems = validate_fmu(str(fmu))
         if problems:
             raise FmuBuildError(f"{fmu.name} does not validate:\n  " + "\n  ".join(problems))
