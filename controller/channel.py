@@ -91,6 +91,7 @@ class AlqChannel:
         self._n = p.n
         self._m = p.m
         self._nb = p.m + 1
+        self._n2m0 = p.n == 2 and p.m == 0
         self._u_scale = p.resolved_torque_scale
         th0_si = p.theta0_resolved
         self._theta0 = tuple(t * self._u_scale for t in th0_si[: self._nb]) + tuple(th0_si[self._nb :])
@@ -182,8 +183,13 @@ class AlqChannel:
         ValueError
             If an input is NaN/inf (``tau_applied`` may be NaN, not inf).
         """
-        y = _check_finite("arm_angle", arm_angle)
-        acc = _check_finite("acc_vertical", acc_vertical)
+        # fast path for finite Python floats (x − x is 0.0 unless x is NaN/inf); anything else via _check_finite
+        y = arm_angle
+        if type(y) is not float or y - y != 0.0:
+            y = _check_finite("arm_angle", arm_angle)
+        acc = acc_vertical
+        if type(acc) is not float or acc - acc != 0.0:
+            acc = _check_finite("acc_vertical", acc_vertical)
         u_prev = self._tau_prev
         if tau_applied is not None:
             ta = float(tau_applied)
@@ -211,18 +217,34 @@ class AlqChannel:
         # 3. adaptive law and certainty-equivalence vectors (steps 2-5)
         eps = est.adapt(y_dev)
         theta = est.theta
-        self._b_hat, self._k_o = e_system_vectors(theta, self._n, self._m, q1, self._a_star)
+        if self._n2m0:  # e_system_vectors unrolled (same operations)
+            b0 = theta[0]
+            a_st = self._a_star
+            self._b_hat = (0.0, 0.0 + b0, 0.0 + b0 * q1)
+            self._k_o = (a_st[0] - theta[1], a_st[1] - theta[2], a_st[2])
+        else:
+            self._b_hat, self._k_o = e_system_vectors(theta, self._n, self._m, q1, self._a_star)
         # 4. LQ gain (step 6)
         self.step_index += 1
         lq = self._lq
         if self.step_index % lq.every == 0:
-            a_hat, b_hat, _ = build(theta, self._n, self._m, q1, self._a_star)
-            lq.update(a_hat, b_hat)
+            if self._n == 2:  # 3-state error system: scalar LQ path, Â as row tuples (same entries as build())
+                nb = self._nb
+                a_rows = ((-theta[nb], 1.0, 0.0), (-theta[nb + 1], 0.0, 1.0), (0.0, 0.0, 0.0))
+                lq.update(a_rows, self._b_hat)
+            else:
+                a_hat, b_hat, _ = build(theta, self._n, self._m, q1, self._a_star)
+                lq.update(a_hat, b_hat)
         # 5. reference switching (step 7)
         if self._switching and abs(r - self._r_prev) > self.params.ref_change_tol:
             bank.switch_reference(r)
         # 6. control law and saturation (step 8)
-        u_bar = -sum(k * x for k, x in zip(lq.k_list, bank.x_hat, strict=True))
+        if self._n == 2:
+            k0, k1, k2 = lq.k_list
+            x0, x1, x2 = bank.x_hat
+            u_bar = -(0.0 + k0 * x0 + k1 * x1 + k2 * x2)  # = -sum(...) of the general branch
+        else:
+            u_bar = -sum(k * x for k, x in zip(lq.k_list, bank.x_hat, strict=True))
         tau_unsat = (u_bar + q1 * self._w) * us
         lim = self._tau_lim
         tau = lim if tau_unsat > lim else (-lim if tau_unsat < -lim else tau_unsat)

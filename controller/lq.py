@@ -18,13 +18,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .linalg import care, kleinman_step
+from .linalg import care, hurwitz3, kleinman3, kleinman_step, pd3
 
 __all__ = [
     "poly_power",
     "e_system_vectors",
     "build",
     "safe_lq",
+    "safe_lq3",
     "LqResult",
     "LqGainScheduler",
 ]
@@ -192,15 +193,120 @@ def safe_lq(
     return LqResult(k_prev, p_prev, False, reason)
 
 
+# Kleinman iteration of the scalar path: stop when ‖ΔK‖ ≤ tol·‖K‖; with quadratic convergence the returned iterate
+# is then off by ≈ tol² relative. At most _NEWTON_MAX_ITER iterations, else the full CARE.
+_NEWTON_TOL = 1e-10
+_NEWTON_MAX_ITER = 8
+
+
+def safe_lq3(
+    a: tuple | list,
+    b: tuple | list,
+    lam: float,
+    k_prev: tuple[float, float, float],
+    p_prev: tuple,
+    method: str = "are",
+    gain_bound: float = math.inf,
+    margin: float = 1e-6,
+    tol: float = _NEWTON_TOL,
+    max_iter: int = _NEWTON_MAX_ITER,
+) -> tuple[tuple[float, float, float], tuple, bool, str, str]:
+    """Scalar (numpy-free) :func:`safe_lq` for a 3-state error system (default n = 2), control-spec §1.7 "Riccati".
+
+    ``"are"``: Kleinman/Newton iterations warm-started at ``k_prev`` (the last good gain) until the relative change
+    of the gain is ``≤ tol`` (quadratic convergence: the result solves the CARE to rounding), at most ``max_iter``.
+    ``"newton"``: exactly one Kleinman step (control-spec §1.7 option 2). Each Lyapunov equation is solved by
+    :func:`controller.linalg.lyap3`. Guards (§1.7): finite, P ≻ 0 by leading principal minors, ``‖K‖₂ ≤
+    gain_bound``, ``Â − B̂K`` Hurwitz with margin by Routh–Hurwitz of the shifted characteristic cubic.
+
+    Falls back to the numpy :func:`safe_lq` (full CARE, Hamiltonian method) when ``Â − B̂ k_prev`` is not Hurwitz,
+    the iteration does not converge or the Lyapunov system is singular, or a guard fails on the scalar result (so a
+    rejection always comes from the full solve, exactly as in :func:`safe_lq`).
+
+    Parameters
+    ----------
+    a : 3×3 nested sequence of float
+        ``Â`` (row-major).
+    b : sequence of 3 float
+        ``B̂``.
+    lam, gain_bound, margin, method
+        As :func:`safe_lq`.
+    k_prev : tuple of 3 float
+        Last good gain (warm start; returned on rejection).
+    p_prev : 3×3 nested tuple
+        Its Riccati solution (returned on rejection).
+    tol, max_iter
+        Convergence test of the ``"are"`` iteration.
+
+    Returns
+    -------
+    k, p, accepted, reason, path
+        Gain and P (row tuples) to use, whether the new solution was accepted, ``"ok"`` or the rejection reason, and
+        ``"scalar"`` or ``"care"`` (which solver produced the result).
+    """
+    if method not in ("are", "newton"):
+        raise ValueError(f"safe_lq: unknown method {method!r} (use 'are' or 'newton')")
+    k = k_prev
+    if hurwitz3(_closed_loop3(a, b, k)):
+        n_iter = 1 if method == "newton" else max_iter
+        k0, k1, k2 = k
+        for _ in range(n_iter):
+            step = kleinman3(a, b, 1.0, lam, k)
+            if step is None:
+                break
+            k_new, p = step
+            n0, n1, n2 = k_new
+            d0 = n0 - k0
+            d1 = n1 - k1
+            d2 = n2 - k2
+            kk = n0 * n0 + n1 * n1 + n2 * n2
+            k = k_new
+            k0, k1, k2 = n0, n1, n2
+            if method == "newton" or d0 * d0 + d1 * d1 + d2 * d2 <= tol * tol * kk:
+                if (
+                    math.isfinite(kk + p[0][0] + p[0][1] + p[0][2] + p[1][1] + p[1][2] + p[2][2])
+                    and pd3(p)
+                    and math.sqrt(kk) <= gain_bound
+                    and hurwitz3(_closed_loop3(a, b, k), margin)
+                ):
+                    return k, p, True, "ok", "scalar"
+                break
+    res = safe_lq(np.array(a, dtype=float), np.array(b, dtype=float), lam, np.array(k_prev), np.array(p_prev), "are",
+                  gain_bound, margin)  # fmt: skip
+    if res.accepted:
+        return tuple(res.k.tolist()), _rows(res.p), True, res.reason, "care"
+    return k_prev, p_prev, False, res.reason, "care"
+
+
+def _closed_loop3(a, b, k):
+    k0, k1, k2 = k
+    b0, b1, b2 = b
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+    return (
+        (a00 - b0 * k0, a01 - b0 * k1, a02 - b0 * k2),
+        (a10 - b1 * k0, a11 - b1 * k1, a12 - b1 * k2),
+        (a20 - b2 * k0, a21 - b2 * k1, a22 - b2 * k2),
+    )
+
+
+def _rows(p: np.ndarray) -> tuple:
+    return tuple(tuple(row) for row in p.tolist())
+
+
 class LqGainScheduler:
     """Holds the last good LQ gain and updates it every ``every`` samples (control-spec §1.7 step 6).
+
+    For a 3-state error system (the default n = 2) the update runs in scalar Python floats (:func:`safe_lq3`:
+    warm-started Kleinman iterations, Routh–Hurwitz and leading-minor guards, full CARE as fallback); other orders use
+    the numpy :func:`safe_lq`.
 
     Parameters
     ----------
     lam : float
         LQ weight λ.
     method : {"are", "newton"}
-        Full CARE solve or one warm-started Kleinman step per update (see :func:`safe_lq`).
+        Full CARE solve (for N = 3: Newton iterated to convergence from the last gain) or one warm-started Kleinman
+        step per update (see :func:`safe_lq`).
     every : int
         Update period in samples (``gain_update_steps``); 10 → 100 Hz at dt = 1 ms.
     gain_bound, margin : float
@@ -209,11 +315,13 @@ class LqGainScheduler:
     Attributes
     ----------
     k : ndarray
-        Current gain ``K̂c`` (N,).
+        Current gain ``K̂c`` (N,) (a fresh array per access; ``k_list`` is the tuple used per sample).
     p : ndarray
-        Current Riccati solution.
+        Current Riccati solution (fresh array per access).
     accepted, rejected : int
         Counters of gain updates.
+    last_path : str
+        ``"scalar"`` or ``"care"``: the solver of the last update (diagnostics).
     """
 
     def __init__(self, lam: float, method: str, every: int, gain_bound: float, margin: float) -> None:
@@ -222,12 +330,22 @@ class LqGainScheduler:
         self.every = every
         self.gain_bound = gain_bound
         self.margin = margin
-        self.k = np.zeros(0)
-        self.p = np.zeros((0, 0))
         self.k_list: tuple[float, ...] = ()
+        self.p_rows: tuple = ()
         self.accepted = 0
         self.rejected = 0
         self.last_reason = ""
+        self.last_path = ""
+
+    @property
+    def k(self) -> np.ndarray:
+        """Current gain as an array (copy)."""
+        return np.array(self.k_list, dtype=float)
+
+    @property
+    def p(self) -> np.ndarray:
+        """Current Riccati solution as an array (copy)."""
+        return np.array(self.p_rows, dtype=float).reshape(len(self.k_list), len(self.k_list))
 
     def initialise(self, a: np.ndarray, b: np.ndarray) -> None:
         """Solve the CARE for the initial model; raise ``ValueError`` if the initial design is not acceptable."""
@@ -238,32 +356,51 @@ class LqGainScheduler:
                 f"initial LQ design failed ({res.reason}); check theta0 (b0 must be non-zero), lq_weight > 0 "
                 "and gain_bound"
             )
-        self._set(res)
+        self.k_list = tuple(res.k.tolist())
+        self.p_rows = _rows(res.p)
+        self.last_reason = res.reason
+        self.last_path = "care"
         self.accepted = 0
         self.rejected = 0
 
-    def _set(self, res: LqResult) -> None:
-        self.k = res.k
-        self.p = res.p
-        self.k_list = tuple(float(x) for x in res.k)
-        self.last_reason = res.reason
+    def update(self, a, b) -> bool:
+        """One guarded gain update for the current ``(Â, B̂)``; returns whether it was accepted.
 
-    def update(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """One guarded gain update for the current ``(Â, B̂)``; returns whether it was accepted."""
-        res = safe_lq(a, b, self.lam, self.k, self.p, self.method, self.gain_bound, self.margin)
+        ``a``, ``b`` may be numpy arrays or (for N = 3, the scalar path) nested sequences of floats.
+        """
+        if len(b) == 3:
+            if isinstance(a, np.ndarray):
+                a = a.tolist()
+                b = b.tolist()
+            k, p, ok, reason, path = safe_lq3(
+                a, b, self.lam, self.k_list, self.p_rows, self.method, self.gain_bound, self.margin
+            )
+            self.last_path = path
+            self.last_reason = reason
+            if ok:
+                self.accepted += 1
+                self.k_list = k
+                self.p_rows = p
+            else:
+                self.rejected += 1
+            return ok
+        res = safe_lq(np.asarray(a, dtype=float), np.asarray(b, dtype=float), self.lam, self.k, self.p, self.method,
+                      self.gain_bound, self.margin)  # fmt: skip
+        self.last_path = "care"
+        self.last_reason = res.reason
         if res.accepted:
             self.accepted += 1
-            self._set(res)
+            self.k_list = tuple(res.k.tolist())
+            self.p_rows = _rows(res.p)
         else:
             self.rejected += 1
-            self.last_reason = res.reason
         return res.accepted
 
     def get_state(self) -> dict:
         """Copy of the mutable state."""
         return {
-            "k": self.k.copy(),
-            "p": self.p.copy(),
+            "k": self.k,
+            "p": self.p,
             "k_list": self.k_list,
             "accepted": self.accepted,
             "rejected": self.rejected,
@@ -272,9 +409,8 @@ class LqGainScheduler:
 
     def set_state(self, state: dict) -> None:
         """Restore a state from :meth:`get_state`."""
-        self.k = state["k"].copy()
-        self.p = state["p"].copy()
-        self.k_list = tuple(state["k_list"])
+        self.k_list = tuple(float(x) for x in state["k_list"])
+        self.p_rows = _rows(np.asarray(state["p"], dtype=float))
         self.accepted = int(state["accepted"])
         self.rejected = int(state["rejected"])
         self.last_reason = str(state["last_reason"])

@@ -154,6 +154,8 @@ class GradientEstimator:
         self._gam_y0 = tuple(float(x) for x in g0)
         self._gam_y1 = tuple(float(x) for x in g1)
         self._ib = n - 1 - m  # ξ index of s^m/Λ
+        self._n2 = n == 2  # unrolled filter updates
+        self._n2m0 = n == 2 and m == 0  # unrolled regressor
         self._ss = 1.0 / lam[-1]  # steady-state ξ_n per unit input (1/ℓ_0)
         self.xi_u = [0.0] * n
         self.xi_y = [0.0] * n
@@ -193,12 +195,26 @@ class GradientEstimator:
     def propagate_u(self, u_dev: float) -> None:
         """``ξ_u ← Φ_Λ ξ_u + Γ_Λ ũ`` with the torque applied over the last interval (exact ZOH, §1.7 step 10)."""
         x = self.xi_u
+        if self._n2:
+            (p00, p01), (p10, p11) = self._phi
+            g0, g1 = self._gam_u
+            x0, x1 = x
+            self.xi_u = [p00 * x0 + p01 * x1 + g0 * u_dev, p10 * x0 + p11 * x1 + g1 * u_dev]
+            return
         self.xi_u = [sum(map(mul, row, x)) + g * u_dev for row, g in zip(self._phi, self._gam_u, strict=True)]
 
     def propagate_y(self, y_dev: float) -> None:
         """``ξ_y`` from ``t_{k−1}`` to ``t_k`` after measuring ``y_k`` (FOH or ZOH, control-spec §1.7 step 11)."""
         x = self.xi_y
         yp = self.y_prev
+        if self._n2:
+            (p00, p01), (p10, p11) = self._phi
+            a0, a1 = self._gam_y0
+            c0, c1 = self._gam_y1
+            x0, x1 = x
+            self.xi_y = [p00 * x0 + p01 * x1 + a0 * yp + c0 * y_dev, p10 * x0 + p11 * x1 + a1 * yp + c1 * y_dev]
+            self.y_prev = y_dev
+            return
         self.xi_y = [
             sum(map(mul, row, x)) + g0 * yp + g1 * y_dev
             for row, g0, g1 in zip(self._phi, self._gam_y0, self._gam_y1, strict=True)
@@ -208,16 +224,30 @@ class GradientEstimator:
     def adapt(self, y_dev: float) -> float:
         """One gradient step with projection (control-spec §1.7 steps 2–4); returns ε. Call after ``propagate_y``."""
         xi_y = self.xi_y
-        z = y_dev - sum(map(mul, self.lam, xi_y))
-        phi = self.xi_u[self._ib :] + [-v for v in xi_y]
         th = self.theta
         gain = self._gain
-        pred = sum(map(mul, th, phi))
-        pp = 0.0
-        pgp = 0.0
-        for p, g in zip(phi, gain, strict=True):
-            pp += p * p
-            pgp += g * p * p
+        if self._n2m0:  # unrolled, same operations and order as the general branch
+            l0, l1 = self.lam
+            y0, y1 = xi_y
+            z = y_dev - (l0 * y0 + l1 * y1)
+            f0 = self.xi_u[1]
+            f1 = -y0
+            f2 = -y1
+            phi = [f0, f1, f2]
+            t0, t1, t2 = th
+            pred = t0 * f0 + t1 * f1 + t2 * f2
+            g0, g1, g2 = gain
+            pp = f0 * f0 + f1 * f1 + f2 * f2
+            pgp = g0 * f0 * f0 + g1 * f1 * f1 + g2 * f2 * f2
+        else:
+            z = y_dev - sum(map(mul, self.lam, xi_y))
+            phi = self.xi_u[self._ib :] + [-v for v in xi_y]
+            pred = sum(map(mul, th, phi))
+            pp = 0.0
+            pgp = 0.0
+            for p, g in zip(phi, gain, strict=True):
+                pp += p * p
+                pgp += g * p * p
         dt = self.dt
         m2 = 1.0 + self.alpha_n * pp + dt * pgp
         eps = (z - pred) / m2

@@ -86,6 +86,9 @@ class ObserverBank:
 
         ``X_j ← Φ_o X_j + Γ_o(B̂ū + K̂o y) − (Γ_o K̂o) r_j`` (the shared terms are computed once).
         """
+        if self.big_n == 3:
+            self._propagate3(u_bar, y, r, b_hat, k_o)
+            return
         gam = self._gam
         drive = [b * u_bar + k * y for b, k in zip(b_hat, k_o, strict=True)]
         g = [sum(map(mul, row, drive)) for row in gam]
@@ -98,11 +101,52 @@ class ObserverBank:
         xh = self.x_hat
         self.x_hat = [sum(map(mul, row, xh)) + gi - hi * r for row, gi, hi in zip(phi, g, h, strict=True)]
 
+    def _propagate3(self, u_bar: float, y: float, r: float, b_hat: tuple[float, ...], k_o: tuple[float, ...]) -> None:
+        """:meth:`propagate` unrolled for N = 3 (the same floating-point operations in the same order)."""
+        (g00, g01, g02), (g10, g11, g12), (g20, g21, g22) = self._gam
+        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self._phi
+        b0, b1, b2 = b_hat
+        k0, k1, k2 = k_o
+        d0 = b0 * u_bar + k0 * y
+        d1 = b1 * u_bar + k1 * y
+        d2 = b2 * u_bar + k2 * y
+        c0 = g00 * d0 + g01 * d1 + g02 * d2
+        c1 = g10 * d0 + g11 * d1 + g12 * d2
+        c2 = g20 * d0 + g21 * d1 + g22 * d2
+        h0 = g00 * k0 + g01 * k1 + g02 * k2
+        h1 = g10 * k0 + g11 * k1 + g12 * k2
+        h2 = g20 * k0 + g21 * k1 + g22 * k2
+        new = []
+        for (x0, x1, x2), rj in zip(self.x, self.r_grid, strict=True):
+            new.append([
+                p00 * x0 + p01 * x1 + p02 * x2 + c0 - h0 * rj,
+                p10 * x0 + p11 * x1 + p12 * x2 + c1 - h1 * rj,
+                p20 * x0 + p21 * x1 + p22 * x2 + c2 - h2 * rj,
+            ])  # fmt: skip
+        self.x = new
+        x0, x1, x2 = self.x_hat
+        self.x_hat = [
+            p00 * x0 + p01 * x1 + p02 * x2 + c0 - h0 * r,
+            p10 * x0 + p11 * x1 + p12 * x2 + c1 - h1 * r,
+            p20 * x0 + p21 * x1 + p22 * x2 + c2 - h2 * r,
+        ]
+
     def interpolate(self, r: float) -> list[float]:
         """``F(X_min, X_mid, X_max; r)`` of eq (2); r is clamped to ``[r_min, r_max]``, the branches agree at r_mid."""
         r_min, r_mid, r_max = self.r_grid
         r = r_min if r < r_min else (r_max if r > r_max else r)
         x_min, x_mid, x_max = self.x
+        if self.big_n == 3:  # unrolled, same operations
+            if r >= r_mid:
+                w_hi = (r - r_mid) / (r_max - r_mid)
+                w_mid = (r_max - r) / (r_max - r_mid)
+                a0, a1, a2 = x_max
+            else:
+                w_hi = (r_mid - r) / (r_mid - r_min)
+                w_mid = (r - r_min) / (r_mid - r_min)
+                a0, a1, a2 = x_min
+            b0, b1, b2 = x_mid
+            return [w_hi * a0 + w_mid * b0, w_hi * a1 + w_mid * b1, w_hi * a2 + w_mid * b2]
         if r >= r_mid:
             w_hi = (r - r_mid) / (r_max - r_mid)
             w_mid = (r_max - r) / (r_max - r_mid)

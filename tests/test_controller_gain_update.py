@@ -13,7 +13,7 @@ import scipy.linalg
 from test_controller_toy import A1, B0, DT, THETA_TRUE, toy_params, toy_zoh
 
 from controller.channel import AlqChannel
-from controller.lq import build, poly_power, safe_lq
+from controller.lq import build, poly_power, safe_lq, safe_lq3
 
 
 def _adaptive_gain_errors(gain_update: str, steps: int, n: int = 3000) -> np.ndarray:
@@ -42,16 +42,23 @@ def _adaptive_gain_errors(gain_update: str, steps: int, n: int = 3000) -> np.nda
     return np.array(errs)
 
 
-def _cost_us(method: str, repeats: int = 400) -> float:
+def _cost_us(method: str, repeats: int = 400, scalar: bool = False) -> float:
+    """Median µs of one guarded update: numpy ``safe_lq`` or (``scalar``) the N = 3 path ``safe_lq3``."""
     a_star = poly_power(60.0, 3)
     a_hat, b_hat, _ = build((B0, A1, THETA_TRUE[2]), 2, 0, 20.0, a_star)
     a2, b2, _ = build((1.01 * B0, A1, 0.99 * THETA_TRUE[2]), 2, 0, 20.0, a_star)
     first = safe_lq(a_hat, b_hat, 1e-4, np.zeros(3), np.zeros((3, 3)))
+    a2l, b2l, k_l, p_l = a2.tolist(), b2.tolist(), tuple(first.k.tolist()), first.p.tolist()
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        safe_lq(a2, b2, 1e-4, first.k, first.p, method)
+        if scalar:
+            res = safe_lq3(a2l, b2l, 1e-4, k_l, p_l, method)
+        else:
+            safe_lq(a2, b2, 1e-4, first.k, first.p, method)
         times.append(time.perf_counter() - t0)
+    if scalar:
+        assert res[2] and res[4] == "scalar"
     return float(np.median(times) * 1e6)
 
 
@@ -61,12 +68,16 @@ def test_newton_per_sample_vs_are_every_10_samples():
     e_newton10 = _adaptive_gain_errors("newton", 10)
     c_are = _cost_us("are")
     c_newton = _cost_us("newton")
+    s_are = _cost_us("are", scalar=True)
+    s_newton = _cost_us("newton", scalar=True)
     print(
         f"\nARE every 10: gain error max {e_are10.max():.2e} rms {np.sqrt(np.mean(e_are10**2)):.2e}; "
         f"{c_are:.0f} us/update -> {c_are / 10:.1f} us/sample"
         f"\nNewton every sample: max {e_newton1.max():.2e} rms {np.sqrt(np.mean(e_newton1**2)):.2e}; "
         f"{c_newton:.0f} us/sample"
         f"\nNewton every 10: max {e_newton10.max():.2e}; {c_newton / 10:.1f} us/sample"
+        f"\nscalar N = 3 path (the channel's): ARE (Newton to convergence) {s_are:.0f} us/update, "
+        f"one Newton step {s_newton:.0f} us"
     )
     # one Kleinman step per sample tracks the exact gain (quadratic convergence from a one-sample-old warm start)
     assert e_newton1.max() < 1e-5
@@ -76,3 +87,5 @@ def test_newton_per_sample_vs_are_every_10_samples():
     assert e_newton10.max() < 1.5 * e_are10.max()
     # a Newton step is cheaper than a full (Hamiltonian + checks) solve
     assert c_newton < c_are
+    # the scalar path is cheaper than the numpy one (call overhead, not flops)
+    assert s_are < c_are and s_newton < c_newton

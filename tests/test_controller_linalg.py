@@ -101,3 +101,59 @@ def test_care_raises_for_unstabilisable_pair():
     q = np.eye(2)
     with pytest.raises(np.linalg.LinAlgError):
         care(a, b, q, 1.0)
+
+
+# -- scalar 3×3 kernels (the per-update LQ path of the default n = 2 error system)
+
+
+def test_lyap3_matches_scipy_and_detects_singular():
+    from controller.linalg import lyap3
+
+    rng = np.random.default_rng(33)
+    for _ in range(50):
+        m = rng.normal(size=(3, 3)) * 10.0 ** rng.uniform(-1, 3)
+        w = rng.normal(size=(3, 3))
+        w = w + w.T
+        p = lyap3(m.tolist(), w.tolist())
+        ref = scipy.linalg.solve_continuous_lyapunov(m.T, -w)
+        assert np.max(np.abs(np.array(p) - ref)) <= 1e-9 * np.max(np.abs(ref))
+    # M with eigenvalues ±1 (M and −M share an eigenvalue): singular system
+    assert lyap3(((1.0, 0.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, -2.0)), np.eye(3).tolist()) is None
+    assert lyap3(np.zeros((3, 3)).tolist(), np.eye(3).tolist()) is None
+
+
+def test_hurwitz3_and_pd3_against_eigenvalues():
+    from controller.linalg import hurwitz3, pd3
+
+    rng = np.random.default_rng(34)
+    for i in range(400):
+        m = rng.normal(size=(3, 3)) * 5.0 - rng.uniform(0.0, 6.0) * np.eye(3)
+        margin = 0.0 if i % 2 else float(rng.uniform(0.0, 2.0))
+        re = np.max(np.linalg.eigvals(m).real)
+        if abs(re + margin) > 1e-9:
+            assert hurwitz3(m.tolist(), margin) == (re < -margin)
+        s = rng.normal(size=(3, 3))
+        s = s + s.T + rng.uniform(-2.0, 4.0) * np.eye(3)
+        lo = np.min(np.linalg.eigvalsh(s))
+        if abs(lo) > 1e-9:
+            assert pd3(s.tolist()) == (lo > 0.0)
+    nan = float("nan")
+    assert not hurwitz3(((nan, 0.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, -1.0)))
+    assert not pd3(((nan, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)))
+
+
+def test_kleinman3_equals_kleinman_step():
+    from controller.linalg import kleinman3
+
+    rng = np.random.default_rng(35)
+    q = np.zeros((3, 3))
+    q[0, 0] = 1.0
+    for _ in range(20):
+        a = rng.normal(size=(3, 3)) - 4.0 * np.eye(3)
+        b = rng.normal(size=3)
+        k = 0.1 * rng.normal(size=3)
+        r = float(10 ** rng.uniform(-4, 0))
+        k_ref, p_ref = kleinman_step(a, b, q, r, k)
+        k3, p3 = kleinman3(a.tolist(), b.tolist(), 1.0, r, k.tolist())
+        np.testing.assert_allclose(np.array(p3), p_ref, rtol=1e-10, atol=1e-12 * np.max(np.abs(p_ref)))
+        np.testing.assert_allclose(k3, k_ref, rtol=1e-9, atol=1e-11 * np.max(np.abs(k_ref)))

@@ -137,3 +137,112 @@ def test_scheduler_counts_and_state_roundtrip():
     assert (sch.accepted, sch.rejected) == (0, 0)
     with pytest.raises(ValueError):
         LqGainScheduler(1e-3, "are", 1, math.inf, 1e-6).initialise(a0, b0)
+
+
+# -- scalar (numpy-free) LQ path for N = 3: warm-started Kleinman iterations, Routh–Hurwitz / minor guards
+
+
+def _numpy_care_gain(a_hat, b_hat, lam):
+    res = safe_lq(a_hat, b_hat, lam, np.zeros(3), np.zeros((3, 3)), "are")
+    assert res.accepted, res.reason
+    return res
+
+
+def test_scalar_path_matches_care_scipy_and_control():
+    """safe_lq3 from a warm start (gain of a perturbed model) = numpy care() = scipy / control.lqr to ~1e-10."""
+    from controller.lq import safe_lq3
+
+    rng = np.random.default_rng(11)
+    w0 = 6.0 * math.pi
+    a_star = poly_power(60.0, 3)
+    cases = [((0.5 * w0**2, 2 * 0.3 * w0, w0**2), 1e-4), ((2.9226e-3 * 42e3, 7.182, 123.74), 1e-4)]
+    cases += [(tuple(_random_theta(rng, 2, 0)), float(10 ** rng.uniform(-5, 0))) for _ in range(20)]
+    c = np.array([1.0, 0.0, 0.0])
+    for th, lam in cases:
+        a_hat, b_hat, _ = build(th, 2, 0, 20.0, a_star)
+        th_warm = np.asarray(th) * (1.0 + 0.02 * rng.normal(size=3))
+        a_w, b_w, _ = build(th_warm, 2, 0, 20.0, a_star)
+        warm = _numpy_care_gain(a_w, b_w, lam)
+        k, p, ok, reason, path = safe_lq3(a_hat.tolist(), b_hat.tolist(), lam, tuple(warm.k.tolist()), warm.p.tolist())
+        assert ok and reason == "ok" and path == "scalar"
+        k, p = np.array(k), np.array(p)
+        resid = a_hat.T @ p + p @ a_hat - np.outer(p @ b_hat, p @ b_hat) / lam + np.outer(c, c)
+        assert np.linalg.norm(resid) < 1e-8 * np.linalg.norm(p)
+        ref = _numpy_care_gain(a_hat, b_hat, lam)
+        np.testing.assert_allclose(k, ref.k, rtol=1e-10)
+        np.testing.assert_allclose(p, ref.p, rtol=1e-10, atol=1e-13 * np.max(np.abs(ref.p)))
+        p_sp = scipy.linalg.solve_continuous_are(a_hat, b_hat[:, None], np.outer(c, c), np.array([[lam]]))
+        np.testing.assert_allclose(p, p_sp, rtol=1e-9, atol=1e-12 * np.max(np.abs(p_sp)))
+        k_ctl, _, _ = control.lqr(a_hat, b_hat[:, None], np.outer(c, c), np.array([[lam]]))
+        np.testing.assert_allclose(k, np.ravel(k_ctl), rtol=1e-9)
+
+
+def test_scalar_path_fallbacks_and_guards():
+    """Non-stabilising warm start / non-convergence → full CARE; failed guards keep the previous gain."""
+    from controller.lq import safe_lq3
+
+    a_star = poly_power(60.0, 3)
+    a_good, b_good, _ = build((100.0, 10.0, 300.0), 2, 0, 20.0, a_star)
+    good = _numpy_care_gain(a_good, b_good, 1e-3)
+    a_l, b_l = a_good.tolist(), b_good.tolist()
+    k_good, p_good = tuple(good.k.tolist()), good.p.tolist()
+    # warm start −K is not stabilising (Routh–Hurwitz) → the numpy care() fallback fires, same gain
+    k, _, ok, _, path = safe_lq3(a_l, b_l, 1e-3, tuple(-x for x in k_good), p_good)
+    assert ok and path == "care"
+    np.testing.assert_allclose(k, good.k, rtol=1e-12)
+    # zero warm start: A itself has an integrator pole → not Hurwitz → fallback
+    assert safe_lq3(a_l, b_l, 1e-3, (0.0, 0.0, 0.0), p_good)[4] == "care"
+    # Newton not converged within max_iter → fallback to the full solve
+    a2, b2, _ = build((150.0, 20.0, 200.0), 2, 0, 20.0, a_star)
+    k, _, ok, _, path = safe_lq3(a2.tolist(), b2.tolist(), 1e-3, k_good, p_good, max_iter=1)
+    assert ok and path == "care"
+    np.testing.assert_allclose(k, _numpy_care_gain(a2, b2, 1e-3).k, rtol=1e-12)
+    k_it, _, ok, _, path = safe_lq3(a2.tolist(), b2.tolist(), 1e-3, k_good, p_good)
+    assert ok and path == "scalar"
+    np.testing.assert_allclose(k_it, k, rtol=1e-10)
+    # b0 = 0: not stabilisable → rejected, previous gain object returned
+    a_bad, b_bad, _ = build((0.0, 10.0, 300.0), 2, 0, 20.0, a_star)
+    k, p, ok, reason, _ = safe_lq3(a_bad.tolist(), b_bad.tolist(), 1e-3, k_good, p_good)
+    assert not ok and k is k_good and p is p_good and reason != "ok"
+    # gain bound (scalar result fails the guard → full solve → same rejection reason as safe_lq)
+    bound = 1e-3 * math.sqrt(sum(x * x for x in k_good))
+    k, _, ok, reason, _ = safe_lq3(a_l, b_l, 1e-3, k_good, p_good, gain_bound=bound)
+    assert not ok and reason == "gain bound exceeded" and k is k_good
+    # stability margin larger than the slowest LQ pole → "closed loop not Hurwitz"
+    slow = float(-np.max(np.linalg.eigvals(a_good - np.outer(b_good, good.k)).real))
+    _, _, ok, reason, _ = safe_lq3(a_l, b_l, 1e-3, k_good, p_good, margin=1.01 * slow)
+    assert not ok and reason == "closed loop not Hurwitz"
+    assert safe_lq3(a_l, b_l, 1e-3, k_good, p_good, margin=0.99 * slow)[2]
+    # one Kleinman step ("newton") = numpy kleinman_step
+    from controller.linalg import kleinman_step
+
+    q = np.zeros((3, 3))
+    q[0, 0] = 1.0
+    k, _, ok, _, path = safe_lq3(a2.tolist(), b2.tolist(), 1e-3, k_good, p_good, method="newton")
+    assert ok and path == "scalar"
+    np.testing.assert_allclose(k, kleinman_step(a2, b2, q, 1e-3, good.k)[0], rtol=1e-10)
+    with pytest.raises(ValueError):
+        safe_lq3(a_l, b_l, 1e-3, k_good, p_good, method="schur")
+
+
+def test_scheduler_scalar_path_agrees_with_numpy_path():
+    """LqGainScheduler (N = 3 → scalar) vs safe_lq on numpy arrays along a drifting θ̂; state round trip is exact."""
+    a_star = poly_power(30.0, 3)
+    th0 = np.array([123.0, 7.182, 123.74])
+    sch = LqGainScheduler(1e-4, "are", 10, math.inf, 1e-6)
+    a0, b0, _ = build(th0, 2, 0, 5.0, a_star)
+    sch.initialise(a0, b0)
+    st = sch.get_state()
+    rng = np.random.default_rng(5)
+    th = th0.copy()
+    for _ in range(30):
+        th = th * (1.0 + 0.01 * rng.normal(size=3))
+        a_hat, b_hat, _ = build(th, 2, 0, 5.0, a_star)
+        assert sch.update(a_hat, b_hat) and sch.last_path == "scalar"
+        ref = _numpy_care_gain(a_hat, b_hat, 1e-4)
+        np.testing.assert_allclose(sch.k, ref.k, rtol=1e-10)
+        np.testing.assert_allclose(sch.p, ref.p, rtol=1e-10, atol=1e-13 * np.max(np.abs(ref.p)))
+    st2 = sch.get_state()
+    sch.set_state(st)
+    sch.set_state(st2)
+    assert sch.k_list == st2["k_list"] and np.array_equal(sch.p, st2["p"])

@@ -126,3 +126,23 @@ def test_reference_calculator_eq4():
     for _ in range(10000):
         rc3.update(0.7)
     assert rc3.acc_filtered == pytest.approx(0.7, rel=1e-9)
+
+
+def test_unrolled_n3_bank_equals_general_code_bitwise():
+    """The N = 3 unrolled propagate/interpolate perform the general code's operations in the same order."""
+    a_star = poly_power(30.0, 3)
+    fast = ObserverBank(a_star, DT, R_MIN, R_MAX)
+    slow = ObserverBank(a_star, DT, R_MIN, R_MAX)
+    slow.big_n = -1  # forces the general (sum/map) branches; their arithmetic does not use big_n
+    v = steady_state_direction((2.0, 7.0, 120.0), 2, 0)
+    fast.reset(v, 0.47, 0.45)
+    slow.reset(v, 0.47, 0.45)
+    rng = np.random.default_rng(9)
+    for _ in range(300):
+        th = (2.0, 7.0, 120.0) * (1.0 + 0.1 * rng.normal(size=3))
+        b_hat, k_o = e_system_vectors(tuple(th), 2, 0, 5.0, a_star)
+        u, y, r = rng.normal(), 0.45 + 0.05 * rng.normal(), float(rng.uniform(0.1, 0.9))
+        fast.propagate(u, y, r, b_hat, k_o)
+        slow.propagate(u, y, r, b_hat, k_o)
+        assert fast.x == slow.x and fast.x_hat == slow.x_hat
+        assert fast.interpolate(r) == slow.interpolate(r)

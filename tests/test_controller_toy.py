@@ -169,3 +169,23 @@ def test_adaptive_run_closed_loop_hurwitz_after_every_accepted_update():
     assert checked >= 500
     assert np.max(np.abs(ch.theta_hat / np.asarray(theta0) - 1.0)) > 0.05
     assert np.sqrt(np.mean(np.square(err[2000:]))) < 0.03
+
+
+def test_unrolled_estimator_equals_general_code_bitwise():
+    """The n = 2, m = 0 unrolled filters and regressor perform the general code's operations in the same order."""
+    theta0 = (0.5 * (6 * math.pi) ** 2, 2 * 0.3 * 6 * math.pi, (6 * math.pi) ** 2)
+    lo, hi = projection_bounds(theta0, 0, 0.9, 0.2)
+    ests = [GradientEstimator(2, 0, theta0, 30.0, DT, 1e5, 1.0, lo, hi, sigma0=0.1, dead_zone=1e-6) for _ in (0, 1)]
+    ests[1]._n2 = ests[1]._n2m0 = False  # general branches
+    for e in ests:
+        e.reset(0.01, 0.0)
+    rng = np.random.default_rng(4)
+    for _ in range(500):
+        u, y = rng.normal(), 0.05 * rng.normal()
+        out = []
+        for e in ests:
+            e.propagate_u(u)
+            e.propagate_y(y)
+            out.append(e.adapt(y))
+        assert out[0] == out[1]
+        assert ests[0].theta == ests[1].theta and ests[0].xi_u == ests[1].xi_u and ests[0].xi_y == ests[1].xi_y
