@@ -19,7 +19,7 @@ It is computed as ``y0((t − delay)·speed/v_ref)``, so at ``speed == v_ref`` b
 
 The per-call path of the deterministic roads is scalar ``math`` only (no numpy). The ISO 8608 road evaluates a
 precomputed sum of sinusoids with numpy. Only numpy and the standard library are imported: this module runs inside
-FMUs (docs/HELPERS.md).
+FMUs (docs/design.md).
 """
 
 from __future__ import annotations

@@ -4,13 +4,10 @@ Every FMU-loading check runs in a fresh process (tests/isolated.py)."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
-from tests.isolated import REPO, fmpy_cli, project_fmu, run_isolated
+from tests.isolated import fmpy_cli, project_fmu, run_isolated
 
 
 @pytest.fixture(scope="module")
