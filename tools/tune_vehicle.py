@@ -2,8 +2,8 @@
 
 Run from the repository root::
 
-    .venv/bin/python tools/tune_vehicle.py            # selection + checks, ~4 min on 2 cores (~280 runs)
-    .venv/bin/python tools/tune_vehicle.py --full     # + one-at-a-time table and extended robustness, ~6 min
+    .venv/bin/python tools/tune_vehicle.py            # selection + checks, 4-6 min on 2 cores (275 runs)
+    .venv/bin/python tools/tune_vehicle.py --full     # + one-at-a-time table and extended robustness, 6-8 min
     .venv/bin/python tools/tune_vehicle.py --workers 1 --json out/tune_vehicle.json
 
 Everything runs in-process (:func:`cosim.inprocess.run_vehicle`, bit-for-bit the FMU co-simulation of
