@@ -43,6 +43,15 @@ def _nonnegative(name: str, value: float, unit: str = "") -> None:
         raise ValueError(f"AlqParams.{name} must be >= 0{(' ' + unit) if unit else ''} (got {value!r})")
 
 
+def _positive_or_inf(name: str, value: float, unit: str, hint: str) -> None:
+    """A limit that must be > 0, with ``inf`` allowed (NaN and non-numbers refused)."""
+    u = f" {unit}" if unit else ""
+    if not isinstance(value, numbers.Real) or isinstance(value, bool) or math.isnan(value):
+        raise ValueError(f"AlqParams.{name} must be a number > 0 or inf{u} (got {value!r})")
+    if value <= 0.0:
+        raise ValueError(f"AlqParams.{name} must be > 0{u} ({hint}; got {value!r})")
+
+
 @dataclass(frozen=True)
 class AlqParams:
     """Parameters of :class:`controller.channel.AlqChannel` (validated at construction, ``ValueError`` names the field).
@@ -180,18 +189,8 @@ class AlqParams:
         _nonnegative("k_ref", self.k_ref)
         _positive("acc_scale", self.acc_scale, "m/s^2")
         _positive("lpf_cutoff", self.lpf_cutoff, "Hz")
-        if (
-            not isinstance(self.hf_cutoff, numbers.Real)
-            or isinstance(self.hf_cutoff, bool)
-            or math.isnan(self.hf_cutoff)
-        ):
-            raise ValueError(f"AlqParams.hf_cutoff must be a number > 0 or inf Hz (got {self.hf_cutoff!r})")
-        if self.hf_cutoff <= 0.0:
-            raise ValueError(f"AlqParams.hf_cutoff must be > 0 Hz (use inf to disable; got {self.hf_cutoff})")
-        if not isinstance(self.tau_max, numbers.Real) or isinstance(self.tau_max, bool) or math.isnan(self.tau_max):
-            raise ValueError(f"AlqParams.tau_max must be a number > 0 or inf N m (got {self.tau_max!r})")
-        if self.tau_max <= 0.0:
-            raise ValueError(f"AlqParams.tau_max must be > 0 N m (use inf for no limit; got {self.tau_max!r})")
+        _positive_or_inf("hf_cutoff", self.hf_cutoff, "Hz", "use inf to disable")
+        _positive_or_inf("tau_max", self.tau_max, "N m", "use inf for no limit")
         for name in ("lq_weight", "q1", "observer_pole", "filter_pole", "alpha_n", "sigma_m0"):
             _positive(name, getattr(self, name))
         for name in ("gamma", "box_frac", "sigma0", "dead_zone", "stability_margin", "ref_change_tol"):
@@ -199,14 +198,7 @@ class AlqParams:
         _positive("b0_min_frac", self.b0_min_frac)
         if self.b0_min_frac > 1.0:
             raise ValueError(f"AlqParams.b0_min_frac must be <= 1 (got {self.b0_min_frac})")
-        if (
-            not isinstance(self.gain_bound, numbers.Real)
-            or isinstance(self.gain_bound, bool)
-            or math.isnan(self.gain_bound)
-        ):
-            raise ValueError(f"AlqParams.gain_bound must be a number > 0 or inf (got {self.gain_bound!r})")
-        if self.gain_bound <= 0.0:
-            raise ValueError(f"AlqParams.gain_bound must be > 0 (got {self.gain_bound})")
+        _positive_or_inf("gain_bound", self.gain_bound, "", "use inf for no bound")
         theta0 = self.theta0_resolved
         n_theta = self.m + 1 + self.n
         if len(theta0) != n_theta:
