@@ -19,9 +19,10 @@ from typing import Any
 import numpy as np
 from lxml import etree
 
+from fmus.layer import UNLIMITED
+
 REPO = Path(__file__).resolve().parent.parent
 SSV_NS = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
-IDEAL_TAU = 1e30
 CORNERS = ("FL", "FR", "ML", "MR")
 #: the acceleration each channel is fed (plant-spec §3.5, paper Fig. 8)
 CHANNEL_ACC = {"FL": "acc_driver", "FR": "acc_driver", "ML": "acc_hull_mid", "MR": "acc_hull_mid"}
@@ -48,7 +49,7 @@ def alq_params(values: dict[str, Any]):
     if theta:
         kw["theta0"] = tuple(float(x) for x in theta)
     for key in ("tau_max", "hf_cutoff"):
-        if key in kw and kw[key] >= IDEAL_TAU:
+        if key in kw and kw[key] >= UNLIMITED:
             kw[key] = math.inf
     if kw.get("torque_scale", None) == 0.0:
         kw["torque_scale"] = None

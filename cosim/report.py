@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.layer import UNLIMITED
+
 REPO = Path(__file__).resolve().parent.parent
 VEHICLE_SSP = REPO / "build" / "ssp" / "vehicle.ssp"
 V25, V70 = 25.0 / 3.6, 70.0 / 3.6
@@ -58,8 +60,7 @@ CASES: dict[str, Case] = {
     "sine_70": Case("sine_70", "sine", V70, 12.0, "sinusoid (eq. 13), h = 0.04 m, 70 km/h", (48.57, 73.97), None,
                     "Figs. 24-26"),
 }
-IDEAL_TAU = 1e30
-ACTUATORS: dict[str, float] = {"ideal": IDEAL_TAU, "limited_5kNm": 5000.0}
+ACTUATORS: dict[str, float] = {"ideal": UNLIMITED, "limited_5kNm": 5000.0}
 #: report signal -> (vehicle output, ISO 2631-1 weighting, multiplying factor k)
 SIGNALS: dict[str, tuple[str, str, float]] = {
     "heave": ("acc_heave", "Wk", 1.0),

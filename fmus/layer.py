@@ -60,6 +60,17 @@ UNITS: dict[str, dict[str, int]] = {
     "1/s2": {"s": -2},
 }
 
+#: FMI stand-in for "no limit": an XML start value cannot be infinite, so limits (e.g. tau_max) of this size or
+#: larger mean unlimited (the paper's ideal actuator)
+UNLIMITED = 1e30
+
+
+def fmi_limit(value: float) -> float:
+    """A limit parameter as the model wants it: ``inf`` for values >= :data:`UNLIMITED`."""
+    value = float(value)
+    return math.inf if value >= UNLIMITED else value
+
+
 _CAUSALITY = {
     "input": Fmi2Causality.input,
     "output": Fmi2Causality.output,

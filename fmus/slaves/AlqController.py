@@ -19,10 +19,8 @@ import math
 
 from AlqController_impl.controller.channel import AlqChannel
 from AlqController_impl.controller.params import AlqParams
-from AlqController_impl.layer import TrailarmSlave
+from AlqController_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
 from pythonfmu import DefaultExperiment
-
-IDEAL_TAU = 1e30
 
 TUNING = {
     "r_min": ("rad", "lower arm-angle reference limit (also the r_min observer of eq. 2)"),
@@ -79,7 +77,7 @@ class AlqController(TrailarmSlave):
         self.add_real("torque_scale", "parameter", "N.m", "torque normalisation; 0 = static torque per rad of theta0",
                       start=0.0)
         self.add_real("tau_max", "parameter", "N.m",
-                      f"torque limit +-tau_max; {IDEAL_TAU:g} = ideal actuator", start=IDEAL_TAU)
+                      f"torque limit +-tau_max; {UNLIMITED:g} = ideal actuator", start=UNLIMITED)
         self.add_integer("gain_update_steps", "parameter", "LQ gain update period in 1 ms samples",
                          start=defaults.gain_update_steps)
         self.add_boolean("foh", "parameter", "first-order hold of the arm angle in the estimator filters",
@@ -109,7 +107,7 @@ class AlqController(TrailarmSlave):
     def _params(self) -> AlqParams:
         values = self.read_parameter_table(TUNING)
         theta0 = tuple(float(getattr(self, f"theta0_{name}")) for name in MODEL)
-        tau_max = math.inf if self.tau_max >= IDEAL_TAU else float(self.tau_max)
+        tau_max = fmi_limit(self.tau_max)
         return AlqParams(mode=str(self.mode), gain_update=str(self.gain_update), theta0=theta0, tau_max=tau_max,
                          gain_update_steps=int(self.gain_update_steps), foh=bool(self.foh),
                          torque_scale=float(self.torque_scale) or None, **values)

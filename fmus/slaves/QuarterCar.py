@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 from pythonfmu import DefaultExperiment
-from QuarterCar_impl.layer import TrailarmSlave
+from QuarterCar_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
 from QuarterCar_impl.plant.params import ArmParams, QuarterCarParams, StrutParams, TyreParams
 from QuarterCar_impl.plant.quarter_car import QuarterCar as QuarterCarModel
 from QuarterCar_impl.plant.roads import V_REF, make_road
@@ -21,7 +21,6 @@ CAR = {
     "M_q": ("kg", "body (hull) mass share carried by the corner"),
     "g": ("m/s2", "gravitational acceleration"),
 }
-IDEAL_TAU = 1e30
 
 
 class QuarterCar(TrailarmSlave):
@@ -47,8 +46,8 @@ class QuarterCar(TrailarmSlave):
         self.add_real("eta_D", "parameter", "m", "lower strut mount normal to the arm, up positive (if custom_mount)",
                       start=0.13)
         self.add_real("tau_max", "parameter", "N.m",
-                      f"actuator torque limit +-tau_max; {IDEAL_TAU:g} = ideal actuator (the paper's simulations)",
-                      start=IDEAL_TAU)
+                      f"actuator torque limit +-tau_max; {UNLIMITED:g} = ideal actuator (the paper's simulations)",
+                      start=UNLIMITED)
         self.add_real("start_angle", "parameter", "rad",
                       "initial arm angle at rest; equal to a0 = static equilibrium", start=qc.arm.a0)
         self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1)
@@ -83,7 +82,7 @@ class QuarterCar(TrailarmSlave):
         if self.p_s != 0.0 or self.V_s != 0.0:
             strut.update(p_s=float(self.p_s), V_s=float(self.V_s))
         car = self.read_parameter_table(CAR)
-        tau_max = math.inf if self.tau_max >= IDEAL_TAU else float(self.tau_max)
+        tau_max = fmi_limit(self.tau_max)
         tyre = TyreParams(**self.read_parameter_table(TYRE))
         return QuarterCarParams(arm=ArmParams(**arm), strut=StrutParams(**strut), tyre=tyre, tau_max=tau_max, **car)
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 from pythonfmu import DefaultExperiment
-from Vehicle_impl.layer import TrailarmSlave
+from Vehicle_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
 from Vehicle_impl.plant.params import ArmParams, StrutParams, TyreParams
 from Vehicle_impl.plant.roads import V_REF, make_road
 from Vehicle_impl.plant.vehicle import ARM_CORNERS, OUTPUT_UNITS
@@ -44,7 +44,6 @@ TRIPLES = {  # tuple fields of VehicleParams, exposed one FMI variable per entry
     "crew_seat": (("crew_seat_x", "crew_seat_y", "crew_seat_z"), "crew seat reference point in the hull frame"),
 }
 ROAD_KINDS = ("bump", "ramp", "sine", "iso8608", "flat")
-IDEAL_TAU = 1e30
 
 _DESCRIPTIONS = {
     "a": "arm angle {c} (absolute, + = rebound / wheel down)",
@@ -100,8 +99,8 @@ class Vehicle(TrailarmSlave):
         self.add_parameter_table(vp.strut, STRUT)
         self.add_parameter_table(vp.tyre, TYRE)
         self.add_parameter_table(vp.rear, REAR)
-        self.add_real("tau_max", "parameter", "N.m", f"actuator torque limit +-tau_max of the four arms; {IDEAL_TAU:g} "
-                      "= ideal actuator (the paper's simulations)", start=IDEAL_TAU)
+        self.add_real("tau_max", "parameter", "N.m", f"actuator torque limit +-tau_max of the four arms; {UNLIMITED:g} "
+                      "= ideal actuator (the paper's simulations)", start=UNLIMITED)
         self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1)
         add_road_parameters(self, "bump", ROAD_KINDS, V_REF)
         for c in ARM_CORNERS:
@@ -116,7 +115,7 @@ class Vehicle(TrailarmSlave):
     def _params(self) -> VehicleParams:
         hull = self.read_parameter_table(HULL)
         triples = {f: tuple(float(getattr(self, n)) for n in names) for f, (names, _) in TRIPLES.items()}
-        tau_max = math.inf if self.tau_max >= IDEAL_TAU else float(self.tau_max)
+        tau_max = fmi_limit(self.tau_max)
         return VehicleParams(arm=ArmParams(**self.read_parameter_table(ARM)),
                              strut=StrutParams(**self.read_parameter_table(STRUT)),
                              tyre=TyreParams(**self.read_parameter_table(TYRE)),
