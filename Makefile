@@ -35,7 +35,7 @@ bench: fmus
 	$(BIN)/python bench/run.py $(BENCH_ARGS)
 
 lint: $(STAMP)
-	$(BIN)/ruff check plant controller fmus cosim tests bench
+	$(BIN)/ruff check plant controller fmus cosim study src tests bench tools
 
 clean:
 	rm -rf build out

@@ -98,7 +98,7 @@ QUICK = {
 
 def _road_from(values: dict[str, Any]):
     """The road a plant FMU builds from its road parameters (fmus/plant_vars.make_road_from, mirrored)."""
-    from plant.roads import make_road
+    from trailarm.plant.roads import make_road
 
     kind = str(values.get("road_kind", "bump")).lower()
     if kind in ("flat", "external"):
@@ -115,7 +115,7 @@ def _road_from(values: dict[str, Any]):
 
 
 def _ssp_parameters(path: Path) -> dict[str, dict[str, Any]]:
-    from cosim.ssp import load_system
+    from trailarm.cosim.ssp import load_system
 
     system = load_system(path)
     try:
@@ -134,11 +134,10 @@ def _save(arrays: dict[str, Any], path: str | None) -> None:
 def w_controller(args: dict) -> dict:
     """ALQ channel per-step cost in-process: the quarter car of quarter_car.ssp in closed loop, only ch.step timed."""
     import numpy as np
-
-    from controller.channel import AlqChannel
-    from cosim.inprocess import alq_params
-    from plant.params import QuarterCarParams
-    from plant.quarter_car import QuarterCar
+    from trailarm.controller.channel import AlqChannel
+    from trailarm.plant.params import QuarterCarParams
+    from trailarm.plant.quarter_car import QuarterCar
+    from trailarm.study.inprocess import alq_params
 
     params = _ssp_parameters(QC_SSP)
     qc = QuarterCar(QuarterCarParams(tau_max=math.inf), road=_road_from(params["plant"]))
@@ -173,9 +172,8 @@ def w_controller_fmu(args: dict) -> dict:
     """The same inputs replayed through AlqController.fmu (raw FMPy function pointers, preallocated ctypes arrays;
     also FMPy's FMU2Slave list API), the command checked bit for bit against the in-process channel."""
     import numpy as np
-
-    from cosim.fmi import FmuArchive, Instance, ValueBlock, read_model
-    from cosim.ssp import load_system
+    from trailarm.cosim.fmi import FmuArchive, Instance, ValueBlock, read_model
+    from trailarm.cosim.ssp import load_system
 
     system = load_system(QC_SSP)
     try:
@@ -248,8 +246,8 @@ def w_controller_fmu(args: dict) -> dict:
 
 def w_cosim(args: dict) -> dict:
     """One run of an SSP through our master (recording ``names`` every step); loop wall = the stepping only."""
-    from cosim.master import Master
-    from cosim.recorder import Recorder
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.recorder import Recorder
 
     t0 = time.perf_counter()
     rec = Recorder(args["names"], path=args.get("csv"))
@@ -271,17 +269,16 @@ def w_inprocess(args: dict) -> dict:
     """The same plant and controller objects the FMUs wrap, stepped in-process in the SSP's Gauss-Seidel order,
     recording the same signals every step."""
     import numpy as np
-
-    from controller.channel import AlqChannel
-    from cosim.inprocess import alq_params
+    from trailarm.controller.channel import AlqChannel
+    from trailarm.study.inprocess import alq_params
 
     system, stop, h = args["system"], float(args["stop"]), 1e-3
     names = args["names"]
     n_steps = int(round(stop / h))
     buf = np.empty((n_steps + 1, len(names)))
     if system == "quarter_car":
-        from plant.params import QuarterCarParams
-        from plant.quarter_car import QuarterCar
+        from trailarm.plant.params import QuarterCarParams
+        from trailarm.plant.quarter_car import QuarterCar
 
         params = _ssp_parameters(QC_SSP)
         qc = QuarterCar(QuarterCarParams(tau_max=math.inf), road=_road_from(params["plant"]))
@@ -298,8 +295,8 @@ def w_inprocess(args: dict) -> dict:
             buf[n + 1] = [g() for g in getters]
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     else:
-        from plant.vehicle import Vehicle
-        from plant.vehicle_params import VehicleParams
+        from trailarm.plant.vehicle import Vehicle
+        from trailarm.plant.vehicle_params import VehicleParams
 
         params = _ssp_parameters(VEH_SSP)
         vp = params["vehicle"]
@@ -361,8 +358,8 @@ def w_libcosim(args: dict) -> dict:
 
 def w_rss(args: dict) -> dict:
     """Peak RSS of a vehicle.ssp run recording *all* outputs every step, streamed to a CSV (deleted afterwards)."""
-    from cosim.master import Master
-    from cosim.recorder import Recorder
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.recorder import Recorder
 
     csv = Path(args["csv"])
     rec = Recorder(None, path=csv)
@@ -558,7 +555,7 @@ def bench_report(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
     rc = cfg["report"]
     for r in range(cfg["repeats"]):
         out = tmp / f"report_{r}"
-        cmd = [sys.executable, "-m", "cosim", "report", "--out", str(out)]
+        cmd = [sys.executable, "-m", "trailarm", "report", "--out", str(out)]
         for c in rc.get("cases") or []:
             cmd += ["--case", c]
         for a in rc.get("actuators") or []:
@@ -696,7 +693,7 @@ def main(argv: list[str] | None = None) -> int:
     for ssp in (QC_SSP, VEH_SSP):
         if not ssp.is_file():
             log(f"{ssp.relative_to(REPO)} missing: building (trailarm build)")
-            subprocess.run([sys.executable, "-m", "cosim", "build"], check=True, cwd=REPO)
+            subprocess.run([sys.executable, "-m", "trailarm", "build"], check=True, cwd=REPO)
 
     started = time.perf_counter()
     results: dict[str, dict] = {}

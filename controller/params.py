@@ -19,7 +19,7 @@ GAIN_UPDATES = ("are", "newton")
 # Initial model of the default quarter car (plant-spec §2.5/§4.2 front corner at a0 = 0.45 rad, tau0 = 0):
 # controller.design.theta0_from_quarter_car() with the default reduction "eqerr" (white-torque equation-error fit, Λ_id
 # = (s + 60)², 0–50 Hz, describing-function strut damping at 0.15 m/s; see controller/design.py and README).
-# tests/test_controller_design.py recomputes it from plant.quarter_car.transfer_function, so this literal cannot drift
+# tests/test_controller_design.py recomputes it from the plant's transfer_function, so this literal cannot drift
 # from the plant. Order: (b0 [rad/(N m s²)], a1 [1/s], a0 [1/s²]) of b0/(s² + a1 s + a0): 1.77 Hz, ζ = 0.32.
 DEFAULT_THETA0: tuple[float, ...] = (0.0029226441165525517, 7.182116235129779, 123.73765395545448)
 

@@ -1,8 +1,8 @@
 """Generic fixed-step co-simulation master for SSP systems of FMI 2.0 co-simulation FMUs (fmi-notes §2.2, §7, §8).
 
 The master moves values and calls ``fmi2DoStep``; nothing else. Recording, progress display and user code are
-observers (:mod:`cosim.recorder`); the system structure comes from :mod:`cosim.ssp`; FMI calls go through
-:mod:`cosim.fmi`.
+observers (:mod:`.recorder`); the system structure comes from :mod:`.ssp`; FMI calls go through
+:mod:`trailarm.cosim.fmi`.
 
 **Time** is an integer step counter n: ``t_n = t0 + n*h``, never accumulated (fmi-notes §7.3).
 

@@ -1,6 +1,6 @@
 """Build pythonfmu FMUs from a slave script plus plain-Python packages, and check them with ``fmpy validate``.
 
-Every FMU gets its own bundled package ``<Script>_impl`` holding a copy of :mod:`fmus.layer` and of the model
+Every FMU gets its own bundled package ``<Script>_impl`` holding a copy of :mod:`trailarm.fmus.layer` and of the model
 packages it needs (``plant``, ``controller``). All pythonfmu FMUs of a process share one interpreter and one
 ``sys.modules`` (fmi-notes §1.3), so unique script and package names keep two FMUs -- or an FMU and the master
 process that imported ``plant`` itself -- from running each other's code.
@@ -19,9 +19,9 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-LAYER = Path(__file__).resolve().parent / "layer.py"
-PLANT_VARS = Path(__file__).resolve().parent / "plant_vars.py"
+HERE = Path(__file__).resolve().parent
+LAYER = HERE / "layer.py"
+PLANT_VARS = HERE / "plant_vars.py"
 
 _IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "README.md", "design.py", "*.egg-info")
 
@@ -104,9 +104,12 @@ def build_fmu(script: Path, out_dir: Path, bundle: dict[str, Path] | None = None
 
 def project_fmus() -> dict[str, tuple[Path, dict[str, Path], list[Path]]]:
     """The project's FMUs: name -> (slave script, bundled packages, extra modules)."""
-    slaves = Path(__file__).resolve().parent / "slaves"
-    plant = REPO / "plant"
-    controller = REPO / "controller"
+    import trailarm.controller
+    import trailarm.plant
+
+    slaves = HERE / "slaves"
+    plant = Path(trailarm.plant.__file__).resolve().parent
+    controller = Path(trailarm.controller.__file__).resolve().parent
     table = {
         "QuarterCar": (slaves / "QuarterCar.py", {"plant": plant}, [PLANT_VARS]),
         "AlqController": (slaves / "AlqController.py", {"controller": controller}, []),

@@ -1,7 +1,7 @@
 """Force elements of a trailing-arm corner (plant-spec §2.2): gas spring, strut damper, tyre, end stops, actuator limit.
 
 Pure scalar functions on Python floats (``math`` only, no numpy per call); shared by the quarter car
-(:mod:`plant.quarter_car`) and the full vehicle.  Sign conventions (§0): strut force F_s > 0 compressive (pushes the
+(:mod:`.quarter_car`) and the full vehicle.  Sign conventions (§0): strut force F_s > 0 compressive (pushes the
 mounts apart, i.e. towards larger strut length and larger arm angle a); tyre force F_t >= 0 upward on the wheel;
 stop torque and actuator torque > 0 increase a.
 """

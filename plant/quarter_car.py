@@ -8,7 +8,7 @@ I_P = I_cg + m_arm r_arm^2 + m_w L_a^2::
 
 y_b = vertical displacement of the pivot (body) from its design position; a = arm angle (+ = rebound, §0).  Absolute
 wheel-centre height ``z_W = z_P0 + y_b - L_a sin a`` with ``z_P0 = R0 - delta0 + L_a sin a0``, ``delta0 = m_T g/k_t``.
-Force elements: :mod:`plant.elements`; kinematics: :mod:`plant.geometry`.  Integration: fixed-step classical RK4
+Force elements: :mod:`.elements`; kinematics: :mod:`.geometry`.  Integration: fixed-step classical RK4
 with ``n_sub`` sub-steps, inputs held over the step (§5).
 """
 

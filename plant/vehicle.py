@@ -102,7 +102,7 @@ class Vehicle:
     params : VehicleParams, optional
         Vehicle parameters (default: the §4.2 set).
     road : Road, optional
-        Object with ``z_zdot(t, delay, side) -> (z, z_dot)`` (:mod:`plant.roads`); ``None`` = flat road.  Wheel i
+        Object with ``z_zdot(t, delay, side) -> (z, z_dot)`` (:mod:`.roads`); ``None`` = flat road.  Wheel i
         sees the road with the axle delay ``(x_W1 - x_Wi)/V`` (§3.3) and its side (0 left, 1 right).
     n_sub : int, optional
         RK4 sub-steps per :meth:`step` (1, 2, 4 ...; §5).

@@ -4,7 +4,7 @@ All values SI (m, kg, s, N, Pa, rad).  The dataclasses are frozen and validated 
 raises ``ValueError`` naming ``Class.field``, the value and what is expected, e.g.
 ``VehicleParams.I_yy must be > 0 kg m^2 (got -1.0)``.
 
-The corner parameters are the shared ones of :mod:`plant.params` (one arm / strut / tyre set for the four trailing-arm
+The corner parameters are the shared ones of :mod:`.params` (one arm / strut / tyre set for the four trailing-arm
 corners); the static design (load distribution of §3.4 and one :func:`plant.geometry.design_corner` per axle) is
 :func:`design_vehicle`.
 """

@@ -20,7 +20,7 @@ FMU_SOURCES = Path(__file__).resolve().parent / "fmu_sources"
 
 
 def _build_tst_fmus() -> dict[str, Path]:
-    from fmus.build import build_fmu
+    from trailarm.fmus.build import build_fmu
 
     scripts = sorted(FMU_SOURCES.glob("Tst*.py"))
     digest = hashlib.sha256()
@@ -55,9 +55,8 @@ def make_ssp(tmp_path, tst_fmus):
     **system_fields)``
     """
     from fmpy.ssp.ssd import read_ssd
-
-    from cosim.fmi import read_model
-    from cosim.ssp import Component, Connection, Connector, System, write_ssp
+    from trailarm.cosim.fmi import read_model
+    from trailarm.cosim.ssp import Component, Connection, Connector, System, write_ssp
 
     def make(components: dict[str, str], connections=(), bindings=None, system_bindings=(), resources=None,
              name: str = "system.ssp", **fields) -> Path:

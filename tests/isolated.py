@@ -34,7 +34,7 @@ def project_fmu(name: str) -> Path:
     """Path of a built project FMU (``make fmus`` / ``trailarm build``), built on demand if missing."""
     path = BUILD_FMUS / f"{name}.fmu"
     if not path.is_file():
-        subprocess.run([sys.executable, "-m", "cosim", "build", "--fmus-only", "--only", name], check=True, cwd=REPO)
+        subprocess.run([sys.executable, "-m", "trailarm", "build", "--fmus-only", "--only", name], check=True, cwd=REPO)
     return path
 
 

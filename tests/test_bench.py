@@ -51,11 +51,11 @@ def test_streamed_results_stay_on_disk(tmp_path):
 
     ssp = BUILD_SSP / "quarter_car.ssp"
     if not ssp.is_file():
-        subprocess.run([sys.executable, "-m", "cosim", "build"], check=True, cwd=REPO)
+        subprocess.run([sys.executable, "-m", "trailarm", "build"], check=True, cwd=REPO)
     res = run_isolated(f"""
         import json
-        from cosim.master import Master
-        from cosim.recorder import Recorder
+        from trailarm.cosim.master import Master
+        from trailarm.cosim.recorder import Recorder
         with Master({str(ssp)!r}, observers=[Recorder(path={str(tmp_path / "qc.csv")!r})]) as m:
             res = m.run(0.5)
         loaded = res._data is not None

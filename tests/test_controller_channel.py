@@ -6,9 +6,8 @@ import pickle
 import numpy as np
 import pytest
 from test_controller_toy import A0, B0, DT, toy_params, toy_zoh
-
-from controller.channel import AlqChannel
-from controller.params import DEFAULT_THETA0, AlqParams
+from trailarm.controller.channel import AlqChannel
+from trailarm.controller.params import DEFAULT_THETA0, AlqParams
 
 
 def _toy_step_run(p: AlqParams, report_unsaturated: bool = False, t_end: float = 3.0):

@@ -10,12 +10,11 @@ import math
 
 import numpy as np
 import pytest
-
-from controller.channel import AlqChannel
-from controller.params import AlqParams
-from plant.params import QuarterCarParams
-from plant.quarter_car import QuarterCar
-from plant.roads import BumpRoad
+from trailarm.controller.channel import AlqChannel
+from trailarm.controller.params import AlqParams
+from trailarm.plant.params import QuarterCarParams
+from trailarm.plant.quarter_car import QuarterCar
+from trailarm.plant.roads import BumpRoad
 
 DT = 1e-3
 T_END = 6.0  # bump at 0–0.25 s, then 5.75 s of decay (control-spec §4.5: same window for both runs)

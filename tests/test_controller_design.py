@@ -4,15 +4,14 @@ import math
 
 import numpy as np
 import pytest
-
-from controller.design import (
+from trailarm.controller.design import (
     initial_model,
     initial_model_from_quarter_car,
     lq_weight_for_crossover,
     reduce_transfer_function,
     theta0_from_quarter_car,
 )
-from controller.params import DEFAULT_THETA0, AlqParams
+from trailarm.controller.params import DEFAULT_THETA0, AlqParams
 
 # plant-spec §2.5 numbers, c_s = 5.2 kN s/m (describing function)
 NUM = np.array([0.0092349, 0.0034459, 2.4121])

@@ -11,9 +11,8 @@ import time
 import numpy as np
 import scipy.linalg
 from test_controller_toy import A1, B0, DT, THETA_TRUE, toy_params, toy_zoh
-
-from controller.channel import AlqChannel
-from controller.lq import build, poly_power, safe_lq, safe_lq3
+from trailarm.controller.channel import AlqChannel
+from trailarm.controller.lq import build, poly_power, safe_lq, safe_lq3
 
 
 def _adaptive_gain_errors(gain_update: str, steps: int, n: int = 3000) -> np.ndarray:

@@ -5,8 +5,7 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 import scipy.signal
-
-from controller.linalg import care, care_residual, expm, foh, kleinman_step, lyap, max_real_eig, zoh
+from trailarm.controller.linalg import care, care_residual, expm, foh, kleinman_step, lyap, max_real_eig, zoh
 
 
 @pytest.mark.parametrize("scale", [1e-3, 0.3, 1.0, 7.0, 60.0])
@@ -107,7 +106,7 @@ def test_care_raises_for_unstabilisable_pair():
 
 
 def test_lyap3_matches_scipy_and_detects_singular():
-    from controller.linalg import lyap3
+    from trailarm.controller.linalg import lyap3
 
     rng = np.random.default_rng(33)
     for _ in range(50):
@@ -123,7 +122,7 @@ def test_lyap3_matches_scipy_and_detects_singular():
 
 
 def test_hurwitz3_and_pd3_against_eigenvalues():
-    from controller.linalg import hurwitz3, pd3
+    from trailarm.controller.linalg import hurwitz3, pd3
 
     rng = np.random.default_rng(34)
     for i in range(400):
@@ -143,7 +142,7 @@ def test_hurwitz3_and_pd3_against_eigenvalues():
 
 
 def test_kleinman3_equals_kleinman_step():
-    from controller.linalg import kleinman3
+    from trailarm.controller.linalg import kleinman3
 
     rng = np.random.default_rng(35)
     q = np.zeros((3, 3))

@@ -6,8 +6,7 @@ import control
 import numpy as np
 import pytest
 import scipy.linalg
-
-from controller.lq import LqGainScheduler, build, e_system_vectors, poly_power, safe_lq
+from trailarm.controller.lq import LqGainScheduler, build, e_system_vectors, poly_power, safe_lq
 
 
 def _random_theta(rng, n, m):
@@ -150,7 +149,7 @@ def _numpy_care_gain(a_hat, b_hat, lam):
 
 def test_scalar_path_matches_care_scipy_and_control():
     """safe_lq3 from a warm start (gain of a perturbed model) = numpy care() = scipy / control.lqr to ~1e-10."""
-    from controller.lq import safe_lq3
+    from trailarm.controller.lq import safe_lq3
 
     rng = np.random.default_rng(11)
     w0 = 6.0 * math.pi
@@ -179,7 +178,7 @@ def test_scalar_path_matches_care_scipy_and_control():
 
 def test_scalar_path_fallbacks_and_guards():
     """Non-stabilising warm start / non-convergence → full CARE; failed guards keep the previous gain."""
-    from controller.lq import safe_lq3
+    from trailarm.controller.lq import safe_lq3
 
     a_star = poly_power(60.0, 3)
     a_good, b_good, _ = build((100.0, 10.0, 300.0), 2, 0, 20.0, a_star)
@@ -214,7 +213,7 @@ def test_scalar_path_fallbacks_and_guards():
     assert not ok and reason == "closed loop not Hurwitz"
     assert safe_lq3(a_l, b_l, 1e-3, k_good, p_good, margin=0.99 * slow)[2]
     # one Kleinman step ("newton") = numpy kleinman_step
-    from controller.linalg import kleinman_step
+    from trailarm.controller.linalg import kleinman_step
 
     q = np.zeros((3, 3))
     q[0, 0] = 1.0

@@ -5,10 +5,9 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg
-
-from controller.lq import e_system_vectors, poly_power
-from controller.observer import ObserverBank, steady_state_direction
-from controller.reference import ReferenceCalculator
+from trailarm.controller.lq import e_system_vectors, poly_power
+from trailarm.controller.observer import ObserverBank, steady_state_direction
+from trailarm.controller.reference import ReferenceCalculator
 
 DT = 1e-3
 R_MIN, R_MAX = 0.2, 0.8

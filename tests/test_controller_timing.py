@@ -8,9 +8,8 @@ values.
 import time
 
 import numpy as np
-
-from controller.channel import AlqChannel
-from controller.params import AlqParams
+from trailarm.controller.channel import AlqChannel
+from trailarm.controller.params import AlqParams
 
 
 def measure_step_cost(params: AlqParams, n: int = 12000, warmup: int = 1000) -> dict:

@@ -6,10 +6,9 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg
-
-from controller.channel import AlqChannel
-from controller.model import GradientEstimator, projection_bounds
-from controller.params import AlqParams
+from trailarm.controller.channel import AlqChannel
+from trailarm.controller.model import GradientEstimator, projection_bounds
+from trailarm.controller.params import AlqParams
 
 W0 = 6.0 * math.pi
 A1 = 2.0 * 0.3 * W0

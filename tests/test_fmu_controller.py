@@ -34,8 +34,8 @@ def test_fmpy_validate_and_interface(fmu):
 
 def _inputs(n_steps: int = 3000):
     """Arm angle, acceleration and applied torque of a quarter car on the bump driven by a torque sweep."""
-    from plant.quarter_car import QuarterCar
-    from plant.roads import BumpRoad
+    from trailarm.plant.quarter_car import QuarterCar
+    from trailarm.plant.roads import BumpRoad
 
     qc = QuarterCar(road=BumpRoad(h=0.04))
     rows = []
@@ -47,7 +47,7 @@ def _inputs(n_steps: int = 3000):
 
 @pytest.mark.parametrize("mode", ["alq", "ordinary_alq", "passive"])
 def test_fmpy_cli_with_input_csv_gives_the_in_process_torque_bitwise(fmu, tmp_path, mode):
-    from controller import AlqChannel, AlqParams
+    from trailarm.controller import AlqChannel, AlqParams
 
     data = _inputs(2000 if mode == "ordinary_alq" else 3000)
     csv = tmp_path / "in.csv"

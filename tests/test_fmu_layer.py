@@ -7,8 +7,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from trailarm.fmus.build import FmuBuildError, build_fmu
 
-from fmus.build import FmuBuildError, build_fmu
 from tests.isolated import run_isolated
 
 SRC = Path(__file__).parent / "layer_sources"
@@ -112,7 +112,7 @@ def test_build_refuses_a_missing_script_and_leaves_nothing_behind(tmp_path):
 
 
 def test_unknown_unit_is_refused_at_registration():
-    from fmus.layer import TrailarmSlave
+    from trailarm.fmus.layer import TrailarmSlave
 
     class Bad(TrailarmSlave):
         def __init__(self, **kw):

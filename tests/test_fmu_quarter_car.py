@@ -41,8 +41,8 @@ def test_fmpy_cli_runs_builtin_bump_and_matches_in_process_model(fmu, tmp_path):
     assert proc.returncode == 0, proc.stderr
     data = np.genfromtxt(out, delimiter=",", names=True)
     assert len(data) == 5001
-    from plant.quarter_car import QuarterCar
-    from plant.roads import BumpRoad
+    from trailarm.plant.quarter_car import QuarterCar
+    from trailarm.plant.roads import BumpRoad
 
     qc = QuarterCar(road=BumpRoad(h=0.04))
     arm = [qc.arm_angle]

@@ -33,9 +33,9 @@ def test_fmpy_validate_and_interface(fmu):
 
 
 def test_fmpy_cli_bump_and_torque_input_equal_the_in_process_model(fmu, tmp_path):
-    from plant.roads import SineRoad
-    from plant.vehicle import Vehicle
-    from plant.vehicle_params import VehicleParams
+    from trailarm.plant.roads import SineRoad
+    from trailarm.plant.vehicle import Vehicle
+    from trailarm.plant.vehicle_params import VehicleParams
 
     n = 1500
     t = np.arange(n + 1) * 1e-3

@@ -16,11 +16,11 @@ import json
 
 import numpy as np
 import pytest
+from trailarm.cosim.fmi import CosimError
+from trailarm.cosim.master import Master, algebraic_loops, simulate
+from trailarm.cosim.recorder import ProgressBar, Recorder, Results, StepHook
+from trailarm.cosim.ssp import Connection, ParameterBinding, load_system, ssv_xml
 
-from cosim.fmi import CosimError
-from cosim.master import Master, algebraic_loops, simulate
-from cosim.recorder import ProgressBar, Recorder, Results, StepHook
-from cosim.ssp import Connection, ParameterBinding, load_system, ssv_xml
 from tests.isolated import run_libcosim
 
 ALGOS = ("jacobi", "gauss-seidel")
@@ -325,12 +325,12 @@ def test_jacobi_matches_libcosim(make_ssp, tmp_path):
 
 # ---------------------------------------------------------------------------------------------- helpers
 def _real(value):
-    from cosim.ssp import ParameterValue
+    from trailarm.cosim.ssp import ParameterValue
 
     return ParameterValue(value, "Real")
 
 
 def _int(value):
-    from cosim.ssp import ParameterValue
+    from trailarm.cosim.ssp import ParameterValue
 
     return ParameterValue(value, "Integer")

@@ -12,11 +12,10 @@ import zipfile
 from pathlib import Path
 
 import pytest
-
-from cosim.fmi import CosimError
-from cosim.master import Master, simulate
-from cosim.recorder import Recorder
-from cosim.ssp import ParameterBinding, ParameterValue, SspError, load_system, ssv_xml
+from trailarm.cosim.fmi import CosimError
+from trailarm.cosim.master import Master, simulate
+from trailarm.cosim.recorder import Recorder
+from trailarm.cosim.ssp import ParameterBinding, ParameterValue, SspError, load_system, ssv_xml
 
 CONNECTION_SRC_P = '<ssd:Connection startElement="src" startConnector="y" endElement="p" endConnector="u"/>'
 CONNECTION_P_G = '<ssd:Connection startElement="p" startConnector="y" endElement="g" endConnector="u"/>'

@@ -6,11 +6,10 @@ import dataclasses
 import math
 
 import pytest
-
-from plant.elements import StrutDesign
-from plant.geometry import ArmGeometry, design_corner
-from plant.params import ArmParams, QuarterCarParams, StrutParams, TyreParams
-from plant.quarter_car import QuarterCar
+from trailarm.plant.elements import StrutDesign
+from trailarm.plant.geometry import ArmGeometry, design_corner
+from trailarm.plant.params import ArmParams, QuarterCarParams, StrutParams, TyreParams
+from trailarm.plant.quarter_car import QuarterCar
 
 
 def test_defaults_are_spec_4_2():

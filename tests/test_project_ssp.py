@@ -25,7 +25,7 @@ SSPS = ["quarter_car", "vehicle"]
 def built():
     missing = [n for n in SSPS if not (BUILD_SSP / f"{n}.ssp").is_file()]
     if missing:
-        subprocess.run([sys.executable, "-m", "cosim", "build"], check=True, cwd=REPO)
+        subprocess.run([sys.executable, "-m", "trailarm", "build"], check=True, cwd=REPO)
     return {n: BUILD_SSP / f"{n}.ssp" for n in SSPS}
 
 
@@ -47,9 +47,9 @@ def test_every_fmu_validates_and_fmpy_reads_the_ssd(built, name, tmp_path):
 
 @pytest.mark.parametrize("algorithm,delay", [("gauss-seidel", 0), ("jacobi", 1)])
 def test_quarter_car_cosimulation_equals_in_process_loop_bitwise(built, algorithm, delay):
-    from cosim.inprocess import run_quarter_car
-    from cosim.master import Master
-    from cosim.recorder import Recorder
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.recorder import Recorder
+    from trailarm.study.inprocess import run_quarter_car
 
     names = ["plant.arm_angle", "plant.acc_body", "plant.tau_applied", "controller.tau_cmd", "controller.reference"]
     with Master(built["quarter_car"], algorithm=algorithm, observers=[Recorder(names)]) as master:
@@ -61,10 +61,10 @@ def test_quarter_car_cosimulation_equals_in_process_loop_bitwise(built, algorith
 
 
 def test_vehicle_cosimulation_equals_in_process_loop_bitwise(built):
-    from cosim.inprocess import run_vehicle
-    from cosim.master import Master
-    from cosim.recorder import Recorder
-    from plant.roads import BumpRoad
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.recorder import Recorder
+    from trailarm.plant.roads import BumpRoad
+    from trailarm.study.inprocess import run_vehicle
 
     names = ["vehicle.acc_heave", "vehicle.acc_pitch", "vehicle.acc_driver", "vehicle.a_FL", "vehicle.a_MR",
              "vehicle.tau_app_FL", "vehicle.tau_app_ML"]
@@ -76,7 +76,7 @@ def test_vehicle_cosimulation_equals_in_process_loop_bitwise(built):
 
 
 def _libcosim(path, names, steps):
-    from cosim.ssp import load_system
+    from trailarm.cosim.ssp import load_system
 
     system = load_system(path)
     wanted = [(n.split(".")[0], system.components[n.split(".")[0]].model.variables[n.split(".")[1]].vr)
@@ -89,8 +89,8 @@ def _libcosim(path, names, steps):
     ("vehicle", 600, ["vehicle.a_FL", "vehicle.a_ML", "ctrl_FL.tau_cmd", "ctrl_MR.tau_cmd", "vehicle.acc_driver"]),
 ])
 def test_libcosim_runs_the_ssp_and_matches_our_jacobi(built, name, steps, names):
-    from cosim.master import Master
-    from cosim.recorder import Recorder
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.recorder import Recorder
 
     theirs = _libcosim(built[name], names, steps)
     with Master(built[name], algorithm="jacobi", observers=[Recorder(names)]) as master:
@@ -104,7 +104,7 @@ def test_libcosim_runs_the_ssp_and_matches_our_jacobi(built, name, steps, names)
 
 def test_cli_simulate_writes_csv_and_sidecar(built, tmp_path):
     out = tmp_path / "qc.csv"
-    proc = subprocess.run([sys.executable, "-m", "cosim", "simulate", str(built["quarter_car"]), "--stop-time", "1",
+    proc = subprocess.run([sys.executable, "-m", "trailarm", "simulate", str(built["quarter_car"]), "--stop-time", "1",
                            "--quiet", "--output", str(out), "--record", "plant.arm_angle", "controller.tau_cmd",
                            "--param", "controller.mode=passive"], capture_output=True, text=True, cwd=REPO)
     assert proc.returncode == 0, proc.stderr
@@ -118,18 +118,20 @@ def test_cli_simulate_writes_csv_and_sidecar(built, tmp_path):
 
 
 def test_cli_refuses_unknown_parameter_and_wrong_step_with_clear_messages(built):
-    proc = subprocess.run([sys.executable, "-m", "cosim", "simulate", str(built["quarter_car"]), "--stop-time", "0.1",
+    proc = subprocess.run([sys.executable, "-m", "trailarm", "simulate", str(built["quarter_car"]),
+                           "--stop-time", "0.1",
                            "--quiet", "--param", "controller.lq_wieght=1"], capture_output=True, text=True, cwd=REPO)
     assert proc.returncode != 0
     assert "lq_wieght" in proc.stderr and "lq_weight" in proc.stderr  # names the bad name and suggests the fix
-    proc = subprocess.run([sys.executable, "-m", "cosim", "simulate", str(built["quarter_car"]), "--stop-time", "0.1",
+    proc = subprocess.run([sys.executable, "-m", "trailarm", "simulate", str(built["quarter_car"]),
+                           "--stop-time", "0.1",
                            "--quiet", "--step", "0.002"], capture_output=True, text=True, cwd=REPO)
     assert proc.returncode != 0
     assert "fixed step of 0.001" in proc.stdout + proc.stderr
 
 
 def test_cli_info_lists_components_connections_and_parameters(built):
-    proc = subprocess.run([sys.executable, "-m", "cosim", "info", str(built["vehicle"])], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "trailarm", "info", str(built["vehicle"])], capture_output=True,
                           text=True, cwd=REPO)
     assert proc.returncode == 0, proc.stderr
     for text in ("ctrl_FL", "ctrl_MR", "vehicle.acc_driver -> ctrl_FR.acc_vertical",

@@ -11,8 +11,7 @@ import math
 
 import numpy as np
 import pytest
-
-from plant.elements import (
+from trailarm.plant.elements import (
     StrutVolumeError,
     gas_potential,
     gas_state,
@@ -21,9 +20,9 @@ from plant.elements import (
     strut_force,
     tyre_force,
 )
-from plant.geometry import ArmGeometry, design_corner
-from plant.params import QuarterCarParams
-from plant.quarter_car import (
+from trailarm.plant.geometry import ArmGeometry, design_corner
+from trailarm.plant.params import QuarterCarParams
+from trailarm.plant.quarter_car import (
     QuarterCar,
     describing_function_damping,
     linearize,
@@ -331,7 +330,7 @@ def test_passive_return_after_bump_and_roads_module():
     x = qc.get_state()
     assert np.max(np.abs(x[:2] - [0.0, 0.45])) < 1e-4
     try:
-        from plant.roads import BumpRoad
+        from trailarm.plant.roads import BumpRoad
     except Exception:  # written concurrently by another helper
         pytest.skip("plant.roads not available")
     q1 = run(QuarterCar(road=BumpRoad()), 1.0).get_state()

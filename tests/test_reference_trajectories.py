@@ -73,14 +73,14 @@ VEH_SIGNALS = ("acc_heave", "acc_pitch", "acc_roll", "acc_driver", "acc_hull_mid
 
 # ---------------------------------------------------------------------------------------------- the runs
 def _road():
-    from plant.roads import make_road
+    from trailarm.plant.roads import make_road
 
     return make_road(ROAD["kind"], h=ROAD["h"], mode=ROAD["mode"], speed=ROAD["speed"])
 
 
 def _channel(theta0: tuple[float, ...]):
-    from controller.channel import AlqChannel
-    from controller.params import AlqParams
+    from trailarm.controller.channel import AlqChannel
+    from trailarm.controller.params import AlqParams
 
     return AlqChannel(AlqParams(**{**FROZEN_ALQ, "theta0": tuple(theta0)}))
 
@@ -93,8 +93,8 @@ def _open_torque(t: float, i: int) -> float:
 
 def run_qc(closed_loop: bool) -> dict[str, np.ndarray]:
     """Quarter car on the bump: prescribed torque, or the frozen ALQ channel (measured torque fed back)."""
-    from plant.params import QuarterCarParams
-    from plant.quarter_car import QuarterCar
+    from trailarm.plant.params import QuarterCarParams
+    from trailarm.plant.quarter_car import QuarterCar
 
     qc = QuarterCar(QuarterCarParams(tau_max=math.inf), road=_road())
     ch = _channel(THETA0["quarter_car"]) if closed_loop else None
@@ -122,8 +122,8 @@ def run_qc(closed_loop: bool) -> dict[str, np.ndarray]:
 def run_vehicle(closed_loop: bool) -> dict[str, np.ndarray]:
     """Vehicle on the bump: prescribed torques, or four frozen ALQ channels (front: driver seat acceleration,
     middle: hull above the middle axle; measured torque fed back)."""
-    from plant.vehicle import Vehicle
-    from plant.vehicle_params import VehicleParams
+    from trailarm.plant.vehicle import Vehicle
+    from trailarm.plant.vehicle_params import VehicleParams
 
     road = _road()
     veh = Vehicle(VehicleParams(tau_max=math.inf), road=road, speed=ROAD["speed"])
@@ -194,8 +194,8 @@ def cosim_overrides(system: str) -> dict[str, object]:
 _COSIM = r"""
 import json, sys
 sys.path.insert(0, {repo!r})
-from cosim.master import Master
-from cosim.recorder import Recorder
+from trailarm.cosim.master import Master
+from trailarm.cosim.recorder import Recorder
 names = {names!r}
 rec = Recorder(names, decimation={dec})
 with Master({ssp!r}, params=json.loads({params!r}), observers=[rec], algorithm="gauss-seidel") as m:
@@ -211,7 +211,7 @@ def run_cosim(system: str) -> dict[str, np.ndarray]:
     """The closed loop of ``build/ssp/<system>.ssp`` through our master, in a fresh interpreter."""
     ssp = REPO / "build" / "ssp" / f"{system}.ssp"
     if not ssp.is_file():
-        subprocess.run([sys.executable, "-m", "cosim", "build"], check=True, cwd=REPO)
+        subprocess.run([sys.executable, "-m", "trailarm", "build"], check=True, cwd=REPO)
     if system == "quarter_car":
         names = {f"plant.{k}": k for k in QC_SIGNALS} | {"controller.reference": "reference"}
         stop = QC_STOP

@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 from scipy.signal import sosfilt, sosfreqz
-
-from cosim.ride import (
+from trailarm.study.ride import (
     RIDE_METRIC_KEYS,
     WEIGHTINGS,
     analog_weighting,

@@ -7,8 +7,7 @@ import zipfile
 
 import pytest
 from fmpy.ssp.ssd import read_ssd
-
-from cosim.ssp import (
+from trailarm.cosim.ssp import (
     Component,
     Connection,
     Connector,

@@ -12,12 +12,11 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import fsolve
-
-from plant.elements import gas_state
-from plant.params import ArmParams, StrutParams
-from plant.roads import BumpRoad, axle_delays
-from plant.vehicle import ARM_CORNERS, CORNERS, OUTPUT_NAMES, OUTPUT_UNITS, STATE_NAMES, Vehicle
-from plant.vehicle_params import RearCornerParams, VehicleParams, design_vehicle, static_wheel_loads
+from trailarm.plant.elements import gas_state
+from trailarm.plant.params import ArmParams, StrutParams
+from trailarm.plant.roads import BumpRoad, axle_delays
+from trailarm.plant.vehicle import ARM_CORNERS, CORNERS, OUTPUT_NAMES, OUTPUT_UNITS, STATE_NAMES, Vehicle
+from trailarm.plant.vehicle_params import RearCornerParams, VehicleParams, design_vehicle, static_wheel_loads
 
 H = 1.0e-3
 V25 = 25.0 / 3.6

@@ -106,7 +106,7 @@ FC_CANDIDATES = (0.1, 0.15, 0.2)  # Hz, tried in this order at the chosen P (low
 
 
 def _road(kind: str, speed: float, kw: dict[str, Any]):
-    from plant.roads import BumpRoad, FlatRoad, ISO8608Road, RampRoad, SineRoad
+    from trailarm.plant.roads import BumpRoad, FlatRoad, ISO8608Road, RampRoad, SineRoad
 
     if kind == "flat":
         return FlatRoad()
@@ -118,7 +118,7 @@ def _road(kind: str, speed: float, kw: dict[str, Any]):
 
 def _vehicle_params(tau_max: float, variation: dict[str, Any]):
     """Default ``VehicleParams`` with ``tau_max`` and a variation ``{field: value | {subfield: value}}``."""
-    from plant.vehicle_params import VehicleParams
+    from trailarm.plant.vehicle_params import VehicleParams
 
     vp = VehicleParams(tau_max=tau_max)
     changes = {name: dataclasses.replace(getattr(vp, name), **value) if isinstance(value, dict) else value
@@ -149,9 +149,8 @@ def simulate(spec: dict[str, Any]) -> dict[str, Any]:
     tail (last 2 s) torque and arm peak-to-peak, and the heave displacement range; ``{"error": ...}`` if it raised.
     """
     import numpy as np
-
-    from cosim.inprocess import CORNERS, run_vehicle, vehicle_channel_values
-    from cosim.ride import ride_metrics
+    from trailarm.study.inprocess import CORNERS, run_vehicle, vehicle_channel_values
+    from trailarm.study.ride import ride_metrics
 
     try:
         tau_max = float(spec.get("tau_max", math.inf))
@@ -296,8 +295,7 @@ def reference_figures(k_ref: float, lpf_cutoff: float, r_init: float = 0.45, r_m
     1 / (2 sqrt(D w_c)), the reference shift of a BIAS accelerometer offset (= k' BIAS) and the half-span.
     """
     import numpy as np
-
-    from plant.params import ArmParams
+    from trailarm.plant.params import ArmParams
 
     arm = ArmParams()
     c = arm.L_a * math.cos(arm.a0)
@@ -523,12 +521,11 @@ def variations(runner: Runner, passive: dict[str, Any], chosen: dict[str, Any]) 
 def quarter_car(chosen: dict[str, Any]) -> list[dict[str, Any]]:
     """The chosen set and the AlqParams defaults on the nonlinear quarter car (body acceleration, Wk RMS)."""
     import numpy as np
-
-    from controller.channel import AlqChannel
-    from controller.params import AlqParams
-    from cosim.ride import ride_metrics
-    from plant.params import QuarterCarParams
-    from plant.quarter_car import QuarterCar
+    from trailarm.controller.channel import AlqChannel
+    from trailarm.controller.params import AlqParams
+    from trailarm.plant.params import QuarterCarParams
+    from trailarm.plant.quarter_car import QuarterCar
+    from trailarm.study.ride import ride_metrics
 
     def loop(road, t_end: float, tau_max: float, mode: str, **kw: Any):
         qc = QuarterCar(QuarterCarParams(tau_max=tau_max), road=road, n_sub=1)
@@ -560,7 +557,7 @@ def quarter_car(chosen: dict[str, Any]) -> list[dict[str, Any]]:
 
 def ssv_matches(g: dict[str, Any]) -> bool:
     """Whether ssp/vehicle/resources/controller_{front,mid}.ssv carry the set ``g``."""
-    from cosim.inprocess import read_ssv
+    from trailarm.study.inprocess import read_ssv
 
     res = REPO / "ssp" / "vehicle" / "resources"
     return all(abs(float(read_ssv(res / f)[name]) - float(v)) <= 1e-9 * max(1.0, abs(v))

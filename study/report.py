@@ -22,52 +22,15 @@ import os
 import sys
 import time as _time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
+from trailarm.study.cases import ACTUATORS, CASES, CORNERS, SIGNALS, V25, V70, Case  # noqa: F401
+from trailarm.study.paths import BUILD, REPO
 
-from fmus.layer import UNLIMITED
+VEHICLE_SSP = BUILD / "ssp" / "vehicle.ssp"
 
-REPO = Path(__file__).resolve().parent.parent
-VEHICLE_SSP = REPO / "build" / "ssp" / "vehicle.ssp"
-V25, V70 = 25.0 / 3.6, 70.0 / 3.6
-CORNERS = ("FL", "FR", "ML", "MR")
-
-
-@dataclass(frozen=True)
-class Case:
-    """One paper road case."""
-
-    name: str
-    road_kind: str
-    speed: float  # m/s
-    stop_time: float  # s: event + decay; the RMS window is the whole run (same T for passive and active)
-    title: str
-    paper_rms: tuple[float, float]  # [JL] reduction range of the weighted RMS (heave, pitch, driver), percent
-    paper_peak: tuple[float, float] | None = None  # [JL] reduction range of the peaks, percent
-    figure: str = ""
-
-
-CASES: dict[str, Case] = {
-    "bump_25": Case("bump_25", "bump", V25, 8.0, "bump (eq. 11), h = 0.04 m, 25 km/h", (46.71, 59.05),
-                    (40.35, 49.81), "Figs. 11-14"),
-    "ramp_25": Case("ramp_25", "ramp", V25, 9.0, "limited ramp (eq. 12), h = 0.04 m, 25 km/h", (39.41, 65.09),
-                    None, "Figs. 15-19"),
-    "sine_25": Case("sine_25", "sine", V25, 12.0, "sinusoid (eq. 13), h = 0.04 m, 25 km/h", (28.36, 54.87), None,
-                    "Figs. 20-23"),
-    "sine_70": Case("sine_70", "sine", V70, 12.0, "sinusoid (eq. 13), h = 0.04 m, 70 km/h", (48.57, 73.97), None,
-                    "Figs. 24-26"),
-}
-ACTUATORS: dict[str, float] = {"ideal": UNLIMITED, "limited_5kNm": 5000.0}
-#: report signal -> (vehicle output, ISO 2631-1 weighting, multiplying factor k)
-SIGNALS: dict[str, tuple[str, str, float]] = {
-    "heave": ("acc_heave", "Wk", 1.0),
-    "pitch": ("acc_pitch", "We", 0.40),
-    "driver": ("acc_driver", "Wk", 1.0),
-    "crew": ("acc_crew", "Wk", 1.0),
-}
 METRICS = ("weighted_rms", "peak_weighted", "peak", "vdv", "mtvv")
 MODES = ("passive", "alq")
 
@@ -104,9 +67,9 @@ def run_parameters(case: Case, actuator: str, mode: str) -> dict[str, object]:
 
 def run_case(case_name: str, actuator: str, mode: str, out_dir: str, ssp: str = str(VEHICLE_SSP)) -> dict:
     """Run one case through the SSP with our master; write its CSV; return metrics and paths (picklable)."""
-    from cosim.master import Master
-    from cosim.recorder import Recorder
-    from cosim.ride import ride_metrics
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.recorder import Recorder
+    from trailarm.study.ride import ride_metrics
 
     case = CASES[case_name]
     names = [f"vehicle.{v}" for v in VEHICLE_COLUMNS]
@@ -194,8 +157,8 @@ def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int 
 
 def assemble(results: list[dict]) -> dict:
     """The ride_report.json structure (issue #5): cases -> actuator -> signal -> metric -> passive/active/%."""
-    from cosim.master import git_revision
-    from cosim.ride import reduction_pct
+    from trailarm.cosim.master import git_revision
+    from trailarm.study.ride import reduction_pct
 
     by_key = {(r["case"], r["actuator"], r["mode"]): r for r in results}
     report: dict = {"revision": git_revision(), "cases": {}, "runs": {}, "summary": {}, "paper": {},
@@ -283,7 +246,7 @@ def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] |
     path = write_report(rep, out_dir)
     print(f"wrote {_relative(str(path))} and {len(results)} run CSVs in {_relative(str(out_dir / 'runs'))}")
     if plots:
-        from cosim.plots import plot_report
+        from trailarm.study.plots import plot_report
 
         written = plot_report(rep, out_dir / "plots")
         print(f"wrote {len(written)} plots in {_relative(str(out_dir / 'plots'))}")

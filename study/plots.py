@@ -6,8 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from trailarm.study.cases import CASES
+from trailarm.study.paths import REPO
 
-REPO = Path(__file__).resolve().parent.parent
 PASSIVE = dict(color="0.45", lw=1.2, label="passive")
 ACTIVE = dict(color="tab:red", lw=1.2, label="ALQ")
 
@@ -151,8 +152,6 @@ def plot_report(report: dict, out_dir: Path) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
-    from cosim.report import CASES
-
     out_dir = Path(out_dir)
     written: list[Path] = []
     for case, by_act in report["runs"].items():

@@ -18,10 +18,9 @@ from typing import Any
 
 import numpy as np
 from lxml import etree
+from trailarm.fmus.layer import UNLIMITED
+from trailarm.study.paths import SSP_SOURCES
 
-from fmus.layer import UNLIMITED
-
-REPO = Path(__file__).resolve().parent.parent
 SSV_NS = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
 CORNERS = ("FL", "FR", "ML", "MR")
 #: the acceleration each channel is fed (plant-spec §3.5, paper Fig. 8)
@@ -42,7 +41,7 @@ def read_ssv(path: Path) -> dict[str, Any]:
 
 def alq_params(values: dict[str, Any]):
     """``AlqParams`` from AlqController FMU parameter values (the FMU face's mapping, mirrored)."""
-    from controller.params import AlqParams
+    from trailarm.controller.params import AlqParams
 
     kw = {k: v for k, v in values.items() if k not in _FMU_ONLY and not k.startswith("theta0_")}
     theta = [values[f"theta0_{n}"] for n in ("b0", "a1", "a0") if f"theta0_{n}" in values]
@@ -59,10 +58,10 @@ def alq_params(values: dict[str, Any]):
 def vehicle_channel_values(corner: str, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """The FMU parameter values of channel ``corner`` in ``build/ssp/vehicle.ssp``: the source ``.ssv`` of its axle
     plus the computed initial model (:func:`cosim.project.computed_parameters`), plus ``overrides``."""
-    from cosim.project import computed_parameters
+    from trailarm.study.project import computed_parameters
 
     name = "controller_front.ssv" if corner.startswith("F") else "controller_mid.ssv"
-    values = read_ssv(REPO / "ssp" / "vehicle" / "resources" / name)
+    values = read_ssv(SSP_SOURCES / "vehicle" / "resources" / name)
     values.update(computed_parameters()["vehicle"][name])
     values.update(overrides or {})
     return values
@@ -81,9 +80,9 @@ def run_vehicle(road=None, stop_time: float = 8.0, h: float = 1e-3, vehicle_para
     mode : if given, overrides every channel's ``mode`` ("alq", "ordinary_alq", "passive").
     record : vehicle output names (default: a ride set) and ``ctrl_<corner>.<attribute>`` controller attributes.
     """
-    from controller.channel import AlqChannel
-    from plant.vehicle import Vehicle
-    from plant.vehicle_params import VehicleParams
+    from trailarm.controller.channel import AlqChannel
+    from trailarm.plant.vehicle import Vehicle
+    from trailarm.plant.vehicle_params import VehicleParams
 
     if vehicle_params is None:
         vehicle_params = VehicleParams(tau_max=math.inf)
@@ -128,9 +127,9 @@ def run_vehicle(road=None, stop_time: float = 8.0, h: float = 1e-3, vehicle_para
 
 def quarter_car_values(overrides: dict[str, Any] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
     """(plant, controller) FMU parameter values of ``build/ssp/quarter_car.ssp`` (sources + computed θ0)."""
-    from cosim.project import computed_parameters
+    from trailarm.study.project import computed_parameters
 
-    res = REPO / "ssp" / "quarter_car" / "resources"
+    res = SSP_SOURCES / "quarter_car" / "resources"
     plant = read_ssv(res / "plant.ssv")
     ctrl = read_ssv(res / "controller.ssv")
     ctrl.update(computed_parameters()["quarter_car"]["controller.ssv"])
@@ -148,10 +147,10 @@ def run_quarter_car(stop_time: float = 8.0, h: float = 1e-3, overrides: dict[str
     command one more step before the plant sees it -- exactly what a Jacobi master does (the plant steps from the
     controller output of the previous communication point).
     """
-    from controller.channel import AlqChannel
-    from plant.params import QuarterCarParams
-    from plant.quarter_car import QuarterCar
-    from plant.roads import make_road
+    from trailarm.controller.channel import AlqChannel
+    from trailarm.plant.params import QuarterCarParams
+    from trailarm.plant.quarter_car import QuarterCar
+    from trailarm.plant.roads import make_road
 
     plant_values, ctrl_values = quarter_car_values(overrides)
     kind = plant_values.get("road_kind", "bump")

@@ -1,4 +1,4 @@
-"""Command line interface: ``trailarm build | simulate | info | demo | report`` (also ``python -m cosim``)."""
+"""Command line interface: ``trailarm build | simulate | info | demo | report`` (also ``python -m trailarm``)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-BUILD = REPO / "build"
+from trailarm.study.paths import BUILD, OUT
 
 
 def _parse_params(items: list[str]) -> dict[str, str]:
@@ -24,16 +23,16 @@ def _parse_params(items: list[str]) -> dict[str, str]:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    from cosim.project import build_all
+    from trailarm.study.project import build_all
 
     build_all(BUILD, fmus_only=args.fmus_only, names=args.only)
     return 0
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from cosim.master import Master
-    from cosim.recorder import ProgressBar, Recorder
-    from cosim.ssp import load_system
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.recorder import ProgressBar, Recorder
+    from trailarm.cosim.ssp import load_system
 
     system = load_system(args.system)
     recorder = Recorder(args.record or None, decimation=args.decimation,
@@ -57,26 +56,30 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    from cosim.ssp import load_system
+    from trailarm.cosim.ssp import load_system
 
     print(load_system(args.system).describe())
     return 0
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from cosim.report import demo
+    from trailarm.study.report import demo
 
     return demo(out_dir=Path(args.out))
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from cosim.report import report
+    from trailarm.study.report import report
 
     return report(out_dir=Path(args.out), cases=args.case, actuators=args.actuator, plots=not args.no_plots)
 
 
 def build_parser() -> argparse.ArgumentParser:
+    import trailarm
+
     parser = argparse.ArgumentParser(prog="trailarm", description=__doc__)
+    parser.add_argument("--version", action="version",
+                        version=f"trailarm {trailarm.__version__} (revision {trailarm.revision()})")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("build", help="build and validate the FMUs (build/fmus) and SSP packages (build/ssp)")
@@ -104,11 +107,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_info)
 
     p = sub.add_parser("demo", help="the main job on its default case (full vehicle, bump 25 km/h, passive vs ALQ)")
-    p.add_argument("--out", default=str(REPO / "out"))
+    p.add_argument("--out", default=str(OUT))
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("report", help="all paper road cases, passive vs ALQ, ideal and 5 kN.m actuators")
-    p.add_argument("--out", default=str(REPO / "out"))
+    p.add_argument("--out", default=str(OUT))
     p.add_argument("--case", nargs="*", default=None, help="subset of cases (bump_25 ramp_25 sine_25 sine_70)")
     p.add_argument("--actuator", nargs="*", default=None, help="subset of actuators (ideal limited_5kNm)")
     p.add_argument("--no-plots", action="store_true")

@@ -12,9 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from lxml import etree
+from trailarm.study.paths import SSP_SOURCES
 
-REPO = Path(__file__).resolve().parent.parent
-SSP_SOURCES = REPO / "ssp"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 
 
@@ -23,8 +22,8 @@ def corner_quarter_car(wheel_load: float):
 
     The body share is what makes the static tyre load equal the corner's load: ``M_q = F/g - m_arm - m_w``.
     """
-    from plant.params import QuarterCarParams
-    from plant.vehicle_params import VehicleParams
+    from trailarm.plant.params import QuarterCarParams
+    from trailarm.plant.vehicle_params import VehicleParams
 
     vp = VehicleParams()
     m_q = wheel_load / vp.g - vp.arm.m_arm - vp.arm.m_w
@@ -33,7 +32,7 @@ def corner_quarter_car(wheel_load: float):
 
 def channel_model(qc_params) -> dict[str, float]:
     """``theta0_b0, theta0_a1, theta0_a0`` of an ALQ channel for the given quarter car (plant linearisation)."""
-    from controller.design import theta0_from_quarter_car
+    from trailarm.controller.design import theta0_from_quarter_car
 
     theta = theta0_from_quarter_car(qc_params)
     return {"theta0_b0": float(theta[0]), "theta0_a1": float(theta[1]), "theta0_a0": float(theta[2])}
@@ -41,8 +40,8 @@ def channel_model(qc_params) -> dict[str, float]:
 
 def computed_parameters() -> dict[str, dict[str, dict[str, float]]]:
     """system folder -> packed .ssv name -> computed parameter values."""
-    from plant.params import QuarterCarParams
-    from plant.vehicle_params import VehicleParams, static_wheel_loads
+    from trailarm.plant.params import QuarterCarParams
+    from trailarm.plant.vehicle_params import VehicleParams, static_wheel_loads
 
     front, mid, _rear = static_wheel_loads(VehicleParams())
     return {
@@ -73,7 +72,7 @@ def merge_ssv(source: Path, extra: dict[str, float], note: str) -> bytes:
 
 def build_ssp(name: str, fmu_dir: Path, out_dir: Path) -> Path:
     """Pack ``ssp/<name>/`` with its FMUs and computed parameters into ``out_dir/<name>.ssp``."""
-    from cosim.ssp import load_system, write_ssp
+    from trailarm.cosim.ssp import load_system, write_ssp
 
     src = SSP_SOURCES / name
     ssd = (src / "SystemStructure.ssd").read_bytes()
@@ -102,7 +101,7 @@ def build_ssp(name: str, fmu_dir: Path, out_dir: Path) -> Path:
 
 def build_all(build_dir: Path, fmus_only: bool = False, names: list[str] | None = None, log=print) -> None:
     """Build and validate the FMUs and (unless ``fmus_only``) every SSP of ``ssp/``."""
-    from fmus.build import build_project_fmus
+    from trailarm.fmus.build import build_project_fmus
 
     build_dir = Path(build_dir)
     build_project_fmus(build_dir / "fmus", names, log=log)

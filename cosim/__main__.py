@@ -1,5 +1,0 @@
-"""``python -m cosim`` = the ``trailarm`` command."""
-
-from cosim.cli import entry
-
-entry()
