@@ -276,6 +276,10 @@ class Master:
     log : callable receiving master messages (reordering notes, algebraic loops, FMU warnings); default silent.
     max_init_iterations : initialization sweeps allowed for an algebraic loop to converge.
     init_tolerance : relative convergence tolerance of those sweeps.
+    archives : FMU extractions owned by the caller, FMU file path -> :class:`~cosim.fmi.FmuArchive`: the master
+        uses (and adds to) them and never removes them, so that a process running many systems of the same FMUs
+        extracts each FMU once (the caller calls ``FmuArchive.cleanup``). Default: the master's own extractions,
+        removed when it closes.
 
     Use as a context manager, or call :meth:`close`; :meth:`run` closes the instances itself when it returns.
     """
@@ -283,7 +287,7 @@ class Master:
     def __init__(self, system: System | str | Path, algorithm: str | None = None, step_size: float | None = None,
                  params: dict[str, object] | None = None, observers: Iterable[Any] | None = None,
                  log: Callable[[str], None] | None = None, max_init_iterations: int = 100,
-                 init_tolerance: float = 1e-12) -> None:
+                 init_tolerance: float = 1e-12, archives: dict[Path, FmuArchive] | None = None) -> None:
         self._own_system = not isinstance(system, System)
         if self._own_system:
             system = load_system(system)
@@ -335,6 +339,7 @@ class Master:
         self.error: CosimError | None = None
         self._stop_request: str | None = None
         self._archives: dict[Path, FmuArchive] = {}
+        self._shared_archives = archives  # caller-owned extractions (see ``archives``), never cleaned up here
         self._slots: dict[str, _Slot] = {}
         self._instances: list[Instance] = []
         self._out_index: dict[str, tuple[str, int]] = {}
@@ -437,9 +442,14 @@ class Master:
 
     def _instantiate(self) -> None:
         for i, (name, comp) in enumerate(self.system.components.items()):
-            archive = self._archives.get(comp.path)
+            shared = self._shared_archives
+            archive = self._archives.get(comp.path) or (shared.get(comp.path) if shared is not None else None)
             if archive is None:
-                archive = self._archives[comp.path] = FmuArchive(comp.model)
+                archive = FmuArchive(comp.model)
+                if shared is not None:
+                    shared[comp.path] = archive
+                else:
+                    self._archives[comp.path] = archive
             inst = Instance(archive, name)
             self._instances.append(inst)
             inst.instantiate(logging_on=True)
@@ -942,6 +952,9 @@ class Master:
 
     def _free(self) -> None:
         close_all(self._instances)
+        if self._shared_archives is not None:  # forget this run's instances, keep the caller's extractions
+            for archive in self._shared_archives.values():
+                archive.instances = [i for i in archive.instances if i not in self._instances]
         for archive in self._archives.values():
             # also after fmi2Fatal: the still-mapped library survives the removal of its file (POSIX)
             archive.cleanup()

@@ -1,4 +1,5 @@
-"""Command line interface: ``trailarm build | simulate | info | demo | report`` (also ``python -m trailarm``)."""
+"""Command line interface: ``trailarm build | simulate | info | demo | report | sweep`` (also ``python -m
+trailarm``)."""
 
 from __future__ import annotations
 
@@ -74,6 +75,12 @@ def cmd_report(args: argparse.Namespace) -> int:
     return report(out_dir=Path(args.out), cases=args.case, actuators=args.actuator, plots=not args.no_plots)
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from trailarm.study.sweep import sweep_main
+
+    return sweep_main(args.spec, args.out, args.workers, args.scheduler, args.force, args.plot, args.quiet)
+
+
 def build_parser() -> argparse.ArgumentParser:
     import trailarm
 
@@ -116,6 +123,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--actuator", nargs="*", default=None, help="subset of actuators (ideal limited_5kNm)")
     p.add_argument("--no-plots", action="store_true")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("sweep", help="a parameter study or Monte Carlo from a TOML spec, on Dask (docs/sweeps.md)")
+    p.add_argument("spec", nargs="?", help="SPEC.toml (see studies/)")
+    p.add_argument("--out", default=None, help="results folder (results.parquet/.csv, runs/, sweep.json)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: the CPU count)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="an existing Dask cluster, tcp://host:8786")
+    p.add_argument("--force", action="store_true", help="run again the runs that are already finished")
+    p.add_argument("--plot", default=None, metavar="DIR", help="plot the results in DIR (no runs)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
     return parser
 
 
