@@ -21,8 +21,6 @@ import math
 import os
 import sys
 import time as _time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -124,35 +122,73 @@ def _relative(path: str) -> str:
         return str(p)
 
 
-def _worker_init() -> None:
-    """Worker processes end without C++ static destructors: pythonfmu 0.7.0's can corrupt the heap at exit."""
-    import atexit
-
-    atexit.register(os._exit, 0)
-
-
 def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int | None = None,
             progress: bool = True) -> list[dict]:
-    """Run every (case, actuator, mode) in fresh worker processes (pythonfmu FMUs share one interpreter per
-    process, fmi-notes §1.3: spawned workers load the FMUs' own bundled code)."""
-    jobs = [(c, a, m) for c in cases for a in actuators for m in MODES]
+    """Run every (case, actuator, mode) through the sweep engine (:class:`trailarm.study.sweep.Engine`: a Dask
+    LocalCluster of one-thread workers, each with a runner process that keeps the unpacked SSP and FMUs; pythonfmu
+    FMUs share one interpreter per process, fmi-notes §1.3). Same results as :func:`run_case` in-process."""
+    from trailarm.study.sweep import Engine, file_sha256
+
+    keys = [(c, a, m) for c in cases for a in actuators for m in MODES]
+    names = [f"vehicle.{v}" for v in VEHICLE_COLUMNS] + [f"ctrl_{c}.{v}" for v in CONTROLLER_COLUMNS for c in CORNERS]
+    sha = file_sha256(VEHICLE_SSP)
+    jobs = [{"run_id": f"{c}-{a}-{m}", "ssp_path": str(VEHICLE_SSP), "ssp_sha": sha, "stop_time": CASES[c].stop_time,
+             "params": run_parameters(CASES[c], a, m), "metrics": [], "record": names, "timeout": None}
+            for c, a, m in keys]
     workers = workers or min(len(jobs), os.cpu_count() or 1, 2)
-    results: list[dict] = []
+    results: list[dict | None] = [None] * len(jobs)
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(jobs), desc="runs", unit="run", file=sys.stderr, leave=False)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
-                             initializer=_worker_init) as pool:
-        futures = [pool.submit(run_case, c, a, m, str(out_dir)) for c, a, m in jobs]
-        for fut in futures:
-            results.append(fut.result())
-            if bar is not None:
-                bar.update(1)
-    if bar is not None:
-        bar.close()
+
+    def on_result(i: int, result: dict) -> None:
+        c, a, m = keys[i]
+        if result.get("status") != "completed":
+            raise RuntimeError(f"run {c}/{a}/{m} {result.get('status')}: {result.get('error')}")
+        results[i] = _case_result(c, a, m, out_dir, result)
+        if bar is not None:
+            bar.update(1)
+
+    try:
+        with Engine(workers=workers) as engine:
+            engine.map(jobs, on_result)
+    finally:
+        if bar is not None:
+            bar.close()
     return results
+
+
+def _case_result(case_name: str, actuator: str, mode: str, out_dir: Path, result: dict) -> dict:
+    """:func:`run_case`'s CSV, metrics and summary from an engine result (recorded series, run metadata)."""
+    from trailarm.study.ride import ride_metrics
+
+    case = CASES[case_name]
+    series = result["series"]
+    columns = {"time": series["time"]}
+    for v in VEHICLE_COLUMNS:
+        columns[v] = series["data"][f"vehicle.{v}"]
+    for v, prefix in CONTROLLER_COLUMNS.items():
+        for c in CORNERS:
+            columns[f"{prefix}_{c}"] = series["data"][f"ctrl_{c}.{v}"]
+    csv = Path(out_dir) / "runs" / f"{case_name}_{actuator}_{mode}.csv"
+    write_csv(csv, columns)
+    fs = 1.0 / float(result["step_size"])
+    metrics = {sig: ride_metrics(columns[out], fs, w, k=k) for sig, (out, w, k) in SIGNALS.items()}
+    summary = {
+        "max_abs_tau_app": float(max(np.max(np.abs(columns[f"tau_app_{c}"])) for c in CORNERS)),
+        "arm_min": float(min(np.min(columns[f"a_{c}"]) for c in CORNERS)),
+        "arm_max": float(max(np.max(columns[f"a_{c}"]) for c in CORNERS)),
+        "min_tyre_load": float(min(np.min(columns[f"tyre_{c}"]) for c in ("FL", "FR", "ML", "MR", "RL", "RR"))),
+        "wall_time_s": float(result["wall_time"]),
+        "real_time_factor": float(result.get("real_time_factor") or math.nan),
+        "step_size": float(result["step_size"]),
+        "algorithm": result.get("algorithm"),
+        "stop_time": case.stop_time,
+    }
+    return {"case": case_name, "actuator": actuator, "mode": mode, "csv": str(csv), "metrics": metrics,
+            "summary": summary}
 
 
 def assemble(results: list[dict]) -> dict:

@@ -256,7 +256,9 @@ def _execute(request: dict[str, Any], systems: dict, archives: dict, started=lam
         return {"status": "failed", "error": f"{type(exc).__name__}: {exc}", "wall_time": _time.perf_counter() - t0}
     wall = _time.perf_counter() - t0
     out: dict[str, Any] = {"wall_time": wall, "sim_wall_time": results.meta.get("wall_time"),
-                           "end_time": results.meta.get("end_time")}
+                           "end_time": results.meta.get("end_time"), "step_size": results.meta.get("step_size"),
+                           "algorithm": results.meta.get("algorithm"),
+                           "real_time_factor": results.meta.get("real_time_factor")}
     if results.status != "completed":
         out.update(status="failed", error=str(results.error or results.meta.get("stop_reason")))
         return out
