@@ -75,6 +75,11 @@ KEYS: dict[str, tuple[str, str, tuple[str, float] | None]] = {
     "libcosim_overhead_ratio": ("x", "vehicle: co-simulation overhead only, (libcosim - in-process) / (master - "
                                 "in-process), CPU seconds of the same-length runs (pair by pair)", None),
     "quarter_car_libcosim_overhead_ratio": ("x", "quarter car: the same overhead-only ratio", None),
+    "sweep_speedup_2w": ("x", "`trailarm sweep` of 8 vehicle runs (bump, 4 speeds x passive/ALQ): wall of the runs "
+                         "with 1 worker / with 2 workers (LocalCluster start excluded, runner start included)",
+                         (">=", 1.8)),
+    "sweep_overhead_ratio": ("x", "the same sweep on 1 worker: wall per run / a plain in-process Master run of the "
+                             "same case (system loaded once, same recorded outputs)", ("<=", 1.05)),
 }
 
 FULL = {
@@ -83,6 +88,7 @@ FULL = {
     "qc_stop": 8.0, "veh_stop": 8.0, "qc_libcosim_stop": 2.0, "veh_libcosim_stop": 1.0,
     "rss_short": 60.0, "rss_long": 600.0, "rss_repeats": 1,
     "report": {"cases": None, "plots": True},
+    "sweep_stop": 8.0,
 }
 QUICK = {
     "repeats": 1,
@@ -90,6 +96,7 @@ QUICK = {
     "qc_stop": 0.5, "veh_stop": 0.3, "qc_libcosim_stop": 0.1, "veh_libcosim_stop": 0.05,
     "rss_short": 0.2, "rss_long": 1.0, "rss_repeats": 1,
     "report": {"cases": ["bump_25"], "actuators": ["ideal"], "plots": False},
+    "sweep_stop": 1.0,
 }
 
 
@@ -375,8 +382,34 @@ def w_rss(args: dict) -> dict:
             "steps": res.meta["n_steps"], "csv_bytes": size, "columns": columns}
 
 
+SWEEP_SPEEDS = (10.0 / 3.6, 25.0 / 3.6, 40.0 / 3.6, 55.0 / 3.6)
+SWEEP_OUTPUTS = ("acc_heave", "acc_pitch", "acc_driver", "acc_crew")  # the report's ride set (sweep default)
+
+
+def w_sweep_plain(args: dict) -> dict:
+    """The sweep's 8 runs as plain in-process Master runs (system loaded once, the same recorded outputs), each timed
+    from Master() to close."""
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.recorder import Recorder
+    from trailarm.cosim.ssp import load_system
+
+    system = load_system(args["ssp"])
+    walls = []
+    try:
+        for params in args["runs"]:
+            t0 = time.perf_counter()
+            with Master(system, params=params, observers=[Recorder([f"vehicle.{o}" for o in SWEEP_OUTPUTS])]) as m:
+                res = m.run(float(args["stop"]))
+            walls.append(time.perf_counter() - t0)
+            if res.status != "completed":
+                raise RuntimeError(f"run stopped: {res.error}")
+    finally:
+        system.close()
+    return {"walls_s": walls}
+
+
 WORKERS = {"controller": w_controller, "controller_fmu": w_controller_fmu, "cosim": w_cosim,
-           "inprocess": w_inprocess, "libcosim": w_libcosim, "rss": w_rss}
+           "inprocess": w_inprocess, "libcosim": w_libcosim, "rss": w_rss, "sweep_plain": w_sweep_plain}
 
 
 def run_worker(name: str, args: dict, timeout: float = 3600.0) -> dict:
@@ -575,9 +608,58 @@ def bench_report(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
                        "plots": rc.get("plots", True)}
 
 
+def bench_sweep(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
+    """``trailarm sweep`` on 1 and 2 workers (interleaved) and the same runs as plain Master runs."""
+    stop = cfg["sweep_stop"]
+    spec = tmp / "sweep_bench.toml"
+    spec.write_text(f'system = "{VEH_SSP}"\nstop_time = {stop!r}\npair = "ctrl_*.mode"\n[params]\n'
+                    f'"vehicle.road_kind" = "bump"\n"vehicle.road_mode" = "space"\n[grid]\n'
+                    f'"vehicle.road_speed" = [{", ".join(repr(v) for v in SWEEP_SPEEDS)}]\n'
+                    f'"ctrl_*.mode" = ["passive", "alq"]\n')
+    runs = [{"vehicle.road_kind": "bump", "vehicle.road_mode": "space", "vehicle.road_speed": v,
+             **{f"ctrl_{c}.mode": m for c in CORNERS}} for v in SWEEP_SPEEDS for m in ("passive", "alq")]
+    speedups, overheads, walls1, walls2, plain_runs, totals1, totals2, starts, per_run = [], [], [], [], [], [], [], \
+        [], []
+    for r in range(cfg["repeats"]):
+        docs = {}
+        for workers in (1, 2):
+            out = tmp / f"sweep_{r}_{workers}"
+            proc = subprocess.run([sys.executable, "-m", "trailarm", "sweep", str(spec), "--out", str(out),
+                                   "--workers", str(workers), "--quiet"], capture_output=True, text=True, cwd=REPO,
+                                  timeout=3600)
+            if proc.returncode != 0:
+                raise RuntimeError(f"trailarm sweep failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+            docs[workers] = json.loads((out / "sweep.json").read_text())
+            if docs[workers]["counts"] != {"completed": 8}:
+                raise RuntimeError(f"sweep runs did not all complete: {docs[workers]['counts']}")
+            rows = (out / "journal.jsonl").read_text().splitlines()
+            if workers == 1:
+                per_run.append(statistics.median(json.loads(x)["wall_time"] for x in rows))
+            shutil.rmtree(out, ignore_errors=True)
+        plain = run_worker("sweep_plain", {"ssp": str(VEH_SSP), "stop": stop, "runs": runs})["walls_s"]
+        w1, w2 = docs[1]["timings"]["runs_s"], docs[2]["timings"]["runs_s"]
+        walls1.append(w1)
+        walls2.append(w2)
+        totals1.append(docs[1]["timings"]["total_s"])
+        totals2.append(docs[2]["timings"]["total_s"])
+        starts.append(docs[2]["cluster"]["startup_s"])
+        plain_runs.append(statistics.median(plain))
+        speedups.append(w1 / w2)
+        overheads.append((w1 / len(runs)) / statistics.median(plain))
+        log(f"  sweep: 8 runs of {stop:g} s: 1 worker {w1:.2f} s, 2 workers {w2:.2f} s (speed-up {speedups[-1]:.2f}); "
+            f"plain Master run {plain_runs[-1]:.3f} s, sweep per run {w1 / len(runs):.3f} s (ratio "
+            f"{overheads[-1]:.3f}); LocalCluster start {starts[-1]:.1f} s")
+    results["sweep_speedup_2w"] = _stat(speedups)
+    results["sweep_overhead_ratio"] = _stat(overheads)
+    extra["sweep"] = {"runs": len(runs), "stop_time_s": stop, "runs_1w_s": _stat(walls1), "runs_2w_s": _stat(walls2),
+                      "total_1w_s": _stat(totals1), "total_2w_s": _stat(totals2),
+                      "cluster_start_2w_s": _stat(starts), "plain_run_s": _stat(plain_runs),
+                      "runner_run_wall_s": _stat(per_run)}
+
+
 GROUPS = {"controller": bench_controller, "quarter_car": lambda c, t, r, e: bench_system("quarter_car", c, t, r, e),
           "vehicle": lambda c, t, r, e: bench_system("vehicle", c, t, r, e), "rss": bench_rss,
-          "report": bench_report}
+          "report": bench_report, "sweep": bench_sweep}
 
 
 def _met(key: str, value: float) -> bool | None:
@@ -636,6 +718,14 @@ def table(bench: dict) -> str:
         lines.append(f"RSS: {r['short_s']:g} s run {r['short_maxrss_mib']['median']:.0f} MiB, {r['long_s']:g} s run "
                      f"{r['long_maxrss_mib']['median']:.0f} MiB ({r['columns']} columns every step, "
                      f"{r['long_csv_mb']:.0f} MB CSV).")
+    if "sweep" in ex:
+        w = ex["sweep"]
+        lines.append(f"Sweep: {w['runs']} runs of {w['stop_time_s']:g} s; runs stage 1 worker "
+                     f"{w['runs_1w_s']['median']:.1f} s, 2 workers {w['runs_2w_s']['median']:.1f} s; whole command "
+                     f"(spec check, LocalCluster start {w['cluster_start_2w_s']['median']:.1f} s, tables) "
+                     f"{w['total_1w_s']['median']:.1f} s / {w['total_2w_s']['median']:.1f} s; plain Master run "
+                     f"{w['plain_run_s']['median']:.3f} s, the same run inside the runner process "
+                     f"{w['runner_run_wall_s']['median']:.3f} s.")
     return "\n".join(lines)
 
 

@@ -131,7 +131,21 @@ class Engine:
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                         silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
+        self.warm()
         self.started_s = _time.perf_counter() - t0
+
+    def warm(self) -> None:
+        """Start every worker's runner process (interpreter, imports) before the first run; a worker that joins
+        later starts its runner with its first run."""
+        from distributed import wait
+        from trailarm.study.sweep_runner import warm_task
+
+        workers = list(self.client.scheduler_info().get("workers", {}))
+        futures = [self.client.submit(warm_task, workers=[w], allow_other_workers=False, pure=False,
+                                      key=f"trailarm-warm-{i}-{_time.time_ns()}") for i, w in enumerate(workers)]
+        wait(futures, timeout=600)
+        for f in futures:
+            f.release()
 
     def close(self) -> None:
         if not self._own:

@@ -148,6 +148,21 @@ class Runner:
             text = ""
         return " ".join(text.strip().splitlines()[-8:])[-1500:]
 
+    def warm(self) -> float:
+        """Start the runner process and let it import the master and the metric code; returns the seconds taken."""
+        t0 = _time.perf_counter()
+        with self.lock:
+            if self.proc is None or self.proc.poll() is not None:
+                self.stop()
+                self._start()
+            send, recv = self.conn
+            send.send({"warm": True})
+            if not recv.poll(LOAD_BUDGET_S):
+                self.stop(kill=True)
+                raise RuntimeError(f"the runner process did not start within {LOAD_BUDGET_S:g} s")
+            recv.recv()
+        return _time.perf_counter() - t0
+
     def run(self, request: dict[str, Any]) -> dict[str, Any]:
         """Send one run, wait for it (load budget, then the run's timeout); always returns a result dict."""
         with self.lock:
@@ -201,6 +216,11 @@ def runner() -> Runner:
             _RUNNER = Runner()
             atexit.register(_RUNNER.stop)
         return _RUNNER
+
+
+def warm_task() -> float:
+    """Dask task: start this worker's runner process ahead of the runs (part of bringing a cluster up)."""
+    return runner().warm()
 
 
 def run_task(job: dict[str, Any], ssp_bytes: bytes | None = None) -> dict[str, Any]:
@@ -313,6 +333,14 @@ def main(argv: list[str]) -> None:
                 break
             if request is None:
                 break
+            if request.get("warm"):
+                import numpy  # noqa: F401
+                import scipy.signal  # noqa: F401
+                import trailarm.cosim.master  # noqa: F401
+                import trailarm.study.ride  # noqa: F401
+
+                send.send({"warm": True, "pid": os.getpid()})
+                continue
             done_loading: list[bool] = []
 
             def started(flag: list[bool] = done_loading) -> None:
