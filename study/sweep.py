@@ -498,6 +498,7 @@ def plot_sweep(out: str | Path) -> list[Path]:
     """``trailarm sweep --plot DIR``: reduction against each varied parameter (paired studies), metric or reduction
     distributions (random studies); PNGs in ``DIR/plots``."""
     import matplotlib
+    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -550,8 +551,10 @@ def plot_sweep(out: str | Path) -> list[Path]:
         written.append(path)
     if random_study and ycols:
         fig, ax = plt.subplots(figsize=(7, 4))
+        every = [r[y] for y in ycols for r in rows if r[y] is not None]
+        bins = np.linspace(min(every), max(every), 31) if every else 10
         for y in ycols:
-            ax.hist([r[y] for r in rows if r[y] is not None], bins=20, alpha=0.5, label=y.removesuffix(suffix))
+            ax.hist([r[y] for r in rows if r[y] is not None], bins=bins, alpha=0.5, label=y.removesuffix(suffix))
         ax.set_xlabel(label)
         ax.set_ylabel("runs")
         ax.set_title(f"{len(rows)} completed {'pairs' if paired else 'runs'}")

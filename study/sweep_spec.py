@@ -283,11 +283,13 @@ def load_spec(path: str | Path) -> Spec:
 
 # ---------------------------------------------------------------------------------------------- against the system
 def expand_key(key: str, system) -> list[str]:
-    """``"ctrl_*.mode"`` -> ``["ctrl_FL.mode", ...]`` (component glob; exact names pass through)."""
+    """``"ctrl_*.mode"`` -> ``["ctrl_FL.mode", ...]``: a component glob names that variable of every matching
+    component that has it (``"*.tau_max"``: the plant's and every controller's); exact names pass through."""
     comp, _, var = key.partition(".")
     if not any(ch in comp for ch in "*?["):
         return [key]
-    names = [c for c in system.components if fnmatch.fnmatchcase(c, comp)]
+    names = [c for c, component in system.components.items() if fnmatch.fnmatchcase(c, comp)
+             and (component.model is None or var in component.model.variables)]
     return [f"{c}.{var}" for c in names]
 
 
@@ -309,8 +311,8 @@ def check_against(spec: Spec, system) -> None:
     for table, key in keys:
         expanded = expand_key(key, system)
         if not expanded:
-            raise SpecError(f"{where}: {table}.{key!r}: the glob matches no component (components: "
-                            f"{', '.join(system.components)})")
+            raise SpecError(f"{where}: {table}.{key!r}: the glob matches no component that has that variable "
+                            f"(components: {', '.join(system.components)})")
         for name in expanded:
             values = ([spec.params[key]] if table == "params" else spec.grid[key] if table == "grid"
                       else _sample_values(spec.random[key]))
