@@ -521,19 +521,19 @@ def plot_sweep(out: str | Path) -> list[Path]:
     written: list[Path] = []
     (out / "plots").mkdir(parents=True, exist_ok=True)
     label = "reduction of weighted RMS [%]" if paired else "weighted RMS"
+    distinct: dict[tuple, str] = {}  # one column per glob: the expanded names hold the same values
+    for p in params:
+        distinct.setdefault(tuple(r.get(p) for r in rows), p)
+    params = list(distinct.values())
     numeric = [p for p in params if rows and all(isinstance(r.get(p), int | float) and not isinstance(r.get(p), bool)
                                                  for r in rows)]
-    seen_values: set[tuple] = set()
     for p in numeric:
-        values = tuple(r[p] for r in rows)
-        if values in seen_values:  # the other corners of a glob: the same column
-            continue
-        seen_values.add(values)
         fig, ax = plt.subplots(figsize=(7, 4))
-        others = [q for q in params if q != p and tuple(r[q] for r in rows) not in seen_values | {values}]
+        others = [q for q in params if q != p]
         groups: dict[tuple, list[dict]] = {}
         for r in rows:
-            groups.setdefault(tuple(str(r[q]) for q in others if not random_study), []).append(r)
+            groups.setdefault(tuple(f"{q}={r[q]:g}" if isinstance(r[q], float) else f"{q}={r[q]}" for q in others
+                                    if not random_study), []).append(r)
         for y in ycols:
             for g, members in groups.items():
                 members = sorted(members, key=lambda r: r[p])

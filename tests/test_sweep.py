@@ -88,6 +88,10 @@ def test_grid_matches_simulate_bitwise_and_a_second_run_skips(tmp_path, vehicle_
     pairs = pq.read_table(out / "pairs.parquet").to_pylist()
     assert len(pairs) == 2 and all(p["driver.weighted_rms.reduction_pct"] > 0 for p in pairs)
 
+    from trailarm.study.sweep import plot_sweep
+
+    assert [p.name for p in plot_sweep(out)] == ["vs_vehicle.road_speed.png"]
+
     # same spec again: nothing runs, no cluster is started, the journal does not grow
     journal = (out / "journal.jsonl").read_text()
     again = run_sweep(_spec(tmp_path, GRID), out, workers=2, progress=False, log=lambda m: None)
