@@ -241,3 +241,34 @@ seed = 7
     assert all(isinstance(r.varied["vehicle.road_seed"], int) for r in runs)
     # the two modes of one sample share its draws (what pairing needs)
     assert [r.varied["vehicle.road_speed"] for r in runs[50:]] == speeds
+
+
+def test_master_reuses_caller_owned_extractions():
+    """``Master(archives=...)``: each FMU extracted once for many runs, left in place for the caller, same bits as a
+    master with its own extractions (fresh interpreter: pythonfmu FMUs share one per process)."""
+    from tests.isolated import run_isolated
+
+    ssp = BUILD_SSP / "quarter_car.ssp"
+    if not ssp.is_file():
+        subprocess.run([sys.executable, "-m", "trailarm", "build"], check=True, cwd=REPO)
+    res = run_isolated(f"""
+        import json, os
+        import numpy as np
+        from trailarm.cosim.master import Master
+        from trailarm.cosim.ssp import load_system
+        system = load_system({str(ssp)!r})
+        shared, dirs, runs = {{}}, [], []
+        for archives in (shared, shared, None):
+            with Master(system, params={{"controller.mode": "alq"}}, archives=archives) as m:
+                r = m.run(0.5)
+            runs.append(np.column_stack([r[n] for n in r.names]))
+            dirs.append(sorted(str(a.directory) for a in shared.values()))
+        alive = all(os.path.isdir(d) for d in dirs[-1])
+        instances = sum(len(a.instances) for a in shared.values())
+        for a in shared.values():
+            a.cleanup()
+        print(json.dumps({{"n": len(shared), "same_dirs": dirs[0] == dirs[1], "alive": alive,
+                          "instances": instances, "equal": bool(np.array_equal(runs[0], runs[1])
+                                                                and np.array_equal(runs[0], runs[2]))}}))
+    """)
+    assert res == {"n": 2, "same_dirs": True, "alive": True, "instances": 0, "equal": True}
