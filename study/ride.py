@@ -11,6 +11,7 @@ it would apply ``|W|²`` with zero phase and change peak, VDV and MTVV (control-
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -149,10 +150,18 @@ def weighting_sos(name: str, fs: float, prewarp: bool = True) -> np.ndarray:
     ValueError
         Unknown name, ``fs <= 0``, or (with ``prewarp``) a stage frequency at or above Nyquist.
     """
-    from scipy.signal import bilinear
-
     key, p = _parameters(name)
     fs = _rate(fs)
+    return _weighting_sos(key, fs, bool(prewarp)).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _weighting_sos(key: str, fs: float, prewarp: bool) -> np.ndarray:
+    """:func:`weighting_sos` of a checked name and rate, designed once per (name, rate, prewarp): a sweep evaluates
+    thousands of signals at one rate, and the design (scipy ``bilinear``) costs more than the filtering."""
+    from scipy.signal import bilinear
+
+    p = WEIGHTINGS[key]
     rows = []
     for b, a, fc in _stages(p):
         fs_eff = fs

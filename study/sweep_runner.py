@@ -285,7 +285,12 @@ def _execute(request: dict[str, Any], systems: dict, archives: dict, started=lam
     fs = 1.0 / float(results.meta["step_size"])
     values: dict[str, float] = {}
     for name, output, weighting, k in metrics:
-        for metric, value in ride_metrics(results[output], fs, weighting, k=k).items():
+        try:
+            computed = ride_metrics(results[output], fs, weighting, k=k)
+        except ValueError as exc:  # e.g. a run too short for the 1 s MTVV window
+            out.update(status="failed", error=f"metrics {name} of {output}: {exc}")
+            return out
+        for metric, value in computed.items():
             values[f"{name}.{metric}"] = float(value)
     out.update(status="completed", error="", metrics=values)
     if request.get("record"):
