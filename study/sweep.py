@@ -404,21 +404,24 @@ def run_sweep(spec_or_path: Spec | str | Path, out: str | Path, workers: int | N
     out.mkdir(parents=True, exist_ok=True)
     journal_path = out / "journal.jsonl"
     journal = read_journal(journal_path)
-    todo = []
+    todo, queued = [], set()
     for i, key in enumerate(keys):
+        if key in queued:  # the same run twice in one study (e.g. repeated random choices): run it once
+            continue
         row = journal.get(key)
         done = row is not None and row["status"] in FINISHED and not force
         if done and spec.record and row["status"] == "completed" and not (out / "runs" / f"{key[:16]}.csv").is_file():
             done = False
         if not done:
             todo.append(i)
+            queued.add(key)
     doc: dict[str, Any] = {
         "spec": spec.raw, "spec_path": str(spec.path) if spec.path else None, "system": str(spec.system),
         "system_sha256": sha, "revision": code_revision(), "runs": len(runs), "to_run": len(todo),
-        "skipped": len(runs) - len(todo), "force": bool(force), "started": datetime.now(UTC).isoformat(),
+        "skipped": len(set(keys)) - len(todo), "force": bool(force), "started": datetime.now(UTC).isoformat(),
         "status": "running", "cluster": None, "timings": {}}
     _atomic_write(out / "sweep.json", json.dumps(doc, indent=2, default=str).encode())
-    log(f"sweep: {len(runs)} runs, {len(runs) - len(todo)} already finished, {len(todo)} to run -> {out}")
+    log(f"sweep: {len(runs)} runs, {doc['skipped']} already finished, {len(todo)} to run -> {out}")
     counts = write_results(out, spec, runs, keys, journal)
     t_runs = _time.perf_counter()
     walls: list[float] = []

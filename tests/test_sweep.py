@@ -272,3 +272,43 @@ def test_master_reuses_caller_owned_extractions():
                                                                 and np.array_equal(runs[0], runs[2]))}}))
     """)
     assert res == {"n": 2, "same_dirs": True, "alive": True, "instances": 0, "equal": True}
+
+
+def test_a_crashed_runner_is_a_row_and_the_sweep_goes_on(tmp_path, vehicle_ssp):
+    import psutil
+    from distributed import Client, LocalCluster
+    from trailarm.study.sweep import run_sweep
+
+    spec = _spec(tmp_path, f"""
+system = "{VEHICLE}"
+stop_time = 3.0
+[grid]
+"vehicle.road_speed" = [4.0, 6.0]
+[metrics]
+driver = {{ output = "vehicle.acc_driver", weighting = "Wk" }}
+""")
+    out = tmp_path / "sweep"
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None)
+    client = Client(cluster)
+    try:
+        (pid,) = client.run(os.getpid).values()
+        done: dict = {}
+        thread = threading.Thread(target=lambda: done.update(doc=run_sweep(
+            spec, out, client=client, progress=False, log=lambda m: None)))
+        thread.start()
+        deadline, killed = time.monotonic() + 120, None
+        while killed is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+            runners = [c for c in psutil.Process(pid).children() if "sweep_runner" in " ".join(c.cmdline())]
+            if runners:  # a fresh runner: in its first run (importing, loading or stepping)
+                killed = runners[0].pid
+                runners[0].kill()  # an FMU that segfaults/aborts looks the same to the worker
+        thread.join(timeout=180)
+        assert killed is not None and not thread.is_alive()
+        rows = _rows(out)
+        assert sorted(r["status"] for r in rows) == ["completed", "crashed"], rows
+        crashed = next(r for r in rows if r["status"] == "crashed")
+        assert "SIGKILL" in crashed["error"] and crashed["driver.weighted_rms"] is None
+    finally:
+        client.close()
+        cluster.close()
