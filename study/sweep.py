@@ -579,6 +579,8 @@ def sweep_main(spec: str | None, out: str | None, workers: int | None, scheduler
         return 0
     if not spec or not out:
         raise ValueError("give SPEC.toml and --out DIR (or --plot DIR)")
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers must be >= 1 (got {workers})")
     doc = run_sweep(spec, out, workers=workers, scheduler=scheduler, force=force, progress=not quiet)
     bad = {k: v for k, v in doc.get("counts", {}).items() if k != "completed"}
     return 1 if bad else 0
