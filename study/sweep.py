@@ -39,6 +39,8 @@ from typing import Any
 from trailarm.study.ride import RIDE_METRIC_KEYS
 from trailarm.study.sweep_spec import Run, Spec, SpecError, check_against, expand, load_spec
 
+#: no dashboard, and the scheduler's HTTP routes on a free port (not 8787, which another cluster may hold)
+LOCAL_SCHEDULER = {"dashboard": False, "dashboard_address": ":0"}
 FINISHED = ("completed", "failed")  # statuses a rerun skips (deterministic outcomes)
 RESULTS_EVERY_S = 5.0
 
@@ -129,7 +131,7 @@ class Engine:
                 raise ValueError(f"--workers must be >= 1 (got {n})")
             # one thread per worker process: pythonfmu FMUs share one interpreter per process (fmi-notes §1.3)
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                        silence_logs=logging.ERROR)
+                                        silence_logs=logging.ERROR, scheduler_kwargs=LOCAL_SCHEDULER)
             self.client = Client(self.cluster)
         self.warm()
         self.started_s = _time.perf_counter() - t0

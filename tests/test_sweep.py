@@ -111,7 +111,7 @@ def test_grid_matches_simulate_bitwise_and_a_second_run_skips(tmp_path, vehicle_
 def test_a_worker_killed_mid_run_is_recovered(tmp_path, vehicle_ssp):
     import psutil
     from distributed import Client, LocalCluster
-    from trailarm.study.sweep import run_sweep
+    from trailarm.study.sweep import LOCAL_SCHEDULER, run_sweep
 
     spec = _spec(tmp_path, f"""
 system = "{VEHICLE}"
@@ -122,7 +122,8 @@ stop_time = 3.0
 driver = {{ output = "vehicle.acc_driver", weighting = "Wk" }}
 """)
     out = tmp_path / "sweep"
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                           scheduler_kwargs=LOCAL_SCHEDULER)
     client = Client(cluster)
     try:
         pids = client.run(os.getpid)
@@ -277,7 +278,7 @@ def test_master_reuses_caller_owned_extractions():
 def test_a_crashed_runner_is_a_row_and_the_sweep_goes_on(tmp_path, vehicle_ssp):
     import psutil
     from distributed import Client, LocalCluster
-    from trailarm.study.sweep import run_sweep
+    from trailarm.study.sweep import LOCAL_SCHEDULER, run_sweep
 
     spec = _spec(tmp_path, f"""
 system = "{VEHICLE}"
@@ -288,7 +289,8 @@ stop_time = 3.0
 driver = {{ output = "vehicle.acc_driver", weighting = "Wk" }}
 """)
     out = tmp_path / "sweep"
-    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None)
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+                           scheduler_kwargs=LOCAL_SCHEDULER)
     client = Client(cluster)
     try:
         (pid,) = client.run(os.getpid).values()
