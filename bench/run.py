@@ -394,18 +394,19 @@ def w_sweep_plain(args: dict) -> dict:
     from trailarm.cosim.ssp import load_system
 
     system = load_system(args["ssp"])
-    walls = []
+    walls, cpus = [], []
     try:
         for params in args["runs"]:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             with Master(system, params=params, observers=[Recorder([f"vehicle.{o}" for o in SWEEP_OUTPUTS])]) as m:
                 res = m.run(float(args["stop"]))
             walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
             if res.status != "completed":
                 raise RuntimeError(f"run stopped: {res.error}")
     finally:
         system.close()
-    return {"walls_s": walls}
+    return {"walls_s": walls, "cpus_s": cpus}
 
 
 WORKERS = {"controller": w_controller, "controller_fmu": w_controller_fmu, "cosim": w_cosim,
@@ -620,6 +621,7 @@ def bench_sweep(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
              **{f"ctrl_{c}.mode": m for c in CORNERS}} for v in SWEEP_SPEEDS for m in ("passive", "alq")]
     speedups, overheads, walls1, walls2, plain_runs, totals1, totals2, starts, per_run = [], [], [], [], [], [], [], \
         [], []
+    runner_cpu, cpu_ratios = [], []
     for r in range(cfg["repeats"]):
         docs = {}
         for workers in (1, 2):
@@ -632,11 +634,14 @@ def bench_sweep(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
             docs[workers] = json.loads((out / "sweep.json").read_text())
             if docs[workers]["counts"] != {"completed": 8}:
                 raise RuntimeError(f"sweep runs did not all complete: {docs[workers]['counts']}")
-            rows = (out / "journal.jsonl").read_text().splitlines()
+            rows = [json.loads(x) for x in (out / "journal.jsonl").read_text().splitlines()]
             if workers == 1:
-                per_run.append(statistics.median(json.loads(x)["wall_time"] for x in rows))
+                per_run.append(statistics.median(x["wall_time"] for x in rows))
+                runner_cpu.append(sum(x["cpu_time"] for x in rows))
             shutil.rmtree(out, ignore_errors=True)
-        plain = run_worker("sweep_plain", {"ssp": str(VEH_SSP), "stop": stop, "runs": runs})["walls_s"]
+        plain_doc = run_worker("sweep_plain", {"ssp": str(VEH_SSP), "stop": stop, "runs": runs})
+        plain = plain_doc["walls_s"]
+        cpu_ratios.append(runner_cpu[-1] / sum(plain_doc["cpus_s"]))
         w1, w2 = docs[1]["timings"]["runs_s"], docs[2]["timings"]["runs_s"]
         walls1.append(w1)
         walls2.append(w2)
@@ -654,7 +659,7 @@ def bench_sweep(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
     extra["sweep"] = {"runs": len(runs), "stop_time_s": stop, "runs_1w_s": _stat(walls1), "runs_2w_s": _stat(walls2),
                       "total_1w_s": _stat(totals1), "total_2w_s": _stat(totals2),
                       "cluster_start_2w_s": _stat(starts), "plain_run_s": _stat(plain_runs),
-                      "runner_run_wall_s": _stat(per_run)}
+                      "runner_run_wall_s": _stat(per_run), "runner_cpu_ratio": _stat(cpu_ratios)}
 
 
 GROUPS = {"controller": bench_controller, "quarter_car": lambda c, t, r, e: bench_system("quarter_car", c, t, r, e),
@@ -725,7 +730,8 @@ def table(bench: dict) -> str:
                      f"(spec check, LocalCluster start {w['cluster_start_2w_s']['median']:.1f} s, tables) "
                      f"{w['total_1w_s']['median']:.1f} s / {w['total_2w_s']['median']:.1f} s; plain Master run "
                      f"{w['plain_run_s']['median']:.3f} s, the same run inside the runner process "
-                     f"{w['runner_run_wall_s']['median']:.3f} s.")
+                     f"{w['runner_run_wall_s']['median']:.3f} s; CPU seconds of the 8 runs in the runner (metrics "
+                     f"included) / of the plain runs {w['runner_cpu_ratio']['median']:.3f}.")
     return "\n".join(lines)
 
 

@@ -447,7 +447,8 @@ def run_sweep(spec_or_path: Spec | str | Path, out: str | Path, workers: int | N
                 _write_series(out / "runs" / f"{key[:16]}.csv", series)
             row = {"key": key, "run_id": key[:16], "index": i, "params": runs[i].varied,
                    "status": result.get("status", "lost"), "error": result.get("error", ""),
-                   "wall_time": result.get("wall_time"), "worker": result.get("worker", ""),
+                   "wall_time": result.get("wall_time"), "cpu_time": result.get("cpu_time"),
+                   "worker": result.get("worker", ""),
                    "metrics": result.get("metrics", {}), "revision": doc["revision"],
                    "finished": datetime.now(UTC).isoformat()}
             _append(journal_path, row)

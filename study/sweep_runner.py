@@ -264,7 +264,7 @@ def _execute(request: dict[str, Any], systems: dict, archives: dict, started=lam
     record = request.get("record") or []  # False / [] -> the metric outputs only; "all" -> every output
     if record == "all":
         record = None
-    t0 = _time.perf_counter()
+    t0, c0 = _time.perf_counter(), _time.process_time()
     try:
         names = None
         if record is not None:
@@ -292,7 +292,7 @@ def _execute(request: dict[str, Any], systems: dict, archives: dict, started=lam
             return out
         for metric, value in computed.items():
             values[f"{name}.{metric}"] = float(value)
-    out.update(status="completed", error="", metrics=values)
+    out.update(status="completed", error="", metrics=values, cpu_time=_time.process_time() - c0)
     if request.get("record"):
         keep = results.names if record is None else list(record)
         out["series"] = {"time": np.asarray(results.time), "names": keep,
