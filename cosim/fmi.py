@@ -22,9 +22,11 @@ from __future__ import annotations
 
 import ctypes
 import itertools
+import re
 import shutil
 import tempfile
 import zipfile
+import zlib
 from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -184,6 +186,18 @@ def read_model(path: str | Path) -> ModelInfo:
     if not zipfile.is_zipfile(path):
         raise FmuFormatError(f"{path} is not an FMU (not a ZIP archive)")
     try:
+        with zipfile.ZipFile(path) as zf:
+            names = zf.namelist()
+            if "modelDescription.xml" not in names:
+                raise FmuFormatError(f"{path} has no modelDescription.xml at its root; it is not an FMU")
+            head = zf.open("modelDescription.xml").read(4096)
+    except (zipfile.BadZipFile, OSError, EOFError, RuntimeError, NotImplementedError, zlib.error) as exc:
+        raise FmuFormatError(f"{path}: broken FMU archive: {exc}") from None
+    version = re.search(rb'fmiVersion\s*=\s*["\']([^"\']*)["\']', head)
+    if version is not None and version.group(1) != b"2.0":
+        raise FmuFormatError(f"{path} is an FMI {version.group(1).decode('utf-8', 'replace')} FMU; this master runs "
+                             f"FMI 2.0 co-simulation FMUs only (export the model as FMI 2.0 CS)")
+    try:
         md = read_model_description(str(path), validate=False)
     except Exception as exc:  # fmpy raises plain Exceptions for missing/invalid XML
         raise FmuFormatError(f"{path}: cannot read modelDescription.xml: {exc}") from None
@@ -192,40 +206,46 @@ def read_model(path: str | Path) -> ModelInfo:
     if md.coSimulation is None:
         raise FmuFormatError(f"{path} has no CoSimulation interface (Model Exchange only); this master needs FMI 2.0 "
                              f"co-simulation FMUs")
-    variables: dict[str, Variable] = {}
-    for v in md.modelVariables:
-        variables[v.name] = Variable(
-            name=v.name, vr=int(v.valueReference), type=v.type, causality=v.causality or "local",
-            variability=v.variability or ("continuous" if v.type == "Real" else "discrete"), initial=v.initial,
-            start=_typed_start(v.type, v.start),
-            unit=getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None),
-            description=v.description)
-    inputs = tuple(v.name for v in variables.values() if v.causality == "input")
-    feedthrough: dict[str, tuple[str, ...]] = {}
-    for unknown in md.outputs:
-        if unknown.dependencies is None:
-            feedthrough[unknown.variable.name] = inputs
-        else:
-            feedthrough[unknown.variable.name] = tuple(d.name for d in unknown.dependencies if d.name in inputs)
-    for v in variables.values():  # an output missing from ModelStructure: assume it depends on every input
-        if v.causality == "output" and v.name not in feedthrough:
-            feedthrough[v.name] = inputs
-    cs = md.coSimulation
-    de = md.defaultExperiment
-    info = ModelInfo(
-        path=path, fmi_version=md.fmiVersion, model_name=md.modelName, guid=md.guid,
-        model_identifier=cs.modelIdentifier, variables=variables, feedthrough=feedthrough,
-        can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
-        can_get_and_set_state=bool(cs.canGetAndSetFMUstate),
-        only_one_per_process=bool(cs.canBeInstantiatedOnlyOncePerProcess),
-        default_step=float(de.stepSize) if de is not None and de.stepSize is not None else None,
-        unit_names=tuple(u.name for u in md.unitDefinitions))
+    try:
+        variables: dict[str, Variable] = {}
+        for v in md.modelVariables:
+            variables[v.name] = Variable(
+                name=v.name, vr=int(v.valueReference), type=v.type, causality=v.causality or "local",
+                variability=v.variability or ("continuous" if v.type == "Real" else "discrete"), initial=v.initial,
+                start=_typed_start(v.type, v.start),
+                unit=getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None),
+                description=v.description)
+        inputs = tuple(v.name for v in variables.values() if v.causality == "input")
+        feedthrough: dict[str, tuple[str, ...]] = {}
+        for unknown in md.outputs:
+            if unknown.dependencies is None:
+                feedthrough[unknown.variable.name] = inputs
+            else:
+                feedthrough[unknown.variable.name] = tuple(d.name for d in unknown.dependencies if d.name in inputs)
+        for v in variables.values():  # an output missing from ModelStructure: assume it depends on every input
+            if v.causality == "output" and v.name not in feedthrough:
+                feedthrough[v.name] = inputs
+        cs = md.coSimulation
+        de = md.defaultExperiment
+        info = ModelInfo(
+            path=path, fmi_version=md.fmiVersion, model_name=md.modelName, guid=md.guid,
+            model_identifier=cs.modelIdentifier, variables=variables, feedthrough=feedthrough,
+            can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
+            can_get_and_set_state=bool(cs.canGetAndSetFMUstate),
+            only_one_per_process=bool(cs.canBeInstantiatedOnlyOncePerProcess),
+            default_step=float(de.stepSize) if de is not None and de.stepSize is not None else None,
+            unit_names=tuple(u.name for u in md.unitDefinitions))
+    except (TypeError, ValueError, AttributeError) as exc:
+        raise FmuFormatError(f"{path}: modelDescription.xml is not a valid FMI 2.0 description ({exc}); re-export "
+                             f"the FMU") from None
     _MODEL_CACHE[key] = info
     return info
 
 
 # ---------------------------------------------------------------------------------------------- logging
 _LOG_BUFFERS: dict[int, deque] = {}
+_WARNINGS: dict[int, list] = {}
+_MAX_WARNINGS = 100
 _ENV_IDS = itertools.count(1)
 
 
@@ -237,8 +257,13 @@ def _capture(env: int | None, instance_name: bytes | None, status: int, category
 
         printLogMessage(None, instance_name or b"", status, category or b"", message or b"")
         return
-    buffer.append(LogRecord(int(status), (category or b"").decode("utf-8", "replace"),
-                            (message or b"").decode("utf-8", "replace")))
+    record = LogRecord(int(status), (category or b"").decode("utf-8", "replace"),
+                       (message or b"").decode("utf-8", "replace"))
+    buffer.append(record)
+    if record.status == WARNING:  # kept apart: a long run's info messages must not push a warning out
+        warnings = _WARNINGS.get(env or 0)
+        if warnings is not None and len(warnings) < _MAX_WARNINGS:
+            warnings.append(record)
 
 
 _LOGGER = None  # the ctypes callback object; created lazily, kept alive for the process lifetime
@@ -268,18 +293,26 @@ def _callbacks(env: int):
 
 # ---------------------------------------------------------------------------------------------- archive
 class FmuArchive:
-    """One ``.fmu`` file extracted once into a temporary directory, shared by all instances of it."""
+    """One ``.fmu`` file extracted once into a private temporary directory, shared by all instances of it.
 
-    def __init__(self, model: ModelInfo) -> None:
-        from fmpy import extract
+    Extraction is confined and budgeted like an SSP's (:func:`~cosim.archive.safe_extract`); ``parent`` puts the
+    folder inside a given directory (e.g. the run's own temporary folder).
+    """
+
+    def __init__(self, model: ModelInfo, parent: Path | None = None) -> None:
+        from .archive import ArchiveError, open_zip, safe_extract
 
         self.model = model
-        self.directory = Path(tempfile.mkdtemp(prefix=f"cosim_{model.model_identifier}_"))
+        self.directory = Path(tempfile.mkdtemp(prefix=f"cosim_{model.model_identifier}_", dir=parent))
         try:
-            extract(str(model.path), str(self.directory))
-        except Exception as exc:
+            with open_zip(Path(model.path)) as zf:
+                safe_extract(zf, self.directory, model.path)
+        except ArchiveError as exc:
             shutil.rmtree(self.directory, ignore_errors=True)
-            raise FmuFormatError(f"cannot extract {model.path}: {exc}") from None
+            raise FmuFormatError(f"cannot extract the FMU: {exc}") from None
+        except BaseException:
+            shutil.rmtree(self.directory, ignore_errors=True)
+            raise
         self.instances: list[Instance] = []
 
     def cleanup(self) -> None:
@@ -328,6 +361,7 @@ class Instance:
         self.name = name
         self.env = next(_ENV_IDS)
         self.messages: deque[LogRecord] = deque(maxlen=log_capacity)
+        self.warnings: list[LogRecord] = []  # every fmi2Warning message (first 100), whatever else was logged
         self.slave = FMU2Slave(guid=self.model.guid, unzipDirectory=str(archive.directory),
                                modelIdentifier=self.model.model_identifier, instanceName=name)
         self.functions = self.slave._functions  # raw ctypes pointers with argtypes set by FMPy
@@ -345,6 +379,7 @@ class Instance:
         from fmpy.fmi2 import fmi2CoSimulation
 
         _LOG_BUFFERS[self.env] = self.messages
+        _WARNINGS[self.env] = self.warnings
         self._callbacks = _callbacks(self.env)
         uri = (self.archive.directory / "resources").as_uri()
         component = self.functions["fmi2Instantiate"](
@@ -482,6 +517,7 @@ class Instance:
             self._library_loaded = False
         self.state = "freed"
         _LOG_BUFFERS.pop(self.env, None)
+        _WARNINGS.pop(self.env, None)
 
     # -------------------------------------------------------------- diagnostics
     def last_messages(self, count: int = 5) -> list[LogRecord]:

@@ -32,6 +32,14 @@ step the *connected* outputs are read, together (same FMI call) with the unconne
 :class:`~cosim.recorder.Recorder` samples; an observer reads any other variable it samples when it samples it, with
 one batched get per component and type (:meth:`Master.sampler`).
 
+**Interruption.** :meth:`Master.interrupt` (what :class:`StopOnSignals` calls on SIGINT/SIGTERM) asks the loop to
+stop at the next step boundary: no exception is raised inside an FMU's code, the instances are freed, and the
+results recorded so far are kept with status ``"interrupted"``.
+
+**Warnings.** Every fmi2Warning message an FMU logs (e.g. a plant leaving its physical envelope) is collected into
+``meta["warnings"]`` (and so the sidecar) as ``"component: message"``, together with the master's own (a stop time
+off the step grid).
+
 **Failures.** Every FMI status is checked. On fmi2Discard/fmi2Error/fmi2Fatal the run stops cleanly: the failing
 component, function, time and its last log messages go into a :class:`CosimError`, stored in the returned
 :class:`Results` (status ``"stopped"``), whose data keep everything recorded up to the last completed step; then
@@ -42,6 +50,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import signal
 import subprocess
 import time as _time
 from collections.abc import Callable, Iterable
@@ -77,7 +86,10 @@ from .ssp import (
 )
 
 __all__ = ["Master", "CosimError", "Results", "simulate", "gauss_seidel_order", "algebraic_loops",
-           "feedthrough_edges"]
+           "feedthrough_edges", "StopOnSignals", "Interrupted", "MAX_STEPS"]
+
+#: the most steps one run may take (a stop time of 1e12 s at 1 ms is refused up front, not run for millennia)
+MAX_STEPS = 10**10
 
 _BUS = {"Real": "real", "Integer": "int", "Boolean": "int"}  # Integer and Boolean share one c_int bus
 
@@ -276,6 +288,7 @@ class Master:
     log : callable receiving master messages (reordering notes, algebraic loops, FMU warnings); default silent.
     max_init_iterations : initialization sweeps allowed for an algebraic loop to converge.
     init_tolerance : relative convergence tolerance of those sweeps.
+    keep_temp : keep the FMUs' extraction folders after the run (for debugging; their paths are logged).
 
     Use as a context manager, or call :meth:`close`; :meth:`run` closes the instances itself when it returns.
     """
@@ -283,7 +296,7 @@ class Master:
     def __init__(self, system: System | str | Path, algorithm: str | None = None, step_size: float | None = None,
                  params: dict[str, object] | None = None, observers: Iterable[Any] | None = None,
                  log: Callable[[str], None] | None = None, max_init_iterations: int = 100,
-                 init_tolerance: float = 1e-12) -> None:
+                 init_tolerance: float = 1e-12, keep_temp: bool = False) -> None:
         self._own_system = not isinstance(system, System)
         if self._own_system:
             system = load_system(system)
@@ -334,6 +347,9 @@ class Master:
         self.stop_reason: str | None = None
         self.error: CosimError | None = None
         self._stop_request: str | None = None
+        self._stop_status = "stopped"
+        self.keep_temp = bool(keep_temp)
+        self.warnings: list[str] = []
         self._archives: dict[Path, FmuArchive] = {}
         self._slots: dict[str, _Slot] = {}
         self._instances: list[Instance] = []
@@ -404,6 +420,10 @@ class Master:
         started = _time.perf_counter()
         self.status = "initializing"
         try:
+            for obs in self.observers:  # e.g. a Recorder checks and locks its output before any FMU is loaded
+                prepare = getattr(obs, "on_prepare", None)
+                if prepare is not None:
+                    prepare(self)
             self._instantiate()
             self._layout()
             stop = stop_time if stop_time is not None else self.system.stop_time
@@ -740,6 +760,14 @@ class Master:
         """Ask the master to stop after the current step (status ``"stopped"``, results kept)."""
         self._stop_request = reason
 
+    def interrupt(self, signum: int | None = None) -> None:
+        """Ask the master to stop at the next step boundary with status ``"interrupted"`` (safe to call from a
+        signal handler: it only sets a flag)."""
+        name = signal.Signals(signum).name if signum is not None else "a request"
+        if self._stop_request is None:
+            self._stop_request = f"interrupted by {name} at t={self.time!r} s"
+        self._stop_status = "interrupted"
+
     # ------------------------------------------------------------------------------------------ run
     def _steps_to(self, stop_time: float) -> int:
         span = (stop_time - self.start_time) / self.step_size
@@ -761,10 +789,23 @@ class Master:
         if stop is None:
             raise SspError(f"{self.system.source or self.system.name}: no stop time: set ssd:DefaultExperiment "
                            f"stopTime or pass stop_time")
-        stop = float(stop)
+        try:
+            stop = float(stop)
+        except (TypeError, ValueError):
+            raise SspError(f"stop time {stop!r} is not a number") from None
+        if not math.isfinite(stop):
+            raise SspError(f"stop time {stop!r} s is not finite; give a finite --stop-time in seconds")
         if not stop > self.start_time:
             raise SspError(f"stop time {stop!r} s must be greater than the start time {self.start_time!r} s")
+        span = (stop - self.start_time) / self.step_size
+        if span > MAX_STEPS:
+            raise SspError(f"stop time {stop!r} s is {span:.3g} steps of {self.step_size!r} s, more than the "
+                           f"{MAX_STEPS:.0e} one run may take; give a smaller --stop-time")
         self.n_end = self._steps_to(stop)
+        end = self.start_time + self.n_end * self.step_size
+        if end != stop and abs(end - stop) > 1e-9 * max(1.0, abs(stop)):
+            self._note(f"stop time {stop!r} s is not on the step grid of {self.step_size!r} s: the run ends at the "
+                       f"next communication point, t = {end!r} s")
         if self.status == "created":
             self.initialize(self.start_time + self.n_end * self.step_size)
         self.status = "running"
@@ -776,7 +817,9 @@ class Master:
             started = True
             t_loop, c_loop = _time.perf_counter(), _time.process_time()
             try:
-                if self.algorithm == "jacobi":
+                if self._stop_request is not None:  # interrupted during initialization
+                    pass
+                elif self.algorithm == "jacobi":
                     self._loop_jacobi(self.n_end)
                 else:
                     self._loop_gauss_seidel(self.n_end)
@@ -784,16 +827,23 @@ class Master:
                 self._wall_time = _time.perf_counter() - t_loop
                 self._cpu_time = _time.process_time() - c_loop
             if self._stop_request is not None:
-                status, self.stop_reason = "stopped", self._stop_request
+                status, self.stop_reason = self._stop_status, self._stop_request
             else:
                 self.stop_reason = f"reached stop time {self.time!r} s"
         except CosimError as exc:
             status, self.error, self.stop_reason = "stopped", exc, f"failure: {exc}"
             self.log(f"run stopped: {exc}")
         except KeyboardInterrupt:
-            status, self.stop_reason = "stopped", f"interrupted at t={self.time!r} s"
+            status, self.stop_reason = "interrupted", f"interrupted at t={self.time!r} s"
+        except BaseException:  # e.g. an observer's output failed (disk full): drop the temporary result files
+            for obs in self.observers:
+                abort = getattr(obs, "abort", None)
+                if abort is not None:
+                    abort()
+            raise
         finally:
             self.status = "finished"
+            self._collect_warnings()
             meta = self.meta(status)
             if started:
                 for obs in self.observers:
@@ -803,6 +853,21 @@ class Master:
                         self.log(f"observer {type(obs).__name__}.on_finish failed: {exc}")
             self._free()
         return self.recorder.results(meta, status, str(self.error) if self.error else None, self.error)
+
+    def _note(self, text: str) -> None:
+        """A master-level warning: logged and kept for ``meta["warnings"]``."""
+        self.warnings.append(f"master: {text}")
+        self.log(text)
+
+    def _collect_warnings(self) -> None:
+        """Append every fmi2Warning message the instances logged (once per component and text)."""
+        seen = set(self.warnings)
+        for slot in self._slots.values():
+            for record in slot.instance.warnings:
+                text = f"{slot.name}: {' '.join(record.message.split())}"
+                if text not in seen:
+                    seen.add(text)
+                    self.warnings.append(text)
 
     def _fail(self, slot: _Slot, function: str, status: int, t: float, n: int) -> None:
         inst = slot.instance
@@ -937,6 +1002,7 @@ class Master:
             "parameter_origins": dict(self.parameter_origins),
             "status": status or self.status,
             "stop_reason": self.stop_reason,
+            "warnings": list(self.warnings),
             "error": str(self.error) if self.error else None,
         }
 
@@ -944,7 +1010,10 @@ class Master:
         close_all(self._instances)
         for archive in self._archives.values():
             # also after fmi2Fatal: the still-mapped library survives the removal of its file (POSIX)
-            archive.cleanup()
+            if self.keep_temp:
+                self.log(f"kept the extraction of {archive.model.path.name} in {archive.directory}")
+            else:
+                archive.cleanup()
 
     def close(self) -> None:
         """Terminate and free every instance (as FMI allows) and remove the extraction folders. Idempotent."""
@@ -954,7 +1023,7 @@ class Master:
         self._instances = []
         self._archives = {}
         if self._own_system:  # loaded from a path by this master: remove its unpacked archive
-            self.system.close()
+            self.system.close(keep_temp=self.keep_temp)
         self.status = "closed"
 
 
@@ -964,6 +1033,66 @@ def _bus_type(var: Variable) -> str | None:
     if var.type == "Enumeration":
         return "Integer"
     return None
+
+
+class Interrupted(Exception):
+    """SIGINT/SIGTERM arrived while no master was attached (loading, writing): ``signum`` tells which."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"interrupted by {signal.Signals(signum).name}")
+        self.signum = signum
+
+    @property
+    def exit_code(self) -> int:
+        """The shell convention: 128 + signal number (130 for SIGINT, 143 for SIGTERM)."""
+        return 128 + self.signum
+
+
+class StopOnSignals:
+    """Context manager: SIGINT and SIGTERM stop a run cleanly instead of killing it.
+
+    While a master is attached (:meth:`attach`, before its FMUs are loaded) a signal only calls
+    :meth:`Master.interrupt`: the loop ends at the next step boundary, the FMUs are freed, and the results so far are
+    written with status ``"interrupted"`` -- no exception ever runs inside an FMU's code (where pythonfmu would turn
+    it into fmi2Fatal). Without an attached master (loading, unpacking) the handler raises :class:`Interrupted`, so
+    the caller's ``finally`` blocks remove temporary files. ``signum`` is the first signal received (None if none);
+    the previous handlers are restored on exit. Main thread only.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.master: Master | None = None
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> StopOnSignals:
+        for sig in self.SIGNALS:
+            self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+    def attach(self, master: Master | None) -> None:
+        """From now on, signals interrupt ``master`` at a step boundary (None: raise Interrupted again)."""
+        self.master = master
+        if master is not None and self.signum is not None:
+            master.interrupt(self.signum)
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        first = self.signum is None
+        if first:
+            self.signum = signum
+        if self.master is not None:
+            self.master.interrupt(signum)
+        elif first:
+            raise Interrupted(signum)
+
+    @property
+    def exit_code(self) -> int | None:
+        return 128 + self.signum if self.signum is not None else None
 
 
 def simulate(system_or_path: System | str | Path, stop_time: float | None = None, **kw: Any) -> Results:

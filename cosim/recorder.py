@@ -13,14 +13,19 @@ round, except that an observer may read values in batches (``master.sampler(name
 
 from __future__ import annotations
 
+import csv
 import ctypes
+import io
 import json
 import sys
+import time as _time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
+
+from .output import OutputError, OutputFile, sidecar_path
 
 
 class Observer(Protocol):
@@ -54,9 +59,25 @@ def _write_rows(fh, fmt: str, times: np.ndarray, values: np.ndarray) -> None:
     fh.write("".join(fmt % tuple(row) for row in table))
 
 
-def sidecar_path(path: str | Path) -> Path:
-    """The JSON metadata file written next to a results CSV: ``<path>.json``."""
-    return Path(f"{path}.json")
+def header_line(names: list[str]) -> str:
+    """The CSV header row ``time,<names>``, each name quoted as RFC 4180 requires (comma, quote, line break)."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(["time", *names])
+    return buf.getvalue()
+
+
+def read_header(path: str | Path) -> list[str]:
+    """The column names of a results CSV (RFC 4180 quoting), ``time`` first."""
+    with open(path, newline="") as fh:
+        return next(csv.reader(fh), [])
+
+
+def check_column(name: str) -> None:
+    """Refuse a variable name that cannot be a CSV column of this format (a control character, e.g. a line break,
+    breaks row-per-line readers such as numpy.loadtxt even when quoted)."""
+    if any(ord(c) < 32 or ord(c) == 127 for c in name):
+        raise OutputError(f"variable {name!r} contains a control character (line break, tab, ...) and cannot be a CSV "
+                          f"column; record other variables or rename it")
 
 
 def _jsonable(value: Any) -> Any:
@@ -92,7 +113,9 @@ class Results:
     def __init__(self, time: np.ndarray | None, data: dict[str, np.ndarray] | None, units: dict[str, str | None],
                  meta: dict[str, Any], status: str = "completed", error: str | None = None,
                  exception: BaseException | None = None, steps: np.ndarray | None = None,
-                 types: dict[str, str] | None = None, csv_path: Path | None = None) -> None:
+                 types: dict[str, str] | None = None, csv_path: Path | None = None,
+                 names: list[str] | None = None) -> None:
+        self._names = list(names) if names is not None else None
         self._time = time
         self._data = data
         self._steps = steps
@@ -109,8 +132,7 @@ class Results:
         if self._data is not None:
             return
         assert self.csv_path is not None
-        with open(self.csv_path) as fh:
-            header = fh.readline().rstrip("\n").split(",")
+        header = read_header(self.csv_path)
         table = np.loadtxt(self.csv_path, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64)
         if table.size == 0:
             table = np.zeros((0, len(header)))
@@ -153,9 +175,10 @@ class Results:
     @property
     def names(self) -> list[str]:
         """Recorded variable names, in column order (for streamed results: from the CSV header, without loading)."""
+        if self._names is not None:
+            return list(self._names)
         if self._data is None and self.csv_path is not None:
-            with open(self.csv_path) as fh:
-                return fh.readline().rstrip("\n").split(",")[1:]
+            return read_header(self.csv_path)[1:]
         return list(self.data)
 
     def raise_for_status(self) -> Results:
@@ -180,15 +203,19 @@ class Results:
         ``<path>.json`` (units, parameters, git revision, step size, algorithm, wall time, real-time factor,
         status). Returns the CSV path."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         names = self.names
+        for name in names:
+            check_column(name)
         types = [self.types.get(n, "Real") for n in names]
         values = np.column_stack([self.data[n].astype(np.float64) for n in names]) if names else \
             np.zeros((len(self.time), 0))
-        with open(path, "w", newline="") as fh:
-            fh.write(",".join(["time", *names]) + "\n")
-            _write_rows(fh, _row_format(types), self.time, values)
-        write_sidecar(path, self.metadata())
+        out = OutputFile(path)
+        try:
+            out.write(header_line(names))
+            _write_rows(out, _row_format(types), self.time, values)
+            out.commit(_jsonable(self.metadata()))
+        finally:
+            out.abort()
         return path
 
     @classmethod
@@ -207,9 +234,13 @@ class Results:
 
 
 def write_sidecar(path: Path, metadata: dict[str, Any]) -> Path:
-    """Write the JSON metadata next to a results CSV."""
+    """Write the JSON metadata next to a results CSV (temporary file, then rename)."""
+    import os
+
     side = sidecar_path(path)
-    side.write_text(json.dumps(_jsonable(metadata), indent=2, sort_keys=True) + "\n")
+    tmp = side.with_name(f".{side.name}.{os.getpid()}.partial")
+    tmp.write_text(json.dumps(_jsonable(metadata), indent=2, sort_keys=True) + "\n")
+    os.replace(tmp, side)
     return side
 
 
@@ -225,7 +256,11 @@ class Recorder:
         the value held over the step that ends at the row's time.
     decimation : record every ``decimation``-th step (1 = every step).
     path : stream the rows to this CSV (plus the JSON sidecar ``<path>.json`` at the end) in chunks, so memory stays
-        flat in simulated time; the :class:`Results` then read the CSV lazily.
+        flat in simulated time; the :class:`Results` then read the CSV lazily. The rows go to a temporary file in
+        the same folder under a lock, and the CSV and its sidecar are renamed into place together at the end (also
+        after a failure or an interruption, with that status in the sidecar): see :mod:`cosim.output`. The output
+        is checked and locked by :meth:`open_output` -- called by the master before it loads any FMU, or earlier
+        by the caller.
     chunk : rows per preallocated chunk.
     """
 
@@ -242,7 +277,8 @@ class Recorder:
         self.names: list[str] = []
         self.types: dict[str, str] = {}
         self.units: dict[str, str | None] = {}
-        self._fh = None
+        self._fh: OutputFile | None = None
+        self._out: OutputFile | None = None
         self._chunks: list[tuple[np.ndarray, np.ndarray]] = []
         self._buf: np.ndarray | None = None
         self._steps: np.ndarray | None = None
@@ -258,6 +294,35 @@ class Recorder:
         self._raw_stride = 0
         self._segments: list[tuple[int, Any, int]] = []
         self._columns: np.ndarray | None = None
+
+    # -------------------------------------------------------------- output file
+    def open_output(self, protect: Iterable[str | Path | None] = ()) -> None:
+        """Check and lock the output CSV and create its temporary file (no-op without ``path`` or if done)."""
+        if self.path is not None and self._out is None:
+            self._out = OutputFile(self.path, protect)
+
+    def on_prepare(self, master: Any) -> None:
+        """Before the master loads any FMU: check and lock the output (it must not be the input or lie inside it)."""
+        names = self.variables or []
+        for name in names:
+            try:
+                master.variable(name)
+            except KeyError as exc:
+                raise KeyError(f"cannot record {name!r}: {exc.args[0]}") from None
+        system = master.system
+        protect = [system.source, getattr(system, "workdir", None)]
+        root = getattr(system, "package_root", None)
+        if root is not None and getattr(system, "workdir", None) is None:
+            protect.append(root)
+        for comp in system.components.values():
+            protect.append(comp.path)
+        self.open_output(protect)
+
+    def abort(self) -> None:
+        """Drop the temporary output file and the lock (a run that never finished); idempotent."""
+        if self._out is not None:
+            self._out.abort()
+        self._fh = None
 
     # -------------------------------------------------------------- observer protocol
     def on_start(self, master: Any) -> None:
@@ -281,9 +346,11 @@ class Recorder:
         self._chunks = []
         self._fmt = _row_format([self.types[n] for n in self.names])
         if self.path is not None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._fh = open(self.path, "w", newline="")  # noqa: SIM115 - closed in on_finish
-            self._fh.write(",".join(["time", *self.names]) + "\n")
+            for name in self.names:
+                check_column(name)
+            self.open_output()
+            self._fh = self._out
+            self._fh.write(header_line(self.names))
         self._record(master.n)
 
     def on_step(self, n: int, t: float, master: Any) -> None:
@@ -292,9 +359,6 @@ class Recorder:
 
     def on_finish(self, master: Any, status: str) -> None:
         self._flush()
-        if self._fh is not None:
-            self._fh.close()
-            self._fh = None
 
     # -------------------------------------------------------------- internals
     def _record(self, n: int) -> None:
@@ -325,13 +389,18 @@ class Recorder:
 
     def results(self, meta: dict[str, Any], status: str, error: str | None = None,
                 exception: BaseException | None = None) -> Results:
-        """The :class:`Results` of this recorder (after ``on_finish``); writes the sidecar when streaming."""
-        if self._fh is not None or self._rows:
+        """The :class:`Results` of this recorder (after ``on_finish``); when streaming, renames the CSV and its
+        sidecar into place."""
+        if self._rows:
             self.on_finish(None, status)
         if self.path is not None:
             res = Results(None, None, self.units, meta, status, error, exception, types=self.types,
-                          csv_path=self.path)
-            write_sidecar(self.path, res.metadata())
+                          csv_path=self.path, names=self.names)
+            if self._fh is None:  # the run never started (no header written): nothing to commit
+                self.abort()
+                raise OutputError(f"no results for {self.path}: the run did not start")
+            self._fh.commit(res.metadata())
+            self._fh = None
             return res
         if self._chunks:
             steps = np.concatenate([c[0] for c in self._chunks])
@@ -350,35 +419,61 @@ class ProgressBar:
 
     Parameters
     ----------
-    enabled : True = always, False = never, None = only for long runs (at least ``min_steps`` steps) on a terminal.
-    min_steps : the "long run" threshold for ``enabled=None``.
+    enabled : True = always (``--progress``), False = never, None = on a terminal, for any run still going after
+        ``after`` seconds of wall time (the bar then appears at the step reached, with the true total).
+    after : the "long run" threshold for ``enabled=None`` [s of wall time].
+    min_steps : deprecated alias kept for callers of the step-count threshold (ignored).
     """
 
-    def __init__(self, enabled: bool | None = None, min_steps: int = 100_000, file=None) -> None:
+    def __init__(self, enabled: bool | None = None, after: float = 2.0, file=None,
+                 min_steps: int | None = None) -> None:
         self.enabled = enabled
-        self.min_steps = min_steps
+        self.after = float(after)
         self.file = file
         self._bar = None
         self._done = 0
         self._every = 1
+        self._watch = False
+        self._t_start = 0.0
+        self._total = 0
+        self._desc = ""
 
     def on_start(self, master: Any) -> None:
-        total = master.n_end - master.n
+        self._total = master.n_end - master.n
+        self._desc = f"{master.system.name} ({master.algorithm})"
+        self._done = master.n
+        self._every = 1 << 62  # disabled unless set below
         stream = self.file or sys.stderr
-        show = self.enabled if self.enabled is not None else (total >= self.min_steps and stream.isatty())
-        if not show:
-            return
+        if self.enabled is True:
+            self._open(master.n)
+        elif self.enabled is None:
+            try:
+                tty = stream.isatty()
+            except (AttributeError, ValueError):
+                tty = False
+            self._watch = tty
+            self._t_start = _time.perf_counter()
+            self._every = 256  # check the clock every 256 steps (~0.1 us per step)
+
+    def _open(self, n: int) -> None:
         from tqdm import tqdm
 
-        self._bar = tqdm(total=total, unit="step", file=stream, mininterval=0.5, dynamic_ncols=True,
-                         desc=f"{master.system.name} ({master.algorithm})")
-        self._every = max(1, total // 500)  # a bar update costs microseconds: update in ~500 increments
-        self._done = master.n
+        self._bar = tqdm(total=self._total, initial=n, unit="step", file=self.file or sys.stderr, mininterval=0.5,
+                         dynamic_ncols=True, desc=self._desc)
+        self._every = max(1, self._total // 500)  # a bar update costs microseconds: update in ~500 increments
+        self._done = n
+        self._watch = False
 
     def on_step(self, n: int, t: float, master: Any) -> None:
-        if self._bar is not None and n - self._done >= self._every:
+        if n - self._done < self._every:
+            return
+        if self._bar is not None:
             self._bar.update(n - self._done)
             self._done = n
+        elif self._watch:
+            self._done = n
+            if _time.perf_counter() - self._t_start >= self.after:
+                self._open(n)
 
     def on_finish(self, master: Any, status: str) -> None:
         if self._bar is not None:

@@ -34,7 +34,7 @@ from __future__ import annotations
 import difflib
 import math
 import shutil
-import tempfile
+import unicodedata
 import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -44,6 +44,17 @@ from urllib.parse import unquote, urlparse
 
 from lxml import etree
 
+from .archive import (
+    DEFAULT_LIMITS,
+    ArchiveError,
+    Limits,
+    member_name,
+    open_zip,
+    private_tempdir,
+    read_member,
+    remove_tree,
+    safe_extract,
+)
 from .fmi import FmuFormatError, ModelInfo, Variable, read_model
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -206,6 +217,8 @@ class System:
     step_origin: str | None = None
     description: str = ""
     _workdir: Any = field(default=None, repr=False, compare=False)
+    _root: Any = field(default=None, repr=False, compare=False)
+    _keep_temp: bool = field(default=False, repr=False, compare=False)
 
     # -------------------------------------------------------------- helpers
     def component_of(self, qualified: str) -> tuple[str, str]:
@@ -221,8 +234,13 @@ class System:
                            f"{', '.join(self.components) or 'none'}){hint}")
         return best, qualified[len(best) + 1:]
 
-    def describe(self) -> str:
-        """A readable summary for ``trailarm info``: components with FMU, connections, parameters, step, algorithm."""
+    def describe(self, parameters: Mapping[str, Mapping[str, Any]] | None = None,
+                 origins: Mapping[str, str] | None = None) -> str:
+        """A readable summary for ``trailarm info``: components with their FMU (as a path inside the package),
+        connectors, connections, and *every* parameter of every component with its value, unit and origin (FMU
+        default, the ``.ssv``/inline binding, or an override when ``parameters``/``origins`` come from a master)."""
+        parameters = self.parameters if parameters is None else parameters
+        origins = self.parameter_origins if origins is None else origins
         lines = [f"System '{self.name}'" + (f" from {self.source}" if self.source else "")]
         if self.description:
             lines.append(f"  {self.description}")
@@ -231,10 +249,14 @@ class System:
         lines.append(f"  time {self.start_time!r} s .. {stop}; step {step}")
         lines.append(f"  algorithm {self.algorithm or 'gauss-seidel (default)'}; order "
                      f"{', '.join(self.order) if self.order else 'SSD element order'}")
-        lines.append(f"Components ({len(self.components)}):")
+        lines.append(f"Components ({len(self.components)}; FMU paths inside the package, relative to its SSD):")
         for comp in self.components.values():
             fmu = comp.model.model_name if comp.model else "?"
-            lines.append(f"  {comp.name}: {comp.source} [{fmu}]" + (f" -> {comp.path}" if comp.path else ""))
+            where = ""
+            root = self._root
+            if comp.path is not None and root is not None and Path(root).resolve() not in comp.path.parents:
+                where = f" -> {comp.path} (outside the package)"
+            lines.append(f"  {comp.name}: {comp.source} [{fmu}]{where}")
             for con in comp.connectors.values():
                 unit = self._unit_of(comp, con.name)
                 lines.append(f"      {con.kind:<19} {con.name} ({con.type}{', ' + unit if unit else ''})")
@@ -244,14 +266,22 @@ class System:
             if (c.gain, c.bias) != (c.factor, c.offset):
                 extra += f"  [applied: x{c.gain!r} {c.bias:+}]"
             lines.append(f"  {c}{extra}")
-        count = sum(len(v) for v in self.parameters.values())
-        lines.append(f"Parameters ({count}):")
-        for comp, values in self.parameters.items():
-            for var, value in values.items():
-                unit = self._unit_of(self.components[comp], var) if comp in self.components else None
-                origin = self.parameter_origins.get(f"{comp}.{var}", "")
-                lines.append(f"  {comp}.{var} = {value!r}{' ' + unit if unit else ''}"
-                             f"{'  (' + origin + ')' if origin else ''}")
+        rows = []
+        for cname, comp in self.components.items():
+            bound = parameters.get(cname, {})
+            names = [v.name for v in comp.model.variables.values() if v.causality == "parameter"] if comp.model \
+                else []
+            names += [v for v in bound if v not in names]
+            for var in names:
+                unit = self._unit_of(comp, var)
+                if var in bound:
+                    value, origin = bound[var], origins.get(f"{cname}.{var}", "binding")
+                else:
+                    value, origin = comp.model.variables[var].start, "FMU default"
+                rows.append(f"  {cname}.{var} = {value!r}{' ' + unit if unit else ''}  ({origin})")
+        bound_count = sum(len(v) for v in parameters.values())
+        lines.append(f"Parameters ({len(rows)}, {bound_count} set by bindings or overrides):")
+        lines += rows
         if self.units:
             lines.append("Units: " + ", ".join(self.units))
         return "\n".join(lines)
@@ -264,11 +294,40 @@ class System:
             return comp.model.variables[var].unit
         return None
 
-    def close(self) -> None:
-        """Remove the temporary folder of an unpacked ``.ssp`` archive (also done when the System is collected)."""
+    @property
+    def workdir(self) -> Path | None:
+        """The private temporary folder an ``.ssp`` archive was unpacked into (None for folders and ``.ssd``)."""
+        return self._workdir
+
+    @property
+    def package_root(self) -> Path | None:
+        """The folder every referenced file must lie in: the unpacked archive, or the SSD's folder."""
+        return self._root
+
+    def package_path(self, path: Path | None) -> str | None:
+        """``path`` as the user knows it: ``archive.ssp!/resources/X.fmu`` for an unpacked archive member."""
+        if path is None:
+            return None
         if self._workdir is not None:
-            self._workdir.cleanup()
-            self._workdir = None
+            try:
+                return f"{self.source}!/{Path(path).resolve().relative_to(Path(self._workdir).resolve())}"
+            except ValueError:
+                pass
+        return str(path)
+
+    def close(self, keep_temp: bool = False) -> None:
+        """Remove the private temporary folder of an unpacked ``.ssp`` archive (idempotent); ``keep_temp`` leaves it
+        for debugging. Also done when the System is garbage-collected."""
+        if self._workdir is not None and not keep_temp:
+            remove_tree(self._workdir)
+        self._workdir = None
+
+    def __del__(self) -> None:
+        try:
+            if self._workdir is not None and not self._keep_temp:
+                remove_tree(self._workdir)
+        except Exception:  # interpreter shutdown
+            pass
 
 
 # ---------------------------------------------------------------------------------------------- small helpers
@@ -322,30 +381,68 @@ def _parse_xml(data: bytes, where: str):
         raise SspError(f"{where}: invalid XML: {exc}") from None
 
 
-def _resolve(base_dir: Path, uri: str, where: str) -> Path:
+@dataclass
+class _Ctx:
+    """Where references are resolved and confined while reading one SSD."""
+
+    base: Path  # the SSD's folder
+    root: Path  # every referenced file must resolve inside this folder ...
+    allow_external: bool = False  # ... unless the user allows external references
+    package: str = ""  # how to name the package in messages
+
+
+def _resolve(ctx: _Ctx, uri: str, where: str) -> Path:
     parsed = urlparse(uri)
     if parsed.scheme == "file":
-        return Path(unquote(parsed.path))
-    if parsed.scheme and len(parsed.scheme) > 1:  # (a one-letter "scheme" is a Windows drive)
+        path = Path(unquote(parsed.path)).resolve()
+    elif parsed.scheme and len(parsed.scheme) > 1:  # (a one-letter "scheme" is a Windows drive)
         raise SspError(f"{where}: URI scheme {parsed.scheme!r} of {uri!r} is not supported; use a path relative to "
                        f"the SSD")
-    return (base_dir / unquote(uri)).resolve()
+    else:
+        path = (ctx.base / unquote(uri)).resolve()
+    root = ctx.root.resolve()
+    if not ctx.allow_external and path != root and root not in path.parents:
+        raise SspError(f"{where}: {uri!r} resolves to {path}, outside the package {ctx.package or root}; an SSP may "
+                       f"reference only its own files: put the file into the package (path relative to the SSD), or "
+                       f"pass --allow-external (load_system(allow_external=True)) if you trust this SSP")
+    return path
+
+
+def check_name(name: str, what: str, where: str) -> str:
+    """Refuse a component or connector name that cannot be a CSV column or a ``component.variable`` key: empty,
+    with leading/trailing blanks, or with a control character (line break, tab, NUL, ...). A comma or a quote is
+    fine: the results CSV quotes such names (RFC 4180)."""
+    if not name or name != name.strip():
+        raise SspError(f"{where}: {what} name {name!r} is empty or has leading/trailing blanks; rename it")
+    bad = [c for c in name if unicodedata.category(c).startswith("C")]
+    if bad:
+        raise SspError(f"{where}: {what} name {name!r} contains the control character {bad[0]!r}; it cannot be a CSV "
+                       f"column header or a command-line name: rename it (letters, digits, '_' and '.')")
+    return name
 
 
 # ---------------------------------------------------------------------------------------------- reading
-def load_system(path: str | Path, validate: bool = True) -> System:
+def load_system(path: str | Path, validate: bool = True, allow_external: bool = False,
+                limits: Limits = DEFAULT_LIMITS, keep_temp: bool = False) -> System:
     """Load an SSP system from an ``.ssp`` archive, an unpacked SSP folder or a ``SystemStructure.ssd`` path.
 
     Parameters
     ----------
     path : the ``.ssp`` file, the folder holding ``SystemStructure.ssd``, or an ``.ssd`` file.
     validate : check the system against its FMUs (default). Without it, FMU files are not even opened.
+    allow_external : allow references (FMUs, ``.ssv``) that resolve outside the package (the unpacked archive, or
+        the SSD's folder). Off by default: an SSP from someone else must not read or load arbitrary local files.
+    limits : extraction budget of an ``.ssp`` archive (:class:`~cosim.archive.Limits`).
+    keep_temp : do not remove the unpacked archive when the System is collected (``close()`` still decides).
+
+    An ``.ssp`` is unpacked into a private temporary folder (mode 0700), and only ``SystemStructure.ssd`` and the
+    files it references are extracted. The folder is removed by :meth:`System.close` (and on any error here).
 
     Raises
     ------
     SspError
-        for a broken archive, invalid XML, unsupported SSP features and every validation failure (see
-        :func:`validate_system`).
+        for a broken archive, invalid XML, unsupported SSP features, references outside the package and every
+        validation failure (see :func:`validate_system`).
     """
     path = Path(path)
     workdir = None
@@ -357,43 +454,81 @@ def load_system(path: str | Path, validate: bool = True) -> System:
         raise SspError(f"{path}: no such file or folder")
     elif path.suffix.lower() == ".ssd":
         ssd = path
+    elif not path.is_file():
+        raise SspError(f"{path}: not a regular file; pass an .ssp file, an SSP folder or an .ssd")
     else:
-        workdir, ssd = _unpack(path)
-    system = _read_ssd(ssd)
-    system.source = path
-    system._workdir = workdir
-    if validate:
-        validate_system(system)
+        workdir, ssd = _unpack(path, limits, allow_external)
+    try:
+        ctx = _Ctx(base=ssd.parent, root=ssd.parent, allow_external=allow_external,
+                   package=str(path) if workdir is not None else str(ssd.parent))
+        system = _read_ssd(ssd, ctx)
+        system.source = path
+        system._workdir, system._root, system._keep_temp = workdir, ssd.parent, keep_temp
+        if validate:
+            validate_system(system)
+    except BaseException:
+        if workdir is not None and not keep_temp:
+            remove_tree(workdir)
+        raise
     return system
 
 
-def _unpack(path: Path):
-    if not zipfile.is_zipfile(path):
-        raise SspError(f"{path}: not an SSP package (not a ZIP archive); pass an .ssp file, an SSP folder or an .ssd")
-    workdir = tempfile.TemporaryDirectory(prefix="cosim_ssp_")
-    root = Path(workdir.name)
+def _references(root, where: str) -> list[str]:
+    """Every ``source`` an SSD references (components and parameter bindings), as written."""
+    refs = []
+    for el in root.iter(f"{_SSD}Component", f"{_SSD}ParameterBinding"):
+        if el.get("source"):
+            refs.append(el.get("source"))
+    return refs
+
+
+def _unpack(path: Path, limits: Limits, allow_external: bool):
+    """Unpack ``SystemStructure.ssd`` and the members it references into a private temporary folder."""
     try:
-        with zipfile.ZipFile(path) as zf:
-            names = zf.namelist()
+        if not zipfile.is_zipfile(path):
+            raise SspError(f"{path}: not an SSP package (not a ZIP archive); pass an .ssp file, an SSP folder or an "
+                           f".ssd")
+    except OSError as exc:
+        raise SspError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    workdir = None
+    try:
+        with open_zip(path, limits) as zf:
+            names = {member_name(n, path) for n in zf.namelist()}
             if "SystemStructure.ssd" not in names:
+                listed = sorted(names)
                 raise SspError(f"{path}: the archive has no SystemStructure.ssd at its root (entries: "
-                               f"{', '.join(names[:8])}{', ...' if len(names) > 8 else ''})")
-            for name in names:
-                pure = PurePosixPath(name)
-                if pure.is_absolute() or ".." in pure.parts:
-                    raise SspError(f"{path}: unsafe archive entry {name!r} (absolute or with '..')")
-            zf.extractall(root)
-    except zipfile.BadZipFile as exc:
-        workdir.cleanup()
-        raise SspError(f"{path}: broken ZIP archive: {exc}") from None
-    except SspError:
-        workdir.cleanup()
+                               f"{', '.join(listed[:8])}{', ...' if len(listed) > 8 else ''})")
+            data = read_member(zf, "SystemStructure.ssd", limits.max_ssd_bytes, path)
+            wanted = ["SystemStructure.ssd"]
+            for ref in _references(_parse_xml(data, f"{path}!/SystemStructure.ssd"), str(path)):
+                parsed = urlparse(ref)
+                if parsed.scheme:  # file: URIs and others are checked (and refused) by _resolve later
+                    continue
+                pure = PurePosixPath(unquote(ref))
+                parts: list[str] = []
+                for part in pure.parts:
+                    if part == "..":
+                        if not parts:
+                            break  # leaves the package: refused (or allowed) by _resolve later
+                        parts.pop()
+                    elif part not in (".", ""):
+                        parts.append(part)
+                else:
+                    if parts:
+                        wanted.append("/".join(parts))
+            workdir = private_tempdir("cosim_ssp_")
+            safe_extract(zf, workdir, path, wanted, limits)
+    except ArchiveError as exc:
+        remove_tree(workdir)
+        raise SspError(str(exc)) from None
+    except BaseException:
+        remove_tree(workdir)
         raise
-    return workdir, root / "SystemStructure.ssd"
+    return workdir, workdir / "SystemStructure.ssd"
 
 
-def _read_ssd(ssd: Path) -> System:
-    where = str(ssd)
+def _read_ssd(ssd: Path, ctx: _Ctx) -> System:
+    where = str(ssd) if not ctx.package.endswith(".ssp") else f"{ctx.package}!/SystemStructure.ssd"
     root = _parse_xml(ssd.read_bytes(), where)
     if root.tag != f"{_SSD}SystemStructureDescription":
         raise SspError(f"{where}: root element is {root.tag!r}; expected ssd:SystemStructureDescription in namespace "
@@ -404,14 +539,13 @@ def _read_ssd(ssd: Path) -> System:
     sys_el = root.find(f"{_SSD}System")
     if sys_el is None:
         raise SspError(f"{where}: no ssd:System element")
-    base = ssd.parent
     system = System(name=root.get("name") or sys_el.get("name") or ssd.stem,
                     description=sys_el.get("description") or "")
 
     for el in sys_el.iterfind(f"{_SSD}Connectors/{_SSD}Connector"):
         raise SspError(f"{where}: system connector {el.get('name')!r}: system-level connectors are not supported; "
                        f"connect the components directly")
-    system.bindings = _read_bindings(sys_el, base, f"{where}: system '{sys_el.get('name')}'")
+    system.bindings = _read_bindings(sys_el, ctx, f"{where}: system '{sys_el.get('name')}'")
 
     elements = sys_el.find(f"{_SSD}Elements")
     for el in (elements if elements is not None else []):
@@ -421,7 +555,7 @@ def _read_ssd(ssd: Path) -> System:
         if kind != "Component" or etree.QName(el).namespace != SSD_NS:
             raise SspError(f"{where}: element <{kind} name={el.get('name')!r}> is not supported: only ssd:Component "
                            f"elements (FMUs) at the top level, no nested systems or signal dictionaries")
-        comp = _read_component(el, base, where)
+        comp = _read_component(el, ctx, where)
         if comp.name in system.components:
             raise SspError(f"{where}: two components are named {comp.name!r}; component names must be unique")
         system.components[comp.name] = comp
@@ -443,12 +577,13 @@ def _read_ssd(ssd: Path) -> System:
     return system
 
 
-def _read_component(el, base: Path, where: str) -> Component:
+def _read_component(el, ctx: _Ctx, where: str) -> Component:
     name = el.get("name")
     source = el.get("source")
     if not name or not source:
         raise SspError(f"{where}: ssd:Component needs 'name' and 'source' attributes (got name={name!r}, "
                        f"source={source!r})")
+    check_name(name, "component", where)
     ctype = el.get("type", FMU_TYPE)
     if ctype != FMU_TYPE:
         raise SspError(f"{where}: component '{name}' has type {ctype!r}; only FMUs ({FMU_TYPE}) are supported")
@@ -456,13 +591,14 @@ def _read_component(el, base: Path, where: str) -> Component:
     if impl == "ModelExchange":
         raise SspError(f"{where}: component '{name}' asks for implementation='ModelExchange'; this master runs FMUs "
                        f"as CoSimulation (use implementation='CoSimulation' or omit it)")
-    comp = Component(name=name, source=source, path=_resolve(base, source, f"{where}: component '{name}'"),
+    comp = Component(name=name, source=source, path=_resolve(ctx, source, f"{where}: component '{name}'"),
                      implementation=impl)
     for c in el.iterfind(f"{_SSD}Connectors/{_SSD}Connector"):
         cname, kind = c.get("name"), c.get("kind")
         cwhere = f"{where}: component '{name}' connector {cname!r}"
         if not cname:
             raise SspError(f"{where}: component '{name}' has a connector without a name")
+        check_name(cname, "connector", f"{where}: component '{name}'")
         if kind not in KINDS:
             raise SspError(f"{cwhere}: kind {kind!r} is not one of {', '.join(KINDS)}")
         ctype_, unit = None, None
@@ -476,7 +612,7 @@ def _read_component(el, base: Path, where: str) -> Component:
         if cname in comp.connectors:
             raise SspError(f"{cwhere}: declared twice")
         comp.connectors[cname] = Connector(cname, kind, ctype_, unit)
-    comp.bindings = _read_bindings(el, base, f"{where}: component '{name}'")
+    comp.bindings = _read_bindings(el, ctx, f"{where}: component '{name}'")
     return comp
 
 
@@ -536,7 +672,7 @@ def _read_parameter_set(ps, where: str) -> tuple[str | None, dict[str, Parameter
     return ps.get("name"), values
 
 
-def _read_bindings(el, base: Path, where: str) -> list[ParameterBinding]:
+def _read_bindings(el, ctx: _Ctx, where: str) -> list[ParameterBinding]:
     out = []
     for b in el.iterfind(f"{_SSD}ParameterBindings/{_SSD}ParameterBinding"):
         btype = b.get("type", PARAMETER_SET_TYPE)
@@ -554,10 +690,14 @@ def _read_bindings(el, base: Path, where: str) -> list[ParameterBinding]:
         if source and inline is not None:
             raise SspError(f"{bwhere}: has both a source and inline ssd:ParameterValues; use one")
         if source:
-            file = _resolve(base, source, bwhere)
+            file = _resolve(ctx, source, bwhere)
             if not file.is_file():
-                raise SspError(f"{bwhere}: parameter file {file} not found")
-            binding.name, binding.values = _read_parameter_set(_parse_xml(file.read_bytes(), str(file)), str(file))
+                raise SspError(f"{bwhere}: parameter file {source} not found in the package (resolved to {file})")
+            try:
+                data = file.read_bytes()
+            except OSError as exc:
+                raise SspError(f"{bwhere}: cannot read {file}: {exc.strerror or exc}") from None
+            binding.name, binding.values = _read_parameter_set(_parse_xml(data, source), source)
         elif inline is not None:
             sets = [c for c in inline if isinstance(c.tag, str)]
             if len(sets) != 1:
@@ -634,6 +774,9 @@ def validate_system(system: System) -> None:
     suggestions), a variable that cannot be set, or a value of the wrong type; an order naming unknown components.
     """
     where = str(system.source) if system.source else system.name
+    if not system.components:
+        raise SspError(f"{where}: system '{system.name}' has no components; add ssd:Component elements (FMUs) to "
+                       f"its ssd:Elements")
     users: dict[Path, list[str]] = {}
     for comp in system.components.values():
         cwhere = f"{where}: component '{comp.name}'"

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -29,49 +31,118 @@ def cmd_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _warn(text: str) -> None:
+    print(f"warning: {text}", file=sys.stderr)
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from trailarm.cosim.master import Master
+    """Load, check and lock the output, run under SIGINT/SIGTERM protection, write CSV + sidecar atomically.
+
+    Nothing is loaded as an FMU before the output was checked; the unpacked package and the FMU extractions are
+    removed on every path out (unless --keep-temp). A signal stops the run at a step boundary: the results so far
+    are written with sidecar status "interrupted" and the exit code is 128 + signal (130 SIGINT, 143 SIGTERM).
+    """
+    from trailarm.cosim.master import Master, StopOnSignals
     from trailarm.cosim.recorder import ProgressBar, Recorder
     from trailarm.cosim.ssp import load_system
 
-    system = load_system(args.system)
-    recorder = Recorder(args.record or None, decimation=args.decimation,
-                        path=args.output if args.output else None)
-    observers = [recorder]
-    if not args.quiet:
-        observers.append(ProgressBar())
-    with Master(system, algorithm=args.algorithm, step_size=args.step, params=_parse_params(args.param),
-                observers=observers) as master:
-        results = master.run(args.stop_time)
-    if args.output:  # the Recorder streamed the CSV and wrote its JSON sidecar
-        print(f"wrote {args.output} and {args.output}.json")
+    params = _parse_params(args.param)
+    if args.stop_time is not None and not math.isfinite(args.stop_time):
+        raise ValueError(f"--stop-time {args.stop_time!r} is not finite; give the stop time in seconds, e.g. 5")
+    system = recorder = None
+    with StopOnSignals() as guard:
+        try:
+            system = load_system(args.system, allow_external=args.allow_external, keep_temp=args.keep_temp)
+            recorder = Recorder(args.record or None, decimation=args.decimation,
+                                path=args.output if args.output else None)
+            observers = [recorder]
+            if not args.quiet:
+                observers.append(ProgressBar(enabled=True if args.progress else None))
+            master = Master(system, algorithm=args.algorithm, step_size=args.step, params=params,
+                            observers=observers, keep_temp=args.keep_temp, log=lambda m: None)
+            recorder.on_prepare(master)  # check and lock the output now: before any FMU is loaded
+            for loop in master.algebraic_loops:
+                _warn(f"algebraic loop {' -> '.join([*loop, loop[0]])}: it is iterated at initialization and sees "
+                      f"one step of delay while stepping")
+            guard.attach(master)
+            with master:
+                results = master.run(args.stop_time)
+            guard.attach(None)
+        finally:
+            if recorder is not None:
+                recorder.abort()  # no-op after a successful commit
+            if system is not None:
+                if args.keep_temp and system.workdir is not None:
+                    print(f"kept the unpacked package in {system.workdir}", file=sys.stderr)
+                system.close(keep_temp=args.keep_temp)
+    if args.output:  # the Recorder streamed the CSV and renamed it and its JSON sidecar into place
+        print(f"wrote {args.output} and {args.output}.json (status {results.status})")
     meta = results.meta
+    for text in meta.get("warnings") or []:
+        _warn(text)
+    rtf = meta.get("real_time_factor")
     print(f"{results.status}: {len(results.time)} samples to t = {results.time[-1]:.6g} s, "
           f"step {meta.get('step_size')} s, {meta.get('algorithm')}, wall {meta.get('wall_time', float('nan')):.3f} s, "
-          f"real-time factor {meta.get('real_time_factor', float('nan')):.1f}")
+          f"real-time factor {rtf if rtf is not None else float('nan'):.1f} (simulated time / stepping wall time)")
+    if guard.signum is not None:
+        print(f"interrupted by {signal.Signals(guard.signum).name} at t = {results.time[-1]:.6g} s: the results "
+              f"up to there were kept (status {results.status!r})", file=sys.stderr)
+        return guard.exit_code
     if results.status != "completed":
-        print(f"error: {results.error}", file=sys.stderr)
+        print(f"trailarm simulate: error: {results.error}", file=sys.stderr)
         return 1
     return 0
 
 
 def cmd_info(args: argparse.Namespace) -> int:
+    from trailarm.cosim.master import Master
     from trailarm.cosim.ssp import load_system
 
-    print(load_system(args.system).describe())
+    system = load_system(args.system, allow_external=args.allow_external)
+    try:
+        master = Master(system, params=_parse_params(args.param), log=lambda m: None)  # overrides only, no FMU load
+        print(system.describe(master.parameters, master.parameter_origins))
+    finally:
+        system.close()
     return 0
+
+
+def _check_out_dir(path: Path) -> Path:
+    """A results folder that exists (or can be created) and is writable: checked before minutes of simulation."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--out {path}: cannot create the folder: {exc.strerror or exc}; choose a folder you can "
+                         f"write to") from None
+    if not path.is_dir():
+        raise ValueError(f"--out {path} is not a folder; give a folder for the report files, e.g. out")
+    probe = path / f".trailarm-write-test-{os.getpid()}"
+    try:
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ValueError(f"--out {path} is not writable: {exc.strerror or exc}; choose a folder you can write to") \
+            from None
+    return path
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from trailarm.study.report import demo
 
-    return demo(out_dir=Path(args.out))
+    return demo(out_dir=_check_out_dir(Path(args.out)))
 
 
 def cmd_report(args: argparse.Namespace) -> int:
     from trailarm.study.report import report
 
-    return report(out_dir=Path(args.out), cases=args.case, actuators=args.actuator, plots=not args.no_plots)
+    kwargs = {"params": _parse_params(args.param)} if args.param else {}
+    return report(out_dir=_check_out_dir(Path(args.out)), cases=args.case, actuators=args.actuator,
+                  plots=not args.no_plots, **kwargs)
+
+
+def _add_package_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--allow-external", action="store_true",
+                   help="allow the SSP to reference files outside its package (FMUs, .ssv); off: refused")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -100,10 +171,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="variables to record (default: all outputs)")
     p.add_argument("--decimation", type=int, default=1, help="record every N-th step")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--progress", action="store_true",
+                   help="always show the progress bar (default: on a terminal, for runs longer than ~2 s)")
+    _add_package_flags(p)
+    p.add_argument("--keep-temp", action="store_true",
+                   help="keep the unpacked package and the FMU extractions (debugging; their folders are printed)")
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("info", help="describe an SSP system: components, connections, parameters, units")
+    p = sub.add_parser("info", help="describe an SSP system: components, FMUs, connections, every parameter "
+                                    "(value, unit, origin)")
     p.add_argument("system")
+    p.add_argument("--param", action="append", default=[], metavar="COMP.NAME=VALUE",
+                   help="show the effect of an override (repeatable)")
+    _add_package_flags(p)
     p.set_defaults(func=cmd_info)
 
     p = sub.add_parser("demo", help="the main job on its default case (full vehicle, bump 25 km/h, passive vs ALQ)")
@@ -115,20 +195,42 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--case", nargs="*", default=None, help="subset of cases (bump_25 ramp_25 sine_25 sine_70)")
     p.add_argument("--actuator", nargs="*", default=None, help="subset of actuators (ideal limited_5kNm)")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--param", action="append", default=[], metavar="COMP.NAME=VALUE",
+                   help="override a parameter in every run (repeatable), e.g. --param vehicle.road_h=0.05")
     p.set_defaults(func=cmd_report)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; a user error is one line ``trailarm CMD: error: ...`` and exit code 2, never a traceback.
+
+    Exit codes: 0 done, 1 the simulation stopped on an FMU failure, 2 a user error (bad input, unwritable output,
+    refused package), 130/143 interrupted by SIGINT/SIGTERM, 3 an internal error (a bug: the message says so; set
+    TRAILARM_DEBUG=1 for the traceback).
+    """
+    from trailarm.cosim.master import Interrupted
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except Interrupted as exc:
+        print(f"trailarm {args.command}: {exc}; nothing was written", file=sys.stderr)
+        return exc.exit_code
     except KeyboardInterrupt:
+        print(f"trailarm {args.command}: interrupted", file=sys.stderr)
         return 130
-    except (ValueError, FileNotFoundError, RuntimeError) as exc:
-        print(f"trailarm {args.command}: error: {exc}", file=sys.stderr)
+    except (ValueError, LookupError, OSError, RuntimeError) as exc:
+        text = exc.args[0] if isinstance(exc, KeyError) and exc.args else (
+            f"{exc.filename}: {exc.strerror}" if isinstance(exc, OSError) and exc.strerror and exc.filename else exc)
+        print(f"trailarm {args.command}: error: {text}", file=sys.stderr)
         return 2
+    except Exception as exc:  # a bug, not a user error: still one clear line
+        if os.environ.get("TRAILARM_DEBUG"):
+            raise
+        print(f"trailarm {args.command}: internal error: {type(exc).__name__}: {exc} (please report it; set "
+              f"TRAILARM_DEBUG=1 for the traceback)", file=sys.stderr)
+        return 3
 
 
 def entry() -> None:

@@ -65,7 +65,8 @@ def run_parameters(case: Case, actuator: str, mode: str) -> dict[str, object]:
     return params
 
 
-def run_case(case_name: str, actuator: str, mode: str, out_dir: str, ssp: str = str(VEHICLE_SSP)) -> dict:
+def run_case(case_name: str, actuator: str, mode: str, out_dir: str, ssp: str = str(VEHICLE_SSP),
+             extra: dict[str, object] | None = None) -> dict:
     """Run one case through the SSP with our master; write its CSV; return metrics and paths (picklable)."""
     from trailarm.cosim.master import Master
     from trailarm.cosim.recorder import Recorder
@@ -76,7 +77,8 @@ def run_case(case_name: str, actuator: str, mode: str, out_dir: str, ssp: str = 
     names += [f"ctrl_{c}.{v}" for v in CONTROLLER_COLUMNS for c in CORNERS]
     recorder = Recorder(names)
     t0 = _time.perf_counter()
-    with Master(ssp, params=run_parameters(case, actuator, mode), observers=[recorder]) as master:
+    params = {**run_parameters(case, actuator, mode), **(extra or {})}  # user overrides (report --param) win
+    with Master(ssp, params=params, observers=[recorder]) as master:
         results = master.run(case.stop_time)
     wall = _time.perf_counter() - t0
     if results.status != "completed":
@@ -132,7 +134,7 @@ def _worker_init() -> None:
 
 
 def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int | None = None,
-            progress: bool = True) -> list[dict]:
+            progress: bool = True, params: dict[str, object] | None = None) -> list[dict]:
     """Run every (case, actuator, mode) in fresh worker processes (pythonfmu FMUs share one interpreter per
     process, fmi-notes §1.3: spawned workers load the FMUs' own bundled code)."""
     jobs = [(c, a, m) for c in cases for a in actuators for m in MODES]
@@ -145,7 +147,7 @@ def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int 
         bar = tqdm(total=len(jobs), desc="runs", unit="run", file=sys.stderr, leave=False)
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
                              initializer=_worker_init) as pool:
-        futures = [pool.submit(run_case, c, a, m, str(out_dir)) for c, a, m in jobs]
+        futures = [pool.submit(run_case, c, a, m, str(out_dir), str(VEHICLE_SSP), params) for c, a, m in jobs]
         for fut in futures:
             results.append(fut.result())
             if bar is not None:
@@ -222,8 +224,11 @@ def write_report(report: dict, out_dir: Path) -> Path:
 
 
 def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] | None = None,
-           plots: bool = True, workers: int | None = None) -> int:
-    """``trailarm report``: run the cases, print the tables, write the JSON, CSVs and plots."""
+           plots: bool = True, workers: int | None = None, params: dict[str, object] | None = None) -> int:
+    """``trailarm report``: run the cases, print the tables, write the JSON, CSVs and plots.
+
+    ``params``: user overrides (``component.variable`` -> value) applied to every run after the case's own.
+    """
     cases = cases or list(CASES)
     actuators = actuators or list(ACTUATORS)
     for name in cases:
@@ -234,10 +239,17 @@ def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] |
             raise ValueError(f"unknown actuator {name!r}; known: {', '.join(ACTUATORS)}")
     if not VEHICLE_SSP.is_file():
         raise FileNotFoundError(f"{VEHICLE_SSP} is missing: run `trailarm build` (make fmus) first")
+    if params:  # refuse an unknown name or a bad value now, not after minutes of simulation
+        from trailarm.cosim.master import Master
+
+        with Master(str(VEHICLE_SSP), params=params):
+            pass
     out_dir = Path(out_dir)
     t0 = _time.perf_counter()
-    results = run_all(cases, actuators, out_dir, workers=workers)
+    results = run_all(cases, actuators, out_dir, workers=workers, params=params)
     rep = assemble(results)
+    if params:
+        rep["settings"]["overrides"] = {k: str(v) for k, v in params.items()}
     rep["wall_time_s"] = _time.perf_counter() - t0
     for case in cases:
         for actuator in actuators:
