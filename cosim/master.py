@@ -765,7 +765,7 @@ class Master:
         signal handler: it only sets a flag)."""
         name = signal.Signals(signum).name if signum is not None else "a request"
         if self._stop_request is None:
-            self._stop_request = f"interrupted by {name} at t={self.time!r} s"
+            self._stop_request = f"interrupted by {name}"
         self._stop_status = "interrupted"
 
     # ------------------------------------------------------------------------------------------ run
@@ -828,6 +828,8 @@ class Master:
                 self._cpu_time = _time.process_time() - c_loop
             if self._stop_request is not None:
                 status, self.stop_reason = self._stop_status, self._stop_request
+                if status == "interrupted":
+                    self.stop_reason += f" at t={self.time!r} s"
             else:
                 self.stop_reason = f"reached stop time {self.time!r} s"
         except CosimError as exc:

@@ -101,18 +101,18 @@ class OutputFile:
                 raise OutputError(f"output {target} is not a regular file (a device, pipe or socket); name a CSV "
                                   f"file, e.g. out/results.csv")
         resolved = path.resolve()
-        for item in protect:
-            if item is None:
-                continue
-            item = Path(item)
+        items = [Path(item) for item in protect if item is not None]
+        for item in items:
             other = item.resolve()
-            if resolved == other or (other.is_dir() and _inside(resolved, other)):
-                what = "the input" if resolved == other else f"inside the input folder {item}"
-                raise OutputError(f"output {path} is {what}; writing the results there would destroy it: choose "
-                                  f"another --output, e.g. out/results.csv")
-            if self.sidecar.resolve() == other:
-                raise OutputError(f"output sidecar {self.sidecar} would overwrite the input {item}; choose another "
-                                  f"--output")
+            if resolved == other or self.sidecar.resolve() == other:
+                raise OutputError(f"output {path} is the input {item}" + (" (its sidecar would overwrite it)" if
+                                  resolved != other else "") + "; writing the results there would destroy it: "
+                                  "choose another --output, e.g. out/results.csv")
+        for item in items:
+            other = item.resolve()
+            if other.is_dir() and _inside(resolved, other):
+                raise OutputError(f"output {path} is inside the input folder {item}; writing the results there "
+                                  f"could destroy the package: choose another --output, e.g. out/results.csv")
         folder = resolved.parent
         try:
             folder.mkdir(parents=True, exist_ok=True)
@@ -133,8 +133,8 @@ class OutputFile:
             try:
                 fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
             except OSError as exc:
-                raise OutputError(f"output {self.path}: cannot create the lock file {lock}: {os_error_text(exc)}") \
-                    from None
+                raise OutputError(f"output {self.path}: cannot write in the folder {self.path.parent} (lock file "
+                                  f"{lock.name}): {os_error_text(exc)}; choose a folder you can write to") from None
             if fcntl is not None:
                 try:
                     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

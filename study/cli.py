@@ -16,10 +16,10 @@ def _parse_params(items: list[str]) -> dict[str, str]:
     params: dict[str, str] = {}
     for item in items or []:
         if "=" not in item:
-            raise SystemExit(f"--param {item!r}: expected component.variable=value, e.g. controller.mode=passive")
+            raise ValueError(f"--param {item!r}: expected component.variable=value, e.g. controller.mode=passive")
         key, value = item.split("=", 1)
         if "." not in key:
-            raise SystemExit(f"--param {item!r}: the name must be component.variable, e.g. plant.tau_max=5000")
+            raise ValueError(f"--param {item!r}: the name must be component.variable, e.g. plant.tau_max=5000")
         params[key.strip()] = value.strip()
     return params
 
