@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup fmus ssp test demo report bench lint clean
+.PHONY: setup fmus ssp test demo report bench lint clean soak
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -30,6 +30,10 @@ demo: fmus
 
 report: fmus
 	$(BIN)/trailarm report
+
+# fuzzing (>= 2,000 inputs per test) and long/repeated runs (1 h drive, 200 instantiate/free cycles); not in `make test`
+soak: fmus
+	nice -n 10 $(BIN)/python -m pytest -q -m "fuzz or soak" tests
 
 bench: fmus
 	$(BIN)/python bench/run.py $(BENCH_ARGS)

@@ -22,6 +22,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 LAYER = HERE / "layer.py"
 PLANT_VARS = HERE / "plant_vars.py"
+ENVELOPE = HERE / "envelope.py"
 
 _IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "README.md", "design.py", "*.egg-info")
 
@@ -111,9 +112,9 @@ def project_fmus() -> dict[str, tuple[Path, dict[str, Path], list[Path]]]:
     plant = Path(trailarm.plant.__file__).resolve().parent
     controller = Path(trailarm.controller.__file__).resolve().parent
     table = {
-        "QuarterCar": (slaves / "QuarterCar.py", {"plant": plant}, [PLANT_VARS]),
+        "QuarterCar": (slaves / "QuarterCar.py", {"plant": plant}, [PLANT_VARS, ENVELOPE]),
         "AlqController": (slaves / "AlqController.py", {"controller": controller}, []),
-        "Vehicle": (slaves / "Vehicle.py", {"plant": plant}, [PLANT_VARS]),
+        "Vehicle": (slaves / "Vehicle.py", {"plant": plant}, [PLANT_VARS, ENVELOPE]),
     }
     return {k: v for k, v in table.items() if v[0].is_file()}
 

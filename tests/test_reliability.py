@@ -489,9 +489,8 @@ def test_progress_bar_forced_and_automatic():
 
 @row("R31")
 def test_ssp_defaults_match_the_report_road_mode():
-    from trailarm.study.report import run_parameters
-
     from trailarm.study.cases import CASES
+    from trailarm.study.report import run_parameters
 
     system = load_system(REPO / "build" / "ssp" / "vehicle.ssp")
     try:
@@ -526,3 +525,38 @@ def test_every_table_row_has_a_test():
     ids = set(re.findall(r"^\| (R\d\d) \|", DOC.read_text(), flags=re.M))
     verified_at_merge = set(re.findall(r"^\| (R\d\d) \|[^\n]*to be verified at merge", DOC.read_text(), flags=re.M))
     assert ids - verified_at_merge == TESTED, (sorted(ids - verified_at_merge - TESTED), sorted(TESTED - ids))
+
+
+# ---------------------------------------------------------------------------------------------- 3. envelope
+@row("R34")
+def test_a_plant_leaving_its_envelope_warns_once_into_the_sidecar(tmp_path):
+    out = tmp_path / "q.csv"
+    proc = cli_proc("simulate", QC_SSP, "--quiet", "--stop-time", "1", "--param", "plant.road_h=1.0", "--output", out)
+    assert proc.returncode == 0, proc.stderr
+    meta = json.loads((tmp_path / "q.csv.json").read_text())
+    acc = [w for w in meta["warnings"] if "hull acceleration" in w]
+    assert len(acc) == 1 and acc[0].startswith("plant: envelope: hull acceleration acc_body = ")
+    assert "exceeds env_acc_max = 29.42 m/s2" in acc[0]
+    assert_says(proc.stderr, "warning: plant: envelope: hull acceleration", "env_acc_max")
+    ok = cli_proc("simulate", QC_SSP, "--quiet", "--stop-time", "1", "--output", tmp_path / "ok.csv")
+    assert ok.returncode == 0 and json.loads((tmp_path / "ok.csv.json").read_text())["warnings"] == []
+
+
+def test_envelope_limits_stop_duration_and_once_only():
+    from trailarm.fmus.envelope import Envelope
+
+    said: list[str] = []
+    env = Envelope(said.append, 10.0, 0.5, 0.2, ("acc",), ("z",), ("a",), 0.18, 0.88)
+    values = {"acc": 0.0, "z": 0.0, "a": 0.5}
+    for n in range(1000):  # arm at the bump stop from t = 0.1 s on; acceleration spikes twice
+        t = n * 1e-3
+        values["a"] = 0.1 if t >= 0.1 else 0.5
+        values["acc"] = 11.0 if n in (50, 60) else 0.0
+        env.check(t, values)
+    assert len(said) == 2
+    assert said[0].startswith("envelope: hull acceleration acc = 11 m/s2 exceeds env_acc_max = 10 m/s2 at t = 0.05 s")
+    assert "arm a = 0.1 rad has been at its end stop (bump) since t = 0.1 s" in said[1]
+    assert "(t = 0.301 s)" in said[1]  # first step more than 0.2 s after arriving
+    quiet = Envelope(said.append, 1e30, 1e30, 1e30, ("acc",), ("z",), ("a",), 0.18, 0.88)
+    quiet.check(0.0, {"acc": 1e9, "z": 1e9, "a": 0.0})
+    assert len(said) == 2

@@ -11,7 +11,9 @@ from __future__ import annotations
 import math
 
 from pythonfmu import DefaultExperiment
-from QuarterCar_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
+from pythonfmu.enums import Fmi2Status
+from QuarterCar_impl.envelope import Envelope, add_envelope_parameters
+from QuarterCar_impl.layer import UNLIMITED, TrailarmSlave, escape_log, fmi_limit
 from QuarterCar_impl.plant.params import ArmParams, QuarterCarParams, StrutParams, TyreParams
 from QuarterCar_impl.plant.quarter_car import QuarterCar as QuarterCarModel
 from QuarterCar_impl.plant.roads import V_REF, make_road
@@ -52,6 +54,7 @@ class QuarterCar(TrailarmSlave):
                       "initial arm angle at rest; equal to a0 = static equilibrium", start=qc.arm.a0)
         self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1)
         add_road_parameters(self, "bump", ROAD_KINDS, V_REF)
+        add_envelope_parameters(self)
 
         self.add_real("tau_cmd", "input", "N.m", "actuator torque command at the pivot, + increases the arm angle")
         self.add_real("road_z", "input", "m", "road height under the wheel (road_kind = external), held over the step")
@@ -93,6 +96,10 @@ class QuarterCar(TrailarmSlave):
         start = None if self.start_angle == params.arm.a0 else float(self.start_angle)
         self.model = QuarterCarModel(params, road=road,
                                      n_sub=int(self.n_sub), start_angle=start)
+        self._envelope = Envelope(lambda text: self.log(escape_log(text), Fmi2Status.warning),
+                                  float(self.env_acc_max), float(self.env_disp_max), float(self.env_stop_time),
+                                  ("acc_body",), ("body_z",), ("arm_angle",), params.arm.a_stop_lo,
+                                  params.arm.a_stop_hi)
         self._publish()
 
     def _publish(self) -> None:
@@ -123,6 +130,7 @@ class QuarterCar(TrailarmSlave):
         else:
             self.model.step(t, h, tau)
         self._publish()
+        self._envelope.check(t + h, self.__dict__)
 
     def model_state(self):
         return self.model.get_state(), self.model.tau_applied, self.model.road_z_used, self.model._road_zdot_used

@@ -11,7 +11,9 @@ from __future__ import annotations
 import math
 
 from pythonfmu import DefaultExperiment
-from Vehicle_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
+from pythonfmu.enums import Fmi2Status
+from Vehicle_impl.envelope import Envelope, add_envelope_parameters
+from Vehicle_impl.layer import UNLIMITED, TrailarmSlave, escape_log, fmi_limit
 from Vehicle_impl.plant.params import ArmParams, StrutParams, TyreParams
 from Vehicle_impl.plant.roads import V_REF, make_road
 from Vehicle_impl.plant.vehicle import ARM_CORNERS, OUTPUT_UNITS
@@ -103,6 +105,7 @@ class Vehicle(TrailarmSlave):
                       "= ideal actuator (the paper's simulations)", start=UNLIMITED)
         self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1)
         add_road_parameters(self, "bump", ROAD_KINDS, V_REF)
+        add_envelope_parameters(self)
         for c in ARM_CORNERS:
             self.add_real(f"tau_{c}", "input", "N.m", f"actuator torque command {c}, + increases the arm angle")
         self._outputs = [name for name in OUTPUT_UNITS]
@@ -124,8 +127,14 @@ class Vehicle(TrailarmSlave):
 
     def build_model(self) -> None:
         road = make_road_from(self, make_road, ROAD_KINDS)
-        self.model = VehicleModel(self._params(), road=road, n_sub=int(self.n_sub), speed=float(self.road_speed))
+        params = self._params()
+        self.model = VehicleModel(params, road=road, n_sub=int(self.n_sub), speed=float(self.road_speed))
         self._tau_names = [f"tau_{c}" for c in ARM_CORNERS]
+        self._envelope = Envelope(lambda text: self.log(escape_log(text), Fmi2Status.warning),
+                                  float(self.env_acc_max), float(self.env_disp_max), float(self.env_stop_time),
+                                  ("acc_heave", "acc_driver", "acc_crew", "acc_hull_mid"),
+                                  ("heave", "driver_z", "crew_z"), tuple(f"a_{c}" for c in ARM_CORNERS),
+                                  params.arm.a_stop_lo, params.arm.a_stop_hi)
         self._publish()
 
     def _publish(self) -> None:
@@ -140,6 +149,7 @@ class Vehicle(TrailarmSlave):
                     raise ValueError(f"input {name} is not finite ({value!r} N.m)")
         self.model.step(t, h, tau)
         self._publish()
+        self._envelope.check(t + h, self.model.outputs)
 
     def model_state(self):
         return self.model.get_state()
