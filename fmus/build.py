@@ -23,6 +23,7 @@ HERE = Path(__file__).resolve().parent
 LAYER = HERE / "layer.py"
 PLANT_VARS = HERE / "plant_vars.py"
 ENVELOPE = HERE / "envelope.py"
+EXIT_GUARD = HERE / "exit_guard.py"
 
 _IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "README.md", "design.py", "*.egg-info")
 
@@ -112,9 +113,9 @@ def project_fmus() -> dict[str, tuple[Path, dict[str, Path], list[Path]]]:
     plant = Path(trailarm.plant.__file__).resolve().parent
     controller = Path(trailarm.controller.__file__).resolve().parent
     table = {
-        "QuarterCar": (slaves / "QuarterCar.py", {"plant": plant}, [PLANT_VARS, ENVELOPE]),
-        "AlqController": (slaves / "AlqController.py", {"controller": controller}, []),
-        "Vehicle": (slaves / "Vehicle.py", {"plant": plant}, [PLANT_VARS, ENVELOPE]),
+        "QuarterCar": (slaves / "QuarterCar.py", {"plant": plant}, [PLANT_VARS, ENVELOPE, EXIT_GUARD]),
+        "AlqController": (slaves / "AlqController.py", {"controller": controller}, [EXIT_GUARD]),
+        "Vehicle": (slaves / "Vehicle.py", {"plant": plant}, [PLANT_VARS, ENVELOPE, EXIT_GUARD]),
     }
     return {k: v for k, v in table.items() if v[0].is_file()}
 

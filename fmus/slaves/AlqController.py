@@ -19,6 +19,7 @@ import math
 
 from AlqController_impl.controller.channel import AlqChannel
 from AlqController_impl.controller.params import AlqParams
+from AlqController_impl.exit_guard import install as install_exit_guard
 from AlqController_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
 from pythonfmu import DefaultExperiment
 
@@ -65,6 +66,7 @@ class AlqController(TrailarmSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        install_exit_guard(kwargs.get("resources"), "AlqController")  # pythonfmu 0.7.0 exit-path fix (exit_guard.py)
         defaults = AlqParams()
         self.add_string("mode", "alq (amended, reference switching) | ordinary_alq (single observer, paper Fig. 5) | "
                         "passive (zero torque)", start=defaults.mode)

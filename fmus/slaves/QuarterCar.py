@@ -13,6 +13,7 @@ import math
 from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 from QuarterCar_impl.envelope import Envelope, add_envelope_parameters
+from QuarterCar_impl.exit_guard import install as install_exit_guard
 from QuarterCar_impl.layer import UNLIMITED, TrailarmSlave, escape_log, fmi_limit
 from QuarterCar_impl.plant.params import ArmParams, QuarterCarParams, StrutParams, TyreParams
 from QuarterCar_impl.plant.quarter_car import QuarterCar as QuarterCarModel
@@ -33,6 +34,7 @@ class QuarterCar(TrailarmSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        install_exit_guard(kwargs.get("resources"), "QuarterCar")  # pythonfmu 0.7.0 exit-path fix (exit_guard.py)
         qc = QuarterCarParams()
         self.add_parameter_table(qc.arm, ARM)
         self.add_parameter_table(qc.strut, STRUT)

@@ -13,6 +13,7 @@ import math
 from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 from Vehicle_impl.envelope import Envelope, add_envelope_parameters
+from Vehicle_impl.exit_guard import install as install_exit_guard
 from Vehicle_impl.layer import UNLIMITED, TrailarmSlave, escape_log, fmi_limit
 from Vehicle_impl.plant.params import ArmParams, StrutParams, TyreParams
 from Vehicle_impl.plant.roads import V_REF, make_road
@@ -91,6 +92,7 @@ class Vehicle(TrailarmSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        install_exit_guard(kwargs.get("resources"), "Vehicle")  # pythonfmu 0.7.0 exit-path fix (exit_guard.py)
         vp = VehicleParams()
         self.add_parameter_table(vp, HULL)
         for field_name, (names, text) in TRIPLES.items():

@@ -1,0 +1,59 @@
+"""Exit guard for pythonfmu 0.7.0 FMUs in any host: end the embedded interpreter *before* the C++ exit path that
+frees it twice (docs/reliability.md, "FMUs in C hosts").
+
+What goes wrong (read from pythonfmu's ``PySlaveInstance.cpp`` and seen with valgrind and gdb): the FMU binary keeps
+its interpreter in a namespace-scope ``std::shared_ptr<PyState> pyState``. At process exit its C++ static destructor
+runs first (an ``__cxa_atexit`` handler registered when the library was loaded): it destroys the ``PyState`` and
+frees the block. Then ``_dl_fini`` runs the library's ``__attribute__((destructor)) onLibraryUnload``, which calls
+``finalizePythonInterpreter()`` = ``pyState = nullptr`` on the already destroyed ``shared_ptr``: it decrements a
+reference count inside the freed block (valgrind: "Invalid read of size 4 ... inside a block of size 128 free'd").
+That write corrupts malloc's free lists; the next ``free`` aborts the process ("free(): corrupted unsorted chunks",
+rc 134). With numpy loaded, that next ``free`` always comes: numpy's bundled libgfortran frees its units in its own
+``_dl_fini`` destructor. Without numpy nothing frees after the corruption and the process exits 0 by luck.
+
+The guard: when an instance is created inside a real FMU process, register ``finalizePythonInterpreter`` of this
+FMU's own, already loaded library with ``__cxa_atexit``. Handlers run in reverse order of registration, so it runs
+*before* the static destructor: ``pyState`` becomes null (in a C host the interpreter is finalized there, in its own
+thread, as pythonfmu intends), the static destructor then has nothing to free and the later ``pyState = nullptr``
+touches no heap memory. In a Python host (fmpy, this project's master) ``PyState`` never owned the interpreter, so
+the handler only drops the empty ``PyState`` after Python itself has finished. Registered at most once per library.
+Nothing here changes how the FMU computes.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import sys
+from pathlib import Path
+
+_REGISTERED: set[str] = set()
+_KEEP: list = []  # the CDLL handles: the libraries stay loaded until exit, so the handler's address stays valid
+
+
+def install(resources: str | Path | None, model_identifier: str) -> bool:
+    """Register the exit handler for the FMU whose ``resources`` folder and model identifier are given.
+
+    Returns True if registered (now or before), False if this is not a loaded FMU binary (e.g. pythonfmu's build
+    step instantiating the class, or a platform without ``__cxa_atexit``).
+    """
+    if not sys.platform.startswith("linux") or resources is None:
+        return False
+    lib = (Path(resources).resolve().parent / "binaries" / "linux64" / f"{model_identifier}.so")
+    key = str(lib)
+    if key in _REGISTERED:
+        return True
+    try:
+        handle = ctypes.CDLL(key, mode=os.RTLD_NOLOAD | os.RTLD_LAZY)  # only the copy the host already loaded
+        finalize = handle.finalizePythonInterpreter
+        libc = ctypes.CDLL(None)
+        cxa_atexit = libc.__cxa_atexit
+    except (OSError, AttributeError):
+        return False
+    cxa_atexit.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+    cxa_atexit.restype = ctypes.c_int
+    if cxa_atexit(ctypes.cast(finalize, ctypes.c_void_p), None, None) != 0:
+        return False
+    _KEEP.append(handle)
+    _REGISTERED.add(key)
+    return True
