@@ -313,7 +313,7 @@ class FmuArchive:
         except BaseException:
             shutil.rmtree(self.directory, ignore_errors=True)
             raise
-        self.instances: list[Instance] = []
+        self.instances: list[Instance] = []  # the live (not yet freed) instances
 
     def cleanup(self) -> None:
         """Remove the extraction directory (call after every instance was freed)."""
@@ -516,6 +516,8 @@ class Instance:
             self.slave.freeLibrary()
             self._library_loaded = False
         self.state = "freed"
+        if self in self.archive.instances:  # a reused archive must not keep every freed instance alive
+            self.archive.instances.remove(self)
         _LOG_BUFFERS.pop(self.env, None)
         _WARNINGS.pop(self.env, None)
 

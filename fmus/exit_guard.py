@@ -37,8 +37,8 @@ def install(resources: str | Path | None, model_identifier: str) -> bool:
     Returns True if registered (now or before), False if this is not a loaded FMU binary (e.g. pythonfmu's build
     step instantiating the class, or a platform without ``__cxa_atexit``).
     """
-    if not sys.platform.startswith("linux") or resources is None:
-        return False
+    if not sys.platform.startswith("linux") or resources is None or os.environ.get("TRAILARM_NO_EXIT_GUARD"):
+        return False  # (TRAILARM_NO_EXIT_GUARD=1: measure the unguarded behaviour)
     lib = (Path(resources).resolve().parent / "binaries" / "linux64" / f"{model_identifier}.so")
     key = str(lib)
     if key in _REGISTERED:
