@@ -520,11 +520,25 @@ def test_the_readme_fmpy_controller_example_runs_as_written(tmp_path):
     assert len(rows) > 150 and any(abs(float(r[1])) > 0 for r in rows[1:])
 
 
+@row("R35")
+def test_sweep_user_errors_are_one_line(tmp_path, capsys):
+    from trailarm.study.cli import build_parser
+
+    commands = next(a for a in build_parser()._actions if getattr(a, "choices", None) and "simulate" in a.choices)
+    if "sweep" not in commands.choices:
+        pytest.skip("`trailarm sweep` is not on this branch (issue 11): verified at merge")
+    rc, _, err = cli("sweep", capsys=capsys)
+    assert rc == 2 and err.startswith("trailarm sweep: error: ") and "Traceback" not in err
+    rc, _, err = cli("sweep", tmp_path / "nope.toml", "--out", tmp_path / "o", capsys=capsys)
+    assert rc == 2
+    assert_says(err, "nope.toml")
+
+
 # ---------------------------------------------------------------------------------------------- the table
 def test_every_table_row_has_a_test():
     ids = set(re.findall(r"^\| (R\d\d) \|", DOC.read_text(), flags=re.M))
     verified_at_merge = set(re.findall(r"^\| (R\d\d) \|[^\n]*to be verified at merge", DOC.read_text(), flags=re.M))
-    assert ids - verified_at_merge == TESTED, (sorted(ids - verified_at_merge - TESTED), sorted(TESTED - ids))
+    assert ids - verified_at_merge <= TESTED <= ids, (sorted(ids - verified_at_merge - TESTED), sorted(TESTED - ids))
 
 
 # ---------------------------------------------------------------------------------------------- 3. envelope
