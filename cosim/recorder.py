@@ -312,10 +312,13 @@ class Recorder:
         system = master.system
         protect = [system.source, getattr(system, "workdir", None)]
         root = getattr(system, "package_root", None)
-        if root is not None and getattr(system, "workdir", None) is None:
-            protect.append(root)
-        for comp in system.components.values():
+        if system.source is not None and Path(system.source).is_dir():  # an unpacked SSP folder: all of it
+            protect.append(system.source)
+        for comp in system.components.values():  # (for an .ssd input: the SSD itself and the files it uses)
             protect.append(comp.path)
+            for binding in [*comp.bindings, *system.bindings]:
+                if binding.source and root is not None:
+                    protect.append(Path(root) / binding.source)
         self.open_output(protect)
 
     def abort(self) -> None:

@@ -142,6 +142,10 @@ def test_output_inside_the_input_folder_is_refused(chain, tmp_path, capsys):
     assert_says(err, "inside the input folder", "choose another --output")
     rc, _, err = cli("simulate", folder, "--output", folder / "resources" / "TstPass.fmu", capsys=capsys)
     assert rc == 2 and "is the input" in err
+    ssd = folder / "SystemStructure.ssd"  # an .ssd input: the SSD and every file it references are protected
+    for target in (ssd, folder / "resources" / "TstSource.fmu"):
+        rc, _, err = cli("simulate", ssd, "--output", target, capsys=capsys)
+        assert rc == 2 and f"output {target} is the input" in err, err
 
 
 @row("R04")
