@@ -18,6 +18,7 @@ import os
 import shutil
 import stat
 import tempfile
+import weakref
 import zipfile
 import zlib
 from collections.abc import Iterable
@@ -50,6 +51,22 @@ _CHUNK = 1 << 20
 def private_tempdir(prefix: str) -> Path:
     """A new temporary folder readable by its owner only (``mkdtemp`` creates it with mode 0700)."""
     return Path(tempfile.mkdtemp(prefix=prefix))
+
+
+class TempDir:
+    """A private temporary folder removed by :meth:`cleanup`, or when the last reference to this object goes
+    (``weakref.finalize``, like ``tempfile.TemporaryDirectory``: shallow copies of an owner share it);
+    :meth:`keep` leaves it on disk."""
+
+    def __init__(self, prefix: str) -> None:
+        self.path = private_tempdir(prefix)
+        self._finalizer = weakref.finalize(self, remove_tree, self.path)
+
+    def cleanup(self) -> None:
+        self._finalizer()
+
+    def keep(self) -> None:
+        self._finalizer.detach()
 
 
 def member_name(name: str, archive: Path | str) -> str:

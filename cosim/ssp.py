@@ -48,11 +48,10 @@ from .archive import (
     DEFAULT_LIMITS,
     ArchiveError,
     Limits,
+    TempDir,
     member_name,
     open_zip,
-    private_tempdir,
     read_member,
-    remove_tree,
     safe_extract,
 )
 from .fmi import FmuFormatError, ModelInfo, Variable, read_model
@@ -218,7 +217,6 @@ class System:
     description: str = ""
     _workdir: Any = field(default=None, repr=False, compare=False)
     _root: Any = field(default=None, repr=False, compare=False)
-    _keep_temp: bool = field(default=False, repr=False, compare=False)
 
     # -------------------------------------------------------------- helpers
     def component_of(self, qualified: str) -> tuple[str, str]:
@@ -297,37 +295,22 @@ class System:
     @property
     def workdir(self) -> Path | None:
         """The private temporary folder an ``.ssp`` archive was unpacked into (None for folders and ``.ssd``)."""
-        return self._workdir
+        return self._workdir.path if self._workdir is not None else None
 
     @property
     def package_root(self) -> Path | None:
         """The folder every referenced file must lie in: the unpacked archive, or the SSD's folder."""
         return self._root
 
-    def package_path(self, path: Path | None) -> str | None:
-        """``path`` as the user knows it: ``archive.ssp!/resources/X.fmu`` for an unpacked archive member."""
-        if path is None:
-            return None
-        if self._workdir is not None:
-            try:
-                return f"{self.source}!/{Path(path).resolve().relative_to(Path(self._workdir).resolve())}"
-            except ValueError:
-                pass
-        return str(path)
-
     def close(self, keep_temp: bool = False) -> None:
         """Remove the private temporary folder of an unpacked ``.ssp`` archive (idempotent); ``keep_temp`` leaves it
-        for debugging. Also done when the System is garbage-collected."""
-        if self._workdir is not None and not keep_temp:
-            remove_tree(self._workdir)
+        for debugging. Also done when the last reference to the System (or a shallow copy) goes."""
+        if self._workdir is not None:
+            if keep_temp:
+                self._workdir.keep()
+            else:
+                self._workdir.cleanup()
         self._workdir = None
-
-    def __del__(self) -> None:
-        try:
-            if self._workdir is not None and not self._keep_temp:
-                remove_tree(self._workdir)
-        except Exception:  # interpreter shutdown
-            pass
 
 
 # ---------------------------------------------------------------------------------------------- small helpers
@@ -463,12 +446,14 @@ def load_system(path: str | Path, validate: bool = True, allow_external: bool = 
                    package=str(path) if workdir is not None else str(ssd.parent))
         system = _read_ssd(ssd, ctx)
         system.source = path
-        system._workdir, system._root, system._keep_temp = workdir, ssd.parent, keep_temp
+        system._workdir, system._root = workdir, ssd.parent
+        if workdir is not None and keep_temp:
+            workdir.keep()
         if validate:
             validate_system(system)
     except BaseException:
         if workdir is not None and not keep_temp:
-            remove_tree(workdir)
+            workdir.cleanup()
         raise
     return system
 
@@ -516,15 +501,17 @@ def _unpack(path: Path, limits: Limits, allow_external: bool):
                 else:
                     if parts:
                         wanted.append("/".join(parts))
-            workdir = private_tempdir("cosim_ssp_")
-            safe_extract(zf, workdir, path, wanted, limits)
+            workdir = TempDir("cosim_ssp_")
+            safe_extract(zf, workdir.path, path, wanted, limits)
     except ArchiveError as exc:
-        remove_tree(workdir)
+        if workdir is not None:
+            workdir.cleanup()
         raise SspError(str(exc)) from None
     except BaseException:
-        remove_tree(workdir)
+        if workdir is not None:
+            workdir.cleanup()
         raise
-    return workdir, workdir / "SystemStructure.ssd"
+    return workdir, workdir.path / "SystemStructure.ssd"
 
 
 def _read_ssd(ssd: Path, ctx: _Ctx) -> System:
