@@ -59,7 +59,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             if not args.quiet:
                 observers.append(ProgressBar(enabled=True if args.progress else None))
             master = Master(system, algorithm=args.algorithm, step_size=args.step, params=params,
-                            observers=observers, keep_temp=args.keep_temp, log=lambda m: None)
+                            observers=observers, keep_temp=args.keep_temp,
+                            log=lambda m: print(m, file=sys.stderr) if m.startswith("kept ") else None)
             recorder.on_prepare(master)  # check and lock the output now: before any FMU is loaded
             for loop in master.algebraic_loops:
                 _warn(f"algebraic loop {' -> '.join([*loop, loop[0]])}: it is iterated at initialization and sees "
