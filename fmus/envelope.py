@@ -70,38 +70,48 @@ class Envelope:
             self.warned.add(key)
             self.warn(f"{text} (reported once)")
 
+    def _not_finite(self, t: float, name: str, v: float) -> bool:
+        if math.isfinite(v):
+            return False
+        self._once("finite", f"envelope: output {name} is not finite ({v!r}) at t = {t:.6g} s")
+        return True
+
     def check(self, t: float, values: Mapping[str, float]) -> None:
-        """Check the outputs at time ``t`` (end of the step just taken)."""
-        if "acc" not in self.warned:
-            for name in self.acc_names:
-                v = values[name]
-                if abs(v) > self.acc_max:
+        """Check the outputs at time ``t`` (end of the step just taken): plain loops with chained comparisons, which
+        are also false for NaN, so one comparison per signal covers the limit and finiteness."""
+        amax = self.acc_max
+        for name in self.acc_names:
+            v = values[name]
+            if not -amax <= v <= amax:
+                if not self._not_finite(t, name, v):
                     self._once("acc", f"envelope: hull acceleration {name} = {v:.4g} m/s2 exceeds env_acc_max = "
-                                      f"{self.acc_max:.4g} m/s2 at t = {t:.6g} s; the model is outside its physical "
-                                      f"range, results past this point are not a vehicle's")
-                    break
-        if "disp" not in self.warned:
-            for name in self.disp_names:
-                v = values[name]
-                if abs(v) > self.disp_max:
+                                      f"{amax:.4g} m/s2 at t = {t:.6g} s; the model is outside its physical range, "
+                                      f"results past this point are not a vehicle's")
+                self.acc_names = ()
+                break
+        dmax = self.disp_max
+        for name in self.disp_names:
+            v = values[name]
+            if not -dmax <= v <= dmax:
+                if not self._not_finite(t, name, v):
                     self._once("disp", f"envelope: hull displacement {name} = {v:.4g} m exceeds env_disp_max = "
-                                       f"{self.disp_max:.4g} m at t = {t:.6g} s; the model is outside its physical "
-                                       f"range, results past this point are not a vehicle's")
+                                       f"{dmax:.4g} m at t = {t:.6g} s; the model is outside its physical range, "
+                                       f"results past this point are not a vehicle's")
+                self.disp_names = ()
+                break
+        lo, hi = self.a_lo, self.a_hi
+        for name in self.arm_names:
+            a = values[name]
+            if not lo < a < hi:
+                if self._not_finite(t, name, a):
+                    self.arm_names = ()
                     break
-        if "stop" not in self.warned:
-            for name in self.arm_names:
-                a = values[name]
-                if a <= self.a_lo or a >= self.a_hi:
-                    since = self._since.setdefault(name, t)
-                    if t - since > self.stop_time:
-                        self._once("stop", f"envelope: arm {name} = {a:.4g} rad has been at its end stop "
-                                           f"({'bump' if a <= self.a_lo else 'rebound'}) since t = {since:.6g} s, "
-                                           f"longer than env_stop_time = {self.stop_time:.4g} s (t = {t:.6g} s)")
-                        break
-                elif self._since:
-                    self._since.pop(name, None)
-        if "finite" not in self.warned:
-            for name in self.watched:
-                if not math.isfinite(values[name]):
-                    self._once("finite", f"envelope: output {name} is not finite ({values[name]!r}) at t = {t:.6g} s")
+                since = self._since.setdefault(name, t)
+                if t - since > self.stop_time:
+                    self._once("stop", f"envelope: arm {name} = {a:.4g} rad has been at its end stop "
+                                       f"({'bump' if a <= lo else 'rebound'}) since t = {since:.6g} s, longer than "
+                                       f"env_stop_time = {self.stop_time:.4g} s (t = {t:.6g} s)")
+                    self.arm_names = ()
                     break
+            elif self._since:
+                self._since.pop(name, None)

@@ -578,3 +578,7 @@ def test_envelope_limits_stop_duration_and_once_only():
     quiet = Envelope(said.append, 1e30, 1e30, 1e30, ("acc",), ("z",), ("a",), 0.18, 0.88)
     quiet.check(0.0, {"acc": 1e9, "z": 1e9, "a": 0.0})
     assert len(said) == 2
+    nan = Envelope(said.append, 10.0, 0.5, 0.2, ("acc",), ("z",), ("a",), 0.18, 0.88)
+    nan.check(1.0, {"acc": 0.0, "z": float("nan"), "a": 0.5})
+    nan.check(1.001, {"acc": 0.0, "z": float("nan"), "a": float("nan")})
+    assert said[2:] == ["envelope: output z is not finite (nan) at t = 1 s (reported once)"]
