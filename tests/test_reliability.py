@@ -167,7 +167,7 @@ def test_a_write_failure_mid_run_leaves_the_old_output_and_no_partial_file(chain
 
     def limit():  # a file-size limit: writes past it fail with EFBIG, as a full disk fails with ENOSPC
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-X
+        resource.setrlimit(resource.RLIMIT_FSIZE, (2 << 20, 2 << 20))  # above the FMUs' size (~0.7 MB)
 
     proc = cli_proc("simulate", chain, "--stop-time", "200", "--quiet", "--output", out, preexec_fn=limit)
     assert proc.returncode == 2, proc.stderr
