@@ -582,3 +582,42 @@ def test_envelope_limits_stop_duration_and_once_only():
     nan.check(1.0, {"acc": 0.0, "z": float("nan"), "a": 0.5})
     nan.check(1.001, {"acc": 0.0, "z": float("nan"), "a": float("nan")})
     assert said[2:] == ["envelope: output z is not finite (nan) at t = 1 s (reported once)"]
+
+
+def test_output_file_lock_commit_abort_and_stale_lock(tmp_path):
+    from trailarm.cosim.output import OutputError, OutputFile
+
+    out = tmp_path / "r.csv"
+    (tmp_path / ".r.csv.lock").write_text("99999999\n")  # left by a run killed with SIGKILL: no flock held
+    first = OutputFile(out)
+    with pytest.raises(OutputError, match=rf"being written by another run \(pid {os.getpid()}\)"):
+        OutputFile(out)
+    first.write("time,x\n0.0,1.0\n")
+    assert not out.exists()  # nothing visible before the commit
+    first.commit({"status": "completed"})
+    assert out.read_text() == "time,x\n0.0,1.0\n"
+    assert json.loads((tmp_path / "r.csv.json").read_text()) == {"status": "completed"}
+    second = OutputFile(out)  # the lock was released
+    second.write("time,x\n")
+    second.abort()
+    assert out.read_text() == "time,x\n0.0,1.0\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv", "r.csv.json"]
+
+
+@row("R36")
+def test_a_signal_while_unpacking_removes_the_temp_folder(chain, private_tmp, monkeypatch, capsys):
+    import trailarm.cosim.ssp as ssp_module
+
+    real = ssp_module.safe_extract
+
+    def extract_then_signal(*args, **kw):
+        names = real(*args, **kw)
+        os.kill(os.getpid(), signal.SIGTERM)  # arrives while the package is unpacked, before any FMU is loaded
+        return names
+
+    monkeypatch.setattr(ssp_module, "safe_extract", extract_then_signal)
+    rc, _, err = cli("simulate", chain, "--output", private_tmp.parent / "r.csv", capsys=capsys)
+    assert rc == 143
+    assert_says(err, "interrupted by SIGTERM", "nothing was written")
+    assert list(private_tmp.iterdir()) == [] and not (private_tmp.parent / "r.csv").exists()
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the CLI restored the handlers
