@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import random
 import tempfile
+import warnings
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -168,10 +169,10 @@ def _ssd_case(package: Path, private_tempdir: Path, doc: str, ssv: str | None) -
     check_load(package, private_tempdir, package / "resources")
 
 
-def _archive_case(tmp_path: Path, private_tempdir: Path, base: bytes, seed: int) -> None:
-    rng = random.Random(seed)
-    data = bytearray(base)
-    for _ in range(rng.randint(1, 8)):
+def _mutate(rng: random.Random, data: bytearray, rounds: int) -> bytearray:
+    for _ in range(rounds):
+        if not data:
+            break
         op = rng.random()
         at = rng.randrange(len(data))
         if op < 0.5:
@@ -182,10 +183,55 @@ def _archive_case(tmp_path: Path, private_tempdir: Path, base: bytes, seed: int)
             data[at:at] = bytes(rng.randrange(256) for _ in range(rng.randint(1, 16)))
         else:
             data = data[:at]
-            if not data:
-                break
+    return data
+
+
+def _rezip(rng: random.Random, base: bytes) -> bytes:
+    """A well-formed ZIP whose *members* are damaged: one member's bytes mutated (the SSD, the .ssv, an FMU -- and
+    inside an FMU its modelDescription.xml), sometimes a member renamed, dropped or duplicated."""
+    import io
+    import zipfile
+
+    with zipfile.ZipFile(io.BytesIO(base)) as zf:
+        members = {n: zf.read(n) for n in zf.namelist()}
+    names = list(members)
+    victim = rng.choice(names)
+    if victim.endswith(".fmu") and rng.random() < 0.7:
+        with zipfile.ZipFile(io.BytesIO(members[victim])) as fz:
+            inner = {n: fz.read(n) for n in fz.namelist()}
+        inner["modelDescription.xml"] = bytes(_mutate(rng, bytearray(inner["modelDescription.xml"]), rng.randint(1, 6)))
+        buf = io.BytesIO()
+        with zipfile.ZipFile(buf, "w") as fz:
+            for n, d in inner.items():
+                fz.writestr(n, d)
+        members[victim] = buf.getvalue()
+    else:
+        members[victim] = bytes(_mutate(rng, bytearray(members[victim]), rng.randint(1, 6)))
+    op = rng.random()
+    entries = list(members.items())
+    if op < 0.1:
+        entries.append((rng.choice(["../evil.txt", "/abs.txt", "a\\b.txt", "resources/../../x"]), b"x"))
+    elif op < 0.2:
+        entries.pop(rng.randrange(len(entries)))
+    elif op < 0.3:
+        entries.append(entries[rng.randrange(len(entries))])
+    buf = io.BytesIO()
+    with warnings.catch_warnings(), zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        warnings.simplefilter("ignore")  # a duplicated entry is deliberate
+        for n, d in entries:
+            zf.writestr(n, d)
+    return buf.getvalue()
+
+
+def _archive_case(tmp_path: Path, private_tempdir: Path, base: bytes, seed: int) -> None:
+    """Half the seeds damage the archive's bytes (ZIP structure, CRCs), half its members' contents in a valid ZIP."""
+    rng = random.Random(seed)
+    if seed % 2:
+        data = bytes(_mutate(rng, bytearray(base), rng.randint(1, 8)))
+    else:
+        data = _rezip(rng, base)
     path = tmp_path / "mutant.ssp"
-    path.write_bytes(bytes(data))
+    path.write_bytes(data)
     check_load(path, private_tempdir, tmp_path / "watch")
 
 
