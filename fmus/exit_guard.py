@@ -11,13 +11,17 @@ That write corrupts malloc's free lists; the next ``free`` aborts the process ("
 rc 134). With numpy loaded, that next ``free`` always comes: numpy's bundled libgfortran frees its units in its own
 ``_dl_fini`` destructor. Without numpy nothing frees after the corruption and the process exits 0 by luck.
 
-The guard: when an instance is created inside a real FMU process, register ``finalizePythonInterpreter`` of this
+The guard: when an instance is created by a host that is not Python (the call comes from a thread the interpreter
+did not start: ``threading.current_thread()`` is a ``_DummyThread``), register ``finalizePythonInterpreter`` of this
 FMU's own, already loaded library with ``__cxa_atexit``. Handlers run in reverse order of registration, so it runs
 *before* the static destructor: ``pyState`` becomes null (in a C host the interpreter is finalized there, in its own
 thread, as pythonfmu intends), the static destructor then has nothing to free and the later ``pyState = nullptr``
 touches no heap memory. In a Python host (fmpy, this project's master) ``PyState`` never owned the interpreter, so
-the handler only drops the empty ``PyState`` after Python itself has finished. Registered at most once per library.
-Nothing here changes how the FMU computes.
+the handler would only drop the empty ``PyState`` after Python itself has finished; but holding the library open
+for it keeps every unloaded FMU copy mapped (~300 kB per load), so Python hosts are left alone unless
+``TRAILARM_EXIT_GUARD=1`` asks for the guard (there, the same double destruction happens at ``dlclose`` and usually
+only overwrites malloc's tcache key of the freed block, which is why Python hosts abort rarely). Registered at most
+once per library. Nothing here changes how the FMU computes.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from __future__ import annotations
 import ctypes
 import os
 import sys
+import threading
 from pathlib import Path
 
 _REGISTERED: set[str] = set()
@@ -34,11 +39,14 @@ _KEEP: list = []  # the CDLL handles: the libraries stay loaded until exit, so t
 def install(resources: str | Path | None, model_identifier: str) -> bool:
     """Register the exit handler for the FMU whose ``resources`` folder and model identifier are given.
 
-    Returns True if registered (now or before), False if this is not a loaded FMU binary (e.g. pythonfmu's build
-    step instantiating the class, or a platform without ``__cxa_atexit``).
+    Returns True if registered (now or before), False in a Python host, outside a loaded FMU binary (e.g. pythonfmu's
+    build step instantiating the class) or on a platform without ``__cxa_atexit``.
     """
     if not sys.platform.startswith("linux") or resources is None or os.environ.get("TRAILARM_NO_EXIT_GUARD"):
         return False  # (TRAILARM_NO_EXIT_GUARD=1: measure the unguarded behaviour)
+    if not isinstance(threading.current_thread(), threading._DummyThread) and not os.environ.get(
+            "TRAILARM_EXIT_GUARD"):
+        return False  # a Python host (the call comes from a Python thread): see the module docstring
     lib = (Path(resources).resolve().parent / "binaries" / "linux64" / f"{model_identifier}.so")
     key = str(lib)
     if key in _REGISTERED:
