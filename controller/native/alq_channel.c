@@ -1,0 +1,176 @@
+/* C port of controller/channel.py (the n = 2, m = 0 paths); see alq_channel.h. The per-sample update order and every
+ * floating-point operation follow AlqChannel.step. */
+#include "alq_channel.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+static double clip_ref(const AlqChannel *c, double r)
+{
+    return r < c->params.r_min ? c->params.r_min : (r > c->params.r_max ? c->params.r_max : r);
+}
+
+/* build(theta) of lq.py: A = [-theta1 | I; 0] with theta1 = (a1, a0, 0) */
+static void a_hat_rows(const double theta[3], double a[9])
+{
+    a[0] = -theta[1]; a[1] = 1.0; a[2] = 0.0;
+    a[3] = -theta[2]; a[4] = 0.0; a[5] = 1.0;
+    a[6] = 0.0;       a[7] = 0.0; a[8] = 0.0;
+}
+
+int alq_channel_init(AlqChannel *c, const AlqParams *p, char *msg, size_t len)
+{
+    double lower[3], upper[3], a[9], b_hat[3], k_o[3];
+    int r;
+    memset(c, 0, sizeof(*c));
+    if (alq_params_check(p, msg, len) != 0) return ALQ_ERR_PARAMS;
+    c->params = *p;
+    c->u_scale = alq_params_torque_scale(p);
+    c->theta0[0] = p->theta0[0] * c->u_scale;
+    c->theta0[1] = p->theta0[1];
+    c->theta0[2] = p->theta0[2];
+    alq_poly_power(p->observer_pole, 3, c->a_star);
+    c->q1 = p->q1;
+    c->dt = p->dt;
+    c->y_op = p->r_init;
+    c->u_op = p->tau0;
+    c->tau_lim = p->mode == ALQ_MODE_PASSIVE ? 0.0 : p->tau_max;
+    c->switching = p->mode == ALQ_MODE_ALQ;
+    alq_projection_bounds(c->theta0, p->box_frac, p->b0_min_frac, lower, upper);
+    if (alq_estimator_init(&c->est, c->theta0, p->filter_pole, p->dt, p->gamma, p->alpha_n, lower, upper, p->foh,
+                           p->sigma0, p->sigma_m0, p->dead_zone) != 0 ||
+        alq_observer_init(&c->bank, c->a_star, p->dt, p->r_min, p->r_max) != 0) {
+        if (msg && len) snprintf(msg, len, "AlqParams: the filter or observer discretisation failed (check dt, "
+                                 "filter_pole and observer_pole)");
+        return ALQ_ERR_PARAMS;
+    }
+    alq_reference_init(&c->ref, p->r_init, p->r_min, p->r_max, p->k_ref, p->acc_scale, p->lpf_cutoff, p->dt,
+                       p->hf_cutoff);
+    alq_lq_scheduler_init(&c->lq, p->lq_weight, p->gain_update == ALQ_GAIN_NEWTON, p->gain_update_steps,
+                          p->gain_bound, p->stability_margin);
+    a_hat_rows(c->theta0, a);
+    alq_e_system_vectors(c->theta0, p->q1, c->a_star, b_hat, k_o);
+    r = alq_lq_scheduler_initialise(&c->lq, a, b_hat);
+    if (r != ALQ_LQ_OK) {
+        if (msg && len)
+            snprintf(msg, len, "initial LQ design failed (%s); check theta0 (b0 must be non-zero), lq_weight > 0 and "
+                     "gain_bound", alq_lq_reason_text(r));
+        return ALQ_ERR_PARAMS;
+    }
+    memcpy(c->lq_initial_k, c->lq.k, sizeof(c->lq_initial_k));
+    memcpy(c->lq_initial_p, c->lq.p, sizeof(c->lq_initial_p));
+    return alq_channel_reset(c, p->r_init, NAN, msg, len) == ALQ_OK ? ALQ_OK : ALQ_ERR_PARAMS;
+}
+
+int alq_channel_reset(AlqChannel *c, double arm_angle, double reference, char *msg, size_t len)
+{
+    const AlqParams *p = &c->params;
+    double y0 = arm_angle, r0, v[3];
+    if (!isfinite(y0)) {
+        if (msg && len) snprintf(msg, len, "AlqChannel: arm_angle must be finite (got %.17g)", y0);
+        return ALQ_ERR_INPUT;
+    }
+    if (isinf(reference)) {
+        if (msg && len) snprintf(msg, len, "AlqChannel: reference must be finite (got %.17g)", reference);
+        return ALQ_ERR_INPUT;
+    }
+    r0 = isnan(reference) ? p->r_init : clip_ref(c, reference);
+    alq_estimator_reset(&c->est, y0 - c->y_op, 0.0);
+    memcpy(c->lq.k, c->lq_initial_k, sizeof(c->lq.k));
+    memcpy(c->lq.p, c->lq_initial_p, sizeof(c->lq.p));
+    c->lq.accepted = 0;
+    c->lq.rejected = 0;
+    c->lq.last_reason = ALQ_LQ_OK;
+    alq_e_system_vectors(c->theta0, p->q1, c->a_star, c->b_hat, c->k_o);
+    v[0] = 1.0; /* steady_state_direction(theta0) */
+    v[1] = c->theta0[1];
+    v[2] = c->theta0[2];
+    alq_observer_reset(&c->bank, v, y0, r0);
+    alq_reference_reset(&c->ref, 0.0);
+    c->w = (p->tau0 / c->u_scale) / p->q1;
+    c->y_prev = y0;
+    c->r_prev = r0;
+    c->tau_prev = p->tau0;
+    c->tau_cmd = p->tau0;
+    c->tau_unsat = p->tau0;
+    c->reference = r0;
+    c->estimation_error = 0.0;
+    c->step_index = 0;
+    return ALQ_OK;
+}
+
+int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, double tau_applied, double reference,
+                     char *msg, size_t len)
+{
+    const double y = arm_angle, acc = acc_vertical, q1 = c->q1, us = c->u_scale;
+    double u_prev = c->tau_prev, u_bar_prev, y_dev, r, eps, u_bar, tau_unsat, lim, tau;
+    const double *theta;
+    if (!isfinite(y)) {
+        if (msg && len) snprintf(msg, len, "AlqChannel: arm_angle must be finite (got %.17g)", y);
+        return ALQ_ERR_INPUT;
+    }
+    if (!isfinite(acc)) {
+        if (msg && len) snprintf(msg, len, "AlqChannel: acc_vertical must be finite (got %.17g)", acc);
+        return ALQ_ERR_INPUT;
+    }
+    if (isinf(tau_applied)) {
+        if (msg && len) snprintf(msg, len, "AlqChannel: tau_applied must be finite or NaN (got %.17g)", tau_applied);
+        return ALQ_ERR_INPUT;
+    }
+    if (isinf(reference)) {
+        if (msg && len) snprintf(msg, len, "AlqChannel: reference must be finite (got %.17g)", reference);
+        return ALQ_ERR_INPUT;
+    }
+    if (tau_applied == tau_applied) u_prev = tau_applied;
+    /* 1. finish [t_{k-1}, t_k) with the applied torque (steps 10-11 of the previous sample) */
+    u_bar_prev = u_prev / us - q1 * c->w;
+    alq_observer_propagate(&c->bank, u_bar_prev, c->y_prev, c->r_prev, c->b_hat, c->k_o);
+    c->w += c->dt * u_bar_prev;
+    alq_estimator_propagate_u(&c->est, (u_prev - c->u_op) / us);
+    y_dev = y - c->y_op;
+    alq_estimator_propagate_y(&c->est, y_dev);
+    /* 2. reference (step 1) */
+    r = alq_reference_update(&c->ref, acc);
+    if (reference == reference) r = clip_ref(c, reference);
+    /* 3. adaptive law and certainty-equivalence vectors (steps 2-5) */
+    eps = alq_estimator_adapt(&c->est, y_dev);
+    theta = c->est.theta;
+    alq_e_system_vectors(theta, q1, c->a_star, c->b_hat, c->k_o);
+    /* 4. LQ gain (step 6) */
+    c->step_index += 1;
+    if (c->step_index % c->lq.every == 0) {
+        double a[9];
+        a_hat_rows(theta, a);
+        alq_lq_scheduler_update(&c->lq, a, c->b_hat);
+    }
+    /* 5. reference switching (step 7) */
+    if (c->switching && fabs(r - c->r_prev) > c->params.ref_change_tol) alq_observer_switch_reference(&c->bank, r);
+    /* 6. control law and saturation (step 8) */
+    u_bar = -(0.0 + c->lq.k[0] * c->bank.x_hat[0] + c->lq.k[1] * c->bank.x_hat[1] + c->lq.k[2] * c->bank.x_hat[2]);
+    tau_unsat = (u_bar + q1 * c->w) * us;
+    lim = c->tau_lim;
+    tau = tau_unsat > lim ? lim : (tau_unsat < -lim ? -lim : tau_unsat);
+    c->y_prev = y;
+    c->r_prev = r;
+    c->tau_prev = tau;
+    c->tau_cmd = tau;
+    c->tau_unsat = tau_unsat;
+    c->reference = r;
+    c->estimation_error = eps;
+    return ALQ_OK;
+}
+
+void alq_channel_theta_hat(const AlqChannel *c, double out[3])
+{
+    out[0] = c->est.theta[0] / c->u_scale;
+    out[1] = c->est.theta[1];
+    out[2] = c->est.theta[2];
+}
+
+void alq_channel_lq_gain(const AlqChannel *c, double out[3])
+{
+    out[0] = c->lq.k[0] * c->u_scale;
+    out[1] = c->lq.k[1] * c->u_scale;
+    out[2] = c->lq.k[2] * c->u_scale;
+}

@@ -1,0 +1,51 @@
+/* One adaptive-LQ trailing-arm channel: C counterpart of controller/channel.py (AlqChannel), n = 2, m = 0.
+ *
+ * The struct holds every constant and state by value (no pointers, no allocation, no global state), so a channel
+ * can be copied with memcpy (FMU state save/restore) and any number of channels can live in one process. */
+#ifndef ALQ_CHANNEL_H
+#define ALQ_CHANNEL_H
+
+#include "alq_estimator.h"
+#include "alq_lq.h"
+#include "alq_observer.h"
+#include "alq_params.h"
+#include "alq_reference.h"
+
+#include <stddef.h>
+
+typedef struct AlqChannel {
+    AlqParams params;
+    /* constants */
+    double u_scale, theta0[3], a_star[3], q1, dt, y_op, u_op, tau_lim;
+    int switching;
+    AlqEstimator est;
+    AlqObserverBank bank;
+    AlqReference ref;
+    AlqLqScheduler lq;
+    double lq_initial_k[3], lq_initial_p[9];
+    /* state */
+    double b_hat[3], k_o[3], w, y_prev, r_prev, tau_prev;
+    double tau_cmd, tau_unsat, reference, estimation_error;
+    long long step_index;
+} AlqChannel;
+
+enum { ALQ_OK = 0, ALQ_ERR_PARAMS = -1, ALQ_ERR_INPUT = -2 };
+
+/* AlqChannel(params) followed by reset(r_init). Returns ALQ_OK, or ALQ_ERR_PARAMS with a message in msg. */
+int alq_channel_init(AlqChannel *c, const AlqParams *p, char *msg, size_t len);
+
+/* reset(arm_angle, reference); reference NaN = r_init. Returns ALQ_OK or ALQ_ERR_INPUT (non-finite arm angle or
+ * infinite reference) with a message. */
+int alq_channel_reset(AlqChannel *c, double arm_angle, double reference, char *msg, size_t len);
+
+/* step(arm_angle, acc_vertical, tau_applied, reference): tau_applied NaN = the channel's own saturated command;
+ * reference NaN = eq (4). On ALQ_ERR_INPUT (NaN/inf arm angle or acceleration, inf tau_applied or reference) the
+ * channel is unchanged and msg names the input. */
+int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, double tau_applied, double reference,
+                     char *msg, size_t len);
+
+/* Read-outs in SI units, like AlqChannel.theta_hat / lq_gain. */
+void alq_channel_theta_hat(const AlqChannel *c, double out[3]);
+void alq_channel_lq_gain(const AlqChannel *c, double out[3]);
+
+#endif

@@ -1,0 +1,45 @@
+/* Small dense linear algebra of the ALQ channel: C port of controller/linalg.py (C99, no allocation).
+ *
+ * Matrices are row-major double arrays. Every function mirrors the Python function of the same name; the scalar
+ * 3x3 kernels (lyap3, hurwitz3, pd3, kleinman3) perform the same floating-point operations in the same order as
+ * the Python code, so with -ffp-contract=off they return the same bits. expm/zoh/foh use the same Pade scaling
+ * and squaring as linalg.expm (numpy's BLAS/LAPACK may round differently: results agree to ~1e-16 relative).
+ * care3 replaces the Hamiltonian-eigenvector CARE of linalg.care by Kleinman iterations from a Bass stabilising
+ * gain (same solution, to rounding). */
+#ifndef ALQ_LINALG_H
+#define ALQ_LINALG_H
+
+#define ALQ_EXPM_MAX 6 /* largest matrix passed to alq_expm (6x6: ZOH of the 3-state observer) */
+
+/* e^A of the n x n matrix a (n <= ALQ_EXPM_MAX) into out; returns 0, or -1 for non-finite input / singular Pade
+ * denominator. */
+int alq_expm(int n, const double *a, double *out);
+
+/* ZOH of x' = A x + B v (A n x n, B n x p): phi (n x n), gamma (n x p). Returns 0 or -1. */
+int alq_zoh(int n, int p, const double *a, const double *b, double dt, double *phi, double *gamma);
+
+/* FOH: x_{k+1} = phi x_k + gamma0 v_k + gamma1 v_{k+1} (see linalg.foh). Returns 0 or -1. */
+int alq_foh(int n, int p, const double *a, const double *b, double dt, double *phi, double *gamma0,
+            double *gamma1);
+
+/* M^T P + P M + W = 0 for 3x3 M and symmetric W (upper triangle read). Returns 0, or -1 if singular. */
+int alq_lyap3(const double m[9], const double w[9], double p[9]);
+
+/* Every eigenvalue of M has real part < -margin (Routh-Hurwitz); NaN gives 0. */
+int alq_hurwitz3(const double m[9], double margin);
+
+/* Symmetric P positive definite (leading principal minors). */
+int alq_pd3(const double p[9]);
+
+/* One Kleinman step with Q = q00 e1 e1^T: k_new, P. Returns 0, or -1 if the Lyapunov system is singular. */
+int alq_kleinman3(const double a[9], const double b[3], double q00, double r, const double k[3], double k_new[3],
+                  double p[9]);
+
+/* A - b k (3x3). */
+void alq_closed_loop3(const double a[9], const double b[3], const double k[3], double out[9]);
+
+/* Stabilising solution of A^T P + P A - P b b^T P / r + Q = 0 with Q = e1 e1^T (3 states, single input).
+ * Returns 0, or -1 if no stabilising solution was found (not stabilisable, or no convergence). */
+int alq_care3(const double a[9], const double b[3], double r, double p[9]);
+
+#endif

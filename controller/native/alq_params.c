@@ -1,0 +1,118 @@
+/* C port of controller/params.py; see alq_params.h. */
+#include "alq_params.h"
+
+#include <math.h>
+#include <stdio.h>
+
+void alq_params_default(AlqParams *p)
+{
+    p->dt = 1e-3;
+    p->mode = ALQ_MODE_ALQ;
+    p->r_min = 0.25;
+    p->r_max = 0.70;
+    p->r_init = 0.45;
+    p->k_ref = 1.0;
+    p->acc_scale = 1.5;
+    p->lpf_cutoff = 2.0;
+    p->hf_cutoff = 20.0;
+    p->tau_max = INFINITY;
+    p->theta0[0] = 0.0029226441165525517; /* DEFAULT_THETA0 of params.py */
+    p->theta0[1] = 7.182116235129779;
+    p->theta0[2] = 123.73765395545448;
+    p->tau0 = 0.0;
+    p->lq_weight = 1e-4;
+    p->q1 = 5.0;
+    p->observer_pole = 30.0;
+    p->filter_pole = 60.0;
+    p->gamma = 1e3;
+    p->alpha_n = 1.0;
+    p->b0_min_frac = 0.2;
+    p->box_frac = 0.9;
+    p->sigma0 = 0.0;
+    p->sigma_m0 = 0.5;
+    p->dead_zone = 0.0;
+    p->gain_update_steps = 10;
+    p->gain_update = ALQ_GAIN_ARE;
+    p->gain_bound = INFINITY;
+    p->stability_margin = 1e-6;
+    p->foh = 1;
+    p->torque_scale = 0.0;
+    p->ref_change_tol = 0.0;
+}
+
+double alq_params_torque_scale(const AlqParams *p)
+{
+    if (p->torque_scale != 0.0) return p->torque_scale;
+    return p->theta0[0] != 0.0 ? fabs(p->theta0[2] / p->theta0[0]) : NAN;
+}
+
+#define FAIL(...)                                                                                                    \
+    do {                                                                                                             \
+        if (msg && len) snprintf(msg, len, __VA_ARGS__);                                                             \
+        return -1;                                                                                                   \
+    } while (0)
+
+#define FINITE(name, v)                                                                                              \
+    if (!isfinite(v)) FAIL("AlqParams.%s must be finite (got %.17g)", name, v)
+#define POSITIVE(name, v, unit)                                                                                      \
+    FINITE(name, v);                                                                                                 \
+    if ((v) <= 0.0) FAIL("AlqParams.%s must be > 0%s (got %.17g)", name, unit, v)
+#define NONNEGATIVE(name, v, unit)                                                                                   \
+    FINITE(name, v);                                                                                                 \
+    if ((v) < 0.0) FAIL("AlqParams.%s must be >= 0%s (got %.17g)", name, unit, v)
+#define POSITIVE_OR_INF(name, v, unit, hint)                                                                         \
+    if (isnan(v)) FAIL("AlqParams.%s must be a number > 0 or inf%s (got %.17g)", name, unit, v);                   \
+    if ((v) <= 0.0) FAIL("AlqParams.%s must be > 0%s (%s; got %.17g)", name, unit, hint, v)
+
+int alq_params_check(const AlqParams *p, char *msg, size_t len)
+{
+    double ts;
+    int i;
+    if (p->mode < ALQ_MODE_ALQ || p->mode > ALQ_MODE_PASSIVE)
+        FAIL("AlqParams.mode must be one of ('alq', 'ordinary_alq', 'passive')");
+    if (p->gain_update != ALQ_GAIN_ARE && p->gain_update != ALQ_GAIN_NEWTON)
+        FAIL("AlqParams.gain_update must be one of ('are', 'newton')");
+    if (p->gain_update_steps < 1) FAIL("AlqParams.gain_update_steps must be >= 1 (got %d)", p->gain_update_steps);
+    POSITIVE("dt", p->dt, " s");
+    FINITE("r_min", p->r_min);
+    FINITE("r_max", p->r_max);
+    FINITE("r_init", p->r_init);
+    FINITE("tau0", p->tau0);
+    if (p->r_min >= p->r_max)
+        FAIL("AlqParams.r_min must be < r_max (got r_min=%.17g, r_max=%.17g)", p->r_min, p->r_max);
+    if (!(p->r_min <= p->r_init && p->r_init <= p->r_max))
+        FAIL("AlqParams.r_init must lie in [r_min, r_max] = [%.17g, %.17g] rad (got %.17g)", p->r_min, p->r_max,
+             p->r_init);
+    NONNEGATIVE("k_ref", p->k_ref, "");
+    POSITIVE("acc_scale", p->acc_scale, " m/s^2");
+    POSITIVE("lpf_cutoff", p->lpf_cutoff, " Hz");
+    POSITIVE_OR_INF("hf_cutoff", p->hf_cutoff, " Hz", "use inf to disable");
+    POSITIVE_OR_INF("tau_max", p->tau_max, " N m", "use inf for no limit");
+    POSITIVE("lq_weight", p->lq_weight, "");
+    POSITIVE("q1", p->q1, "");
+    POSITIVE("observer_pole", p->observer_pole, "");
+    POSITIVE("filter_pole", p->filter_pole, "");
+    POSITIVE("alpha_n", p->alpha_n, "");
+    POSITIVE("sigma_m0", p->sigma_m0, "");
+    NONNEGATIVE("gamma", p->gamma, "");
+    NONNEGATIVE("box_frac", p->box_frac, "");
+    NONNEGATIVE("sigma0", p->sigma0, "");
+    NONNEGATIVE("dead_zone", p->dead_zone, "");
+    NONNEGATIVE("stability_margin", p->stability_margin, "");
+    NONNEGATIVE("ref_change_tol", p->ref_change_tol, "");
+    POSITIVE("b0_min_frac", p->b0_min_frac, "");
+    if (p->b0_min_frac > 1.0) FAIL("AlqParams.b0_min_frac must be <= 1 (got %.17g)", p->b0_min_frac);
+    POSITIVE_OR_INF("gain_bound", p->gain_bound, "", "use inf for no bound");
+    for (i = 0; i < 3; ++i)
+        if (!isfinite(p->theta0[i])) FAIL("AlqParams.theta0[%d] must be finite (got %.17g)", i, p->theta0[i]);
+    if (p->theta0[0] == 0.0)
+        FAIL("AlqParams.theta0: b0 (entry m) must be non-zero (static gain torque -> angle, control-spec 1.1)");
+    if (p->torque_scale != 0.0) {
+        POSITIVE("torque_scale", p->torque_scale, " N m");
+    }
+    ts = alq_params_torque_scale(p);
+    if (!(ts > 0.0) || !isfinite(ts))
+        FAIL("AlqParams.torque_scale could not be derived as |a0/b0| from theta0 (a0 = 0?); give torque_scale "
+             "explicitly");
+    return 0;
+}

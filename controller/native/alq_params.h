@@ -1,0 +1,53 @@
+/* Parameters of one ALQ channel: C counterpart of controller/params.py (AlqParams).
+ *
+ * The native channel implements the controller model order of the FMU (n = 2, m = 0: theta = (b0, a1, a0) of
+ * b0/(s^2 + a1 s + a0)); every other field has the meaning, unit and default of AlqParams. */
+#ifndef ALQ_PARAMS_H
+#define ALQ_PARAMS_H
+
+#include <stddef.h>
+
+enum { ALQ_MODE_ALQ = 0, ALQ_MODE_ORDINARY = 1, ALQ_MODE_PASSIVE = 2 };
+enum { ALQ_GAIN_ARE = 0, ALQ_GAIN_NEWTON = 1 };
+
+typedef struct AlqParams {
+    double dt;               /* sample time [s] */
+    int mode;                /* ALQ_MODE_* */
+    double r_min, r_max, r_init; /* reference range and initial reference [rad] */
+    double k_ref;            /* gain k of eq (4) */
+    double acc_scale;        /* tanh scale a_s [m/s2] */
+    double lpf_cutoff;       /* acceleration low-pass [Hz] */
+    double hf_cutoff;        /* high-frequency guard section [Hz] (inf disables) */
+    double tau_max;          /* torque limit [N m] (inf = ideal actuator) */
+    double theta0[3];        /* initial model (b0 [rad/(N m s2)], a1 [1/s], a0 [1/s2]) */
+    double tau0;             /* static torque at the operating point [N m] */
+    double lq_weight;        /* LQ weight lambda (normalised torque units) */
+    double q1;               /* Q1(s) = s + q1 [1/s] */
+    double observer_pole;    /* (s + observer_pole)^3 [rad/s] */
+    double filter_pole;      /* (s + filter_pole)^2 [rad/s] */
+    double gamma;            /* adaptation gain */
+    double alpha_n;          /* static normalisation weight */
+    double b0_min_frac;      /* projection: sgn(b0) b0_hat >= b0_min_frac |b0| */
+    double box_frac;         /* projection box */
+    double sigma0;           /* switching-sigma leakage rate [1/s] */
+    double sigma_m0;         /* leakage threshold */
+    double dead_zone;        /* dead zone on eps m [rad] */
+    int gain_update_steps;   /* gain update period [samples] */
+    int gain_update;         /* ALQ_GAIN_* */
+    double gain_bound;       /* reject |Kc| above this (inf disables) */
+    double stability_margin; /* [1/s] */
+    int foh;                 /* first-order hold of y in the estimator filters */
+    double torque_scale;     /* torque normalisation [N m]; 0 = |a0/b0| of theta0 (Python: None) */
+    double ref_change_tol;   /* observer reset threshold [rad] */
+} AlqParams;
+
+/* The defaults of AlqParams() (theta0 = DEFAULT_THETA0). */
+void alq_params_default(AlqParams *p);
+
+/* Validate like AlqParams.__post_init__: 0 if valid, else -1 with a message naming the field and the limit. */
+int alq_params_check(const AlqParams *p, char *msg, size_t len);
+
+/* torque_scale, or |a0/b0| of theta0. */
+double alq_params_torque_scale(const AlqParams *p);
+
+#endif
