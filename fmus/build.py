@@ -11,6 +11,7 @@ problems, so a failed build never leaves a half-written or invalid ``.fmu`` behi
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import subprocess
@@ -23,7 +24,7 @@ HERE = Path(__file__).resolve().parent
 LAYER = HERE / "layer.py"
 PLANT_VARS = HERE / "plant_vars.py"
 
-_IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "README.md", "design.py", "*.egg-info")
+_IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "README.md", "design.py", "*.egg-info", "native")
 
 
 _BUILDER = """
@@ -40,6 +41,39 @@ print(fmu)
 
 class FmuBuildError(RuntimeError):
     """An FMU could not be built or did not validate."""
+
+
+STATUS_ADAPTER = HERE / "pyfmu_status" / "pyfmu_status.c"
+
+
+def _status_adapter_library() -> Path:
+    """The compiled pythonfmu status adapter (fmus/pyfmu_status/pyfmu_status.c), built once per source version."""
+    from trailarm.fmus.native_build import compile_shared, fmi2_header_dir
+
+    digest = hashlib.sha256(STATUS_ADAPTER.read_bytes()).hexdigest()[:16]
+    lib = Path(tempfile.gettempdir()) / f"trailarm-pyfmu-status-{os.getuid()}-{digest}.so"
+    if not lib.is_file():
+        partial = lib.with_suffix(f".{os.getpid()}.partial")
+        try:
+            compile_shared([STATUS_ADAPTER], fmi2_header_dir(), partial, os.environ.get("CC") or "cc",
+                           extra=["-D_GNU_SOURCE", "-ldl"])
+        except Exception as exc:
+            raise FmuBuildError(f"compiling the pythonfmu status adapter failed: {exc}") from exc
+        os.replace(partial, lib)
+    return lib
+
+
+def _add_status_adapter(fmu: Path, tmp: Path) -> None:
+    """Put the status adapter in front of pythonfmu's linux64 library (it returns fmi2Error where pythonfmu 0.7.0
+    can only say fmi2Discard; see fmus/pyfmu_status/pyfmu_status.c and docs/design.md)."""
+    inner = f"binaries/linux64/{fmu.stem}.so"
+    rewritten = tmp / f"{fmu.stem}.adapted.fmu"
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(rewritten, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            name = f"binaries/linux64/{fmu.stem}_pythonfmu.so" if item.filename == inner else item.filename
+            dst.writestr(name, src.read(item.filename))
+        dst.write(_status_adapter_library(), inner)
+    os.replace(rewritten, fmu)
 
 
 def build_fmu(script: Path, out_dir: Path, bundle: dict[str, Path] | None = None,
@@ -92,6 +126,7 @@ def build_fmu(script: Path, out_dir: Path, bundle: dict[str, Path] | None = None
             binaries = [n for n in zf.namelist() if n.startswith("binaries/")]
         if not any(n.endswith(f"/{fmu.stem}.so") for n in binaries):
             raise FmuBuildError(f"{fmu.name}: no binaries/linux64/{fmu.stem}.so in the built FMU ({binaries})")
+        _add_status_adapter(fmu, Path(tmp))
         problems = validate_fmu(str(fmu))
         if problems:
             raise FmuBuildError(f"{fmu.name} does not validate:\n  " + "\n  ".join(problems))
@@ -118,14 +153,25 @@ def project_fmus() -> dict[str, tuple[Path, dict[str, Path], list[Path]]]:
     return {k: v for k, v in table.items() if v[0].is_file()}
 
 
+#: FMUs built from C sources (fmus/native_build.py), after the pythonfmu ones
+NATIVE_FMUS = ("AlqControllerNative",)
+
+
 def build_project_fmus(out_dir: Path, names: list[str] | None = None, log=print) -> list[Path]:
     """Build the project's FMUs (all, or ``names``) into ``out_dir``."""
     table = project_fmus()
-    unknown = sorted(set(names or []) - set(table))
+    unknown = sorted(set(names or []) - set(table) - set(NATIVE_FMUS))
     if unknown:
-        raise FmuBuildError(f"unknown FMU name(s) {unknown}; known: {sorted(table)}")
+        raise FmuBuildError(f"unknown FMU name(s) {unknown}; known: {sorted([*table, *NATIVE_FMUS])}")
     built = []
-    for name in names or list(table):
+    for name in names or [*table, *NATIVE_FMUS]:
+        if name in NATIVE_FMUS:
+            from trailarm.fmus.native_build import build_native_fmu
+
+            path = build_native_fmu(out_dir, log=log)
+            log(f"built and validated {path}")
+            built.append(path)
+            continue
         script, bundle, modules = table[name]
         path = build_fmu(script, out_dir, bundle, modules)
         log(f"built and validated {path}")

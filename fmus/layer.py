@@ -6,10 +6,15 @@ It fixes what pythonfmu 0.7.0 leaves out (fmi-notes §1.4, §1.6–§1.8) so tha
 * units on every Real variable, with a ``<UnitDefinitions>`` block (SI base-unit exponents);
 * a description on every variable (registration refuses an empty one);
 * explicit output dependencies (``dependencies=""`` when there is no direct feedthrough) and ``<InitialUnknowns>``;
-* a fixed communication step: any other step size, or a communication point that does not continue the last one,
-  is refused with a logged message and ``fmi2Discard`` -- never a crash;
-* exceptions in ``do_step`` are caught, logged (``%`` escaped: pythonfmu passes the text as a printf format) and turned
-  into ``fmi2Discard``; an invalid parameter set is refused at ``exitInitializationMode`` with a message naming it;
+* any commensurate communication step: a step that is an integer multiple of the model's fixed step (1 ms) runs as
+  that many internal steps with the inputs held; any other step, a communication point that does not continue the
+  last one, or a non-finite Real input is refused with a logged error naming it;
+* exceptions in the model's ``advance`` are caught and logged (``%`` escaped: pythonfmu passes the text as a printf
+  format); an invalid parameter set is refused at ``exitInitializationMode`` with a logged error naming the parameter
+  and its limit. Nothing is raised (pythonfmu turns an exception into ``fmi2Fatal`` and its later calls can crash);
+  ``do_step`` returns False. pythonfmu 0.7.0 reports that as ``fmi2Discard`` and an error logged during a call not
+  at all, so fmus/build.py puts a status adapter (fmus/pyfmu_status) in front of pythonfmu's library that returns
+  ``fmi2Error`` for both (docs/design.md, "pythonfmu status mapping"): importers raise instead of ending quietly;
 * FMU state get/set/serialize that includes the model's hidden state (pickled).
 
 This module is copied into each FMU under a unique package name (``<Model>_impl.layer``), so it imports nothing
@@ -90,6 +95,8 @@ class ParameterError(ValueError):
     """An FMU parameter set that the model refuses (raised at exitInitializationMode)."""
 
 
+
+
 class TrailarmSlave(Fmi2Slave):
     """Base class of all project FMUs.
 
@@ -102,7 +109,7 @@ class TrailarmSlave(Fmi2Slave):
     * :meth:`model_state` / :meth:`set_model_state` -- the hidden state for FMU state save/restore.
     """
 
-    #: the only communication step size the FMU accepts [s]
+    #: the model's internal step [s]; communication steps must be integer multiples of it
     fixed_step: ClassVar[float] = 1e-3
     #: Real outputs computed only when read: after :meth:`mark_stale`, the first read of one of them (fmi2GetReal,
     #: FMU state) calls :meth:`refresh_outputs` first
@@ -125,6 +132,8 @@ class TrailarmSlave(Fmi2Slave):
         self._fast_set: dict[int, str] = {}
         self._lazy_vrs: frozenset[int] = frozenset()
         self._stale = False
+        self._real_inputs: list[str] = []  # Real inputs, checked finite before every step
+        self._init_error = ""  # why the last exitInitializationMode refused the parameters
 
     # ------------------------------------------------------------------ registration
     def add_real(
@@ -212,6 +221,8 @@ class TrailarmSlave(Fmi2Slave):
                     self.inputs_changed()
         var = cls(name, setter=setter, **kwargs)
         self.register_variable(var)
+        if cls is Real and causality == "input":
+            self._real_inputs.append(name)
         if cls is Real and "." not in name and not hasattr(type(self), name):
             self._fast_get[var.value_reference] = name
             if setter is None:
@@ -265,40 +276,54 @@ class TrailarmSlave(Fmi2Slave):
 
     def exit_initialization_mode(self) -> None:
         self._initializing = False
+        self._ready = False
         try:
             self.build_model()
-        except Exception as exc:  # refused parameter set: log it, then fail the call with a clean text
-            text = f"{self.modelName} '{self.instance_name}': invalid parameters: {exc}"
-            self.log(escape_log(text), Fmi2Status.error)
-            raise ParameterError(text.replace("%", " percent")) from None
+        except Exception as exc:  # refused parameter set: log it as an error (the status adapter returns fmi2Error)
+            self._init_error = f"{self.modelName} '{self.instance_name}': invalid parameters: {exc}"
+            self.log(escape_log(self._init_error), Fmi2Status.error)
+            return
+        self._init_error = ""
         self._n_steps = 0
         self._ready = True
 
+    def _refuse(self, text: str) -> bool:
+        """Log ``text`` as an error; the refused doStep returns False (fmi2Error through the status adapter)."""
+        self.log(escape_log(text), Fmi2Status.error)
+        return False
+
     def do_step(self, current_time: float, step_size: float) -> bool:
         h = self.fixed_step
+        who = f"{self.modelName} '{self.instance_name}'"
         if not self._ready:
-            self.log(escape_log(f"{self.modelName}: doStep before exitInitializationMode"), Fmi2Status.error)
-            return False
-        if step_size != h and not math.isclose(step_size, h, rel_tol=_STEP_TOL, abs_tol=0.0):
-            self.log(escape_log(
-                f"{self.modelName} '{self.instance_name}': communication step size {step_size!r} s refused at "
-                f"t={current_time!r} s; this FMU runs at a fixed step of {h!r} s. Fix: set the master's step to "
-                f"{h!r} s (fmpy simulate: --output-interval {h!r})."), Fmi2Status.error)
-            return False
+            why = self._init_error or "doStep before a successful exitInitializationMode"
+            return self._refuse(f"{who}: doStep refused: {why}")
+        k = round(step_size / h) if math.isfinite(step_size) else 0
+        if k < 1 or (step_size != k * h and not math.isclose(step_size, k * h, rel_tol=_STEP_TOL, abs_tol=0.0)):
+            return self._refuse(
+                f"{who}: communication step size {step_size!r} s refused at t={current_time!r} s; the step must be an "
+                f"integer multiple of the model step {h!r} s (it runs at {1.0 / h:g} Hz). Fix: set the master's step "
+                f"to a multiple of {h!r} s (fmpy simulate: --output-interval {h!r}).")
         expected = self._t0 + self._n_steps * h
         if current_time != expected and not math.isclose(current_time, expected, rel_tol=_STEP_TOL, abs_tol=1e-12):
-            self.log(escape_log(
-                f"{self.modelName} '{self.instance_name}': expected currentCommunicationPoint = {expected!r} s "
-                f"but got {current_time!r} s (communication points must continue the last one)."), Fmi2Status.error)
-            return False
-        try:
-            self.advance(expected, h)
-        except Exception as exc:  # an exception would become fmi2Fatal: report it and discard instead
-            self.log(escape_log(
-                f"{self.modelName} '{self.instance_name}': step at t={expected!r} s failed: "
-                f"{type(exc).__name__}: {exc}"), Fmi2Status.error)
-            return False
-        self._n_steps += 1
+            return self._refuse(
+                f"{who}: expected currentCommunicationPoint = {expected!r} s but got {current_time!r} s "
+                "(communication points must continue the last one).")
+        d = self.__dict__
+        for name in self._real_inputs:
+            value = d[name] if name in d else getattr(self, name)  # plain attribute, else a property
+            if value - value != 0.0:  # NaN or inf (fast path for finite floats)
+                return self._refuse(f"{who}: input {name} = {value!r} refused at t={expected!r} s: inputs must be finite "
+                             "(check the signal or connection feeding it).")
+        for _ in range(k):  # inputs held over the communication step
+            t = self._t0 + self._n_steps * h
+            try:
+                self.advance(t, h)
+            except Exception as exc:  # an exception would become fmi2Fatal: report it and discard instead
+                self.log(escape_log(f"{who}: step at t={t!r} s failed: {type(exc).__name__}: {exc}"),
+                         Fmi2Status.error)
+                return False
+            self._n_steps += 1
         return True
 
     # ------------------------------------------------------------------ fast Real access

@@ -108,7 +108,7 @@ def test_state_restore_is_bitwise_and_bad_inputs_are_refused(fmu):
     """)
     assert res["a"] == res["b"] == res["c"]
     assert res["maxtau"] <= 5000.0
-    assert res["nan_status"] == 2  # NaN input: discard with a message, not a crash
+    assert res["nan_status"] == 3  # NaN input: fmi2Error with a message (the importer raises), not a crash
 
 
 def test_impossible_parameters_are_refused_naming_the_field(fmu):

@@ -69,17 +69,28 @@ def test_feedthrough_step_refusal_exception_escaping_and_state(fmu):
         s.setFMUstate(st)
         steps_after = s.getReal([vr['steps']])[0]
         wrong_h = do(s.component, c_double(0.503), c_double(5e-4), 1)
+        multiple = do(s.component, c_double(0.503), c_double(3e-3), 1)   # 3 internal steps, inputs held
+        steps_multiple = s.getReal([vr['steps']])[0]
+        s.setReal([vr['u']], [float('inf')])
+        inf_input = do(s.component, c_double(0.506), c_double(1e-3), 1)
         s.setReal([vr['u']], [-2e6])
-        boom = do(s.component, c_double(0.503), c_double(1e-3), 1)
+        boom = do(s.component, c_double(0.506), c_double(1e-3), 1)
         print(json.dumps(dict(y_init=y_init, ok=ok, steps_before=steps_before, steps_after=steps_after,
-                              wrong_h=wrong_h, boom=boom, msgs=msgs)))
+                              wrong_h=wrong_h, multiple=multiple, steps_multiple=steps_multiple,
+                              inf_input=inf_input, boom=boom, msgs=msgs)))
     """)
     assert res["y_init"] == 6.0
     assert res["ok"] == [0, 0, 0]
     assert res["steps_before"] == 4.0 and res["steps_after"] == 3.0  # hidden state restored
-    assert res["wrong_h"] == 2 and res["boom"] == 2  # discard, not fatal, not a crash
+    # refusals are fmi2Error (pythonfmu alone would say fmi2Discard: the status adapter, docs/design.md), and the
+    # instance stays usable after them
+    assert res["wrong_h"] == 3
+    assert res["multiple"] == 0 and res["steps_multiple"] == 6.0  # 3 ms = three 1 kHz steps
+    assert res["inf_input"] == 3
+    assert res["boom"] == 3  # a failing model step: error with a message, not a crash
     text = "\n".join(res["msgs"])
-    assert "communication step size 0.0005 s refused at t=0.503" in text
+    assert "communication step size 0.0005 s refused at t=0.503" in text and "integer multiple of" in text
+    assert "input u = inf refused at t=0.506" in text
     assert "50% of the time this is a test of % escaping" in text  # '%' survived the printf path
 
 

@@ -125,14 +125,16 @@ def test_wrong_step_size_is_refused_with_a_message(fmu):
         s.instantiate(callbacks=cb, loggingOn=True); s.setupExperiment(startTime=0.0)
         s.enterInitializationMode(); s.exitInitializationMode()
         do = s.dll.fmi2DoStep
-        status = do(s.component, c_double(0.0), c_double(0.002), 1)
+        status = do(s.component, c_double(0.0), c_double(0.0015), 1)
+        status_2ms = do(s.component, c_double(0.0), c_double(0.002), 1)
         status_gap = do(s.component, c_double(0.005), c_double(0.001), 1)
-        print(json.dumps(dict(status=int(status), gap=int(status_gap), msgs=msgs)))
+        print(json.dumps(dict(status=int(status), ok=int(status_2ms), gap=int(status_gap), msgs=msgs)))
     """)
-    assert res["status"] == 2 and res["gap"] == 2  # fmi2Discard, no crash
+    assert res["status"] == 3 and res["gap"] == 3  # fmi2Error (importers raise), not a quiet discard
+    assert res["ok"] == 0  # 2 ms = two 1 ms steps
     text = " ".join(res["msgs"])
-    assert "communication step size 0.002" in text and "fixed step of 0.001" in text
-    assert "expected currentCommunicationPoint = 0.0" in text
+    assert "communication step size 0.0015" in text and "integer multiple of the model step 0.001" in text
+    assert "expected currentCommunicationPoint = 0.002" in text
 
 
 def test_invalid_parameter_is_refused_naming_the_parameter(fmu):

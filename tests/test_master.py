@@ -205,8 +205,8 @@ def test_discard_stops_cleanly_and_keeps_results(make_ssp, tmp_path, algorithm):
     err = res.exception
     assert isinstance(err, CosimError)
     assert (err.component, err.function, err.step, err.time) == ("src", "fmi2DoStep", 5, 0.005)
-    for text in ("component 'src'", "fmi2DoStep", "fmi2Discard", "t=0.005", "scripted discard at step 5",
-                 "terminated=True"):
+    # a failed model step is fmi2Error (the pythonfmu status adapter; pythonfmu alone reports fmi2Discard)
+    for text in ("component 'src'", "fmi2DoStep", "fmi2Error", "t=0.005", "scripted discard at step 5"):
         assert text in res.error, res.error
     side = json.loads((tmp_path / f"{algorithm}.csv.json").read_text())
     assert side["status"] == "stopped" and "scripted discard" in side["error"]

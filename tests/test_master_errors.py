@@ -11,6 +11,7 @@ import re
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 from trailarm.cosim.fmi import CosimError
 from trailarm.cosim.master import Master, simulate
@@ -208,9 +209,18 @@ def test_invalid_step_size_argument(base):
 
 
 def test_step_size_the_fmu_refuses_stops_with_its_message(base):
-    res = simulate(base, step_size=2e-3)
+    res = simulate(base, step_size=1.5e-3)  # no integer multiple of the components' 1 ms step
     assert res.status == "stopped" and len(res.time) == 1
-    assert "component 'src'" in res.error and "communication step size 0.002 s refused" in res.error
+    assert "component 'src'" in res.error and "communication step size 0.0015 s refused" in res.error
+    assert "fmi2Error" in res.error
+
+
+def test_commensurate_step_is_substepped_with_inputs_held(base):
+    """A 2 ms master step = two 1 ms FMU steps: src's counter output y advances by 2 per communication step."""
+    fine, coarse = simulate(base, step_size=1e-3), simulate(base, step_size=2e-3)
+    assert fine.status == coarse.status == "completed"
+    np.testing.assert_array_equal(coarse.time, fine.time[::2])
+    np.testing.assert_array_equal(coarse["src.y"], fine["src.y"][::2])
 
 
 def test_invalid_algorithm_and_order(base):

@@ -125,9 +125,9 @@ def test_cli_refuses_unknown_parameter_and_wrong_step_with_clear_messages(built)
     assert "lq_wieght" in proc.stderr and "lq_weight" in proc.stderr  # names the bad name and suggests the fix
     proc = subprocess.run([sys.executable, "-m", "trailarm", "simulate", str(built["quarter_car"]),
                            "--stop-time", "0.1",
-                           "--quiet", "--step", "0.002"], capture_output=True, text=True, cwd=REPO)
+                           "--quiet", "--step", "0.0015"], capture_output=True, text=True, cwd=REPO)
     assert proc.returncode != 0
-    assert "fixed step of 0.001" in proc.stdout + proc.stderr
+    assert "integer multiple of the model step 0.001" in proc.stdout + proc.stderr
 
 
 def test_cli_info_lists_components_connections_and_parameters(built):
