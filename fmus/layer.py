@@ -313,8 +313,8 @@ class TrailarmSlave(Fmi2Slave):
         for name in self._real_inputs:
             value = d[name] if name in d else getattr(self, name)  # plain attribute, else a property
             if value - value != 0.0:  # NaN or inf (fast path for finite floats)
-                return self._refuse(f"{who}: input {name} = {value!r} refused at t={expected!r} s: inputs must be finite "
-                             "(check the signal or connection feeding it).")
+                return self._refuse(f"{who}: input {name} = {value!r} refused at t={expected!r} s: inputs must be "
+                                    "finite (check the signal or connection feeding it).")
         for _ in range(k):  # inputs held over the communication step
             t = self._t0 + self._n_steps * h
             try:

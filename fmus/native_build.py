@@ -181,7 +181,8 @@ def build_native_fmu(out_dir: Path, log=print, cc: str | None = None) -> Path:
         if mingw:
             compile_shared(c_files, sources, stage / "binaries" / "win64" / f"{NAME}.dll", mingw, windows=True)
         elif os.environ.get(REQUIRE_WIN64_ENV) == "1":
-            raise NativeBuildError(f"{MINGW} not found; install MinGW-w64 (Debian: apt-get install gcc-mingw-w64-x86-64)")
+            raise NativeBuildError(f"{MINGW} not found; install MinGW-w64 "
+                                   "(Debian: apt-get install gcc-mingw-w64-x86-64)")
         else:
             log(f"note: {MINGW} not found, {NAME}.fmu has no win64 binary (sources/ included; "
                 "apt-get install gcc-mingw-w64-x86-64 adds it)")

@@ -95,3 +95,14 @@ def make_ssp(tmp_path, tst_fmus):
         return path
 
     return make
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``wine`` (the win64 DLL under Wine, tests/test_native_fmu.py) run only when selected with
+    ``-m wine`` (``make test-win64``; .ci/run does): Wine's first start alone takes ~10 s."""
+    if "wine" in (config.getoption("-m") or ""):
+        return
+    skip = pytest.mark.skip(reason="Wine test: run with -m wine (make test-win64)")
+    for item in items:
+        if "wine" in item.keywords:
+            item.add_marker(skip)

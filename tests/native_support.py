@@ -1,0 +1,104 @@
+"""Back-to-back support for the native controller FMU (tests/test_native_*.py): drive ``AlqControllerNative.fmu``
+(loaded in-process through FMPy -- a native FMU needs no fresh process) and the Python reference ``AlqChannel`` on
+the same input sequences, and compare every output."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from tests.isolated import project_fmu
+
+#: outputs compared back to back (every output of the FMU)
+OUTPUTS = ("tau_cmd", "reference", "theta_hat_b0", "theta_hat_a1", "theta_hat_a0", "lq_gain_1", "lq_gain_2",
+           "lq_gain_3", "estimation_error")
+
+
+class NativeController:
+    """One instance of AlqControllerNative.fmu, parameterised with AlqController FMU parameter values."""
+
+    def __init__(self, values: dict[str, Any] | None = None, name: str = "ctrl", logger=None):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        path = project_fmu("AlqControllerNative")
+        self.md = read_model_description(str(path))
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.vr = {n: v.valueReference for n, v in self.vars.items()}
+        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path)),
+                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        kw = {"callbacks": logger} if logger is not None else {}
+        self.slave.instantiate(**kw)
+        self.slave.setupExperiment(startTime=0.0)
+        self.slave.enterInitializationMode()
+        for key, value in (values or {}).items():
+            self.set(key, value)
+        self._in = [self.vr["arm_angle"], self.vr["acc_vertical"], self.vr["tau_applied"]]
+        self._out = [self.vr[n] for n in OUTPUTS]
+        self.t = 0.0
+        self.n = 0
+
+    def set(self, name: str, value: Any) -> None:
+        kind = self.vars[name].type
+        s = self.slave
+        {"Real": lambda: s.setReal([self.vr[name]], [float(value)]),
+         "Integer": lambda: s.setInteger([self.vr[name]], [int(value)]),
+         "Boolean": lambda: s.setBoolean([self.vr[name]], [bool(value)]),
+         "String": lambda: s.setString([self.vr[name]], [str(value)])}[kind]()
+
+    def initialize(self, arm_angle: float) -> None:
+        self.slave.setReal([self.vr["arm_angle"]], [float(arm_angle)])
+        self.slave.exitInitializationMode()
+
+    def step(self, y: float, acc: float, tau: float) -> list[float]:
+        self.slave.setReal(self._in, [y, acc, tau])
+        self.slave.doStep(self.n * 1e-3, 1e-3)
+        self.n += 1
+        return self.slave.getReal(self._out)
+
+    def outputs(self) -> list[float]:
+        return self.slave.getReal(self._out)
+
+    def free(self) -> None:
+        self.slave.terminate()
+        self.slave.freeInstance()
+
+
+def python_outputs(ch) -> list[float]:
+    return [ch.tau_cmd, ch.reference, *map(float, ch.theta_hat), *map(float, ch.lq_gain), ch.estimation_error]
+
+
+def replay(values: dict[str, Any], y: np.ndarray, acc: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(native, python) outputs, shape (len(y), len(OUTPUTS)), for the controller inputs y, acc, tau (tau is used
+    only if ``use_measured_torque``)."""
+    from trailarm.controller.channel import AlqChannel
+    from trailarm.study.inprocess import alq_params
+
+    measured = bool(values.get("use_measured_torque", False))
+    ch = AlqChannel(alq_params(values))
+    ch.reset(float(y[0]))
+    nat = NativeController(values)
+    nat.initialize(float(y[0]))
+    n = len(y)
+    a, b = np.empty((n, len(OUTPUTS))), np.empty((n, len(OUTPUTS)))
+    try:
+        for k in range(n):
+            yk, ak, tk = float(y[k]), float(acc[k]), float(tau[k])
+            a[k] = nat.step(yk, ak, tk)
+            ch.step(yk, ak, tk if measured else math.nan)
+            b[k] = python_outputs(ch)
+    finally:
+        nat.free()
+    return a, b
+
+
+def relative_errors(native: np.ndarray, python: np.ndarray) -> dict[str, float]:
+    """Output name -> max |native - python| / max |python| (0 where the signal is identically 0 in both)."""
+    out = {}
+    for j, name in enumerate(OUTPUTS):
+        peak = float(np.max(np.abs(python[:, j])))
+        err = float(np.max(np.abs(native[:, j] - python[:, j])))
+        out[name] = err / peak if peak > 0 else err
+    return out
