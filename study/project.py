@@ -38,6 +38,10 @@ def channel_model(qc_params) -> dict[str, float]:
     return {"theta0_b0": float(theta[0]), "theta0_a1": float(theta[1]), "theta0_a0": float(theta[2])}
 
 
+#: SSP systems that share another system's parameter sets (``ssp/<that>/resources``) and computed values
+SHARED_RESOURCES = {"vehicle_native": "vehicle"}
+
+
 def computed_parameters() -> dict[str, dict[str, dict[str, float]]]:
     """system folder -> packed .ssv name -> computed parameter values."""
     from trailarm.plant.params import QuarterCarParams
@@ -85,8 +89,9 @@ def build_ssp(name: str, fmu_dir: Path, out_dir: Path) -> Path:
             raise FileNotFoundError(f"SSP {name}: component {comp.get('name')!r} needs {fmu}; build the FMUs first "
                                     f"(trailarm build)")
         resources[source] = fmu
-    computed = computed_parameters().get(name, {})
-    for ssv in sorted((src / "resources").glob("*.ssv")):
+    shared = SHARED_RESOURCES.get(name, name)
+    computed = computed_parameters().get(shared, {})
+    for ssv in sorted((SSP_SOURCES / shared / "resources").glob("*.ssv")):
         arc = f"resources/{ssv.name}"
         if ssv.name in computed:
             resources[arc] = merge_ssv(ssv, computed[ssv.name], "initial plant model theta0 from the plant "

@@ -187,11 +187,11 @@ def _capturing_logger(msgs):
     from ctypes import byref
 
     from fmpy.fmi2 import (
+        calloc,
         fmi2CallbackAllocateMemoryTYPE,
         fmi2CallbackFreeMemoryTYPE,
         fmi2CallbackFunctions,
         fmi2CallbackLoggerTYPE,
-        calloc,
         free,
     )
     from fmpy.logging import addLoggerProxy
