@@ -37,6 +37,8 @@ from typing import Any
 REPO = Path(__file__).resolve().parent.parent
 QC_SSP = REPO / "build" / "ssp" / "quarter_car.ssp"
 VEH_SSP = REPO / "build" / "ssp" / "vehicle.ssp"
+VEH_NATIVE_SSP = REPO / "build" / "ssp" / "vehicle_native.ssp"
+NATIVE_FMU = REPO / "build" / "fmus" / "AlqControllerNative.fmu"
 DOC = REPO / "docs" / "performance.md"
 OUT = REPO / "out" / "bench.json"
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
@@ -75,6 +77,14 @@ KEYS: dict[str, tuple[str, str, tuple[str, float] | None]] = {
     "libcosim_overhead_ratio": ("x", "vehicle: co-simulation overhead only, (libcosim - in-process) / (master - "
                                 "in-process), CPU seconds of the same-length runs (pair by pair)", None),
     "quarter_car_libcosim_overhead_ratio": ("x", "quarter car: the same overhead-only ratio", None),
+    "native_channel_step_us": ("us", "C channel step alone (controller/native), timed in C over a recorded 100 s "
+                               "closed-loop input (quarter car, bump), median of passes", ("<=", 0.5)),
+    "native_controller_fmu_step_us": ("us", "AlqControllerNative.fmu via FMPy raw calls (setReal 3, doStep, getReal "
+                                      "1), ctypes crossings included, same inputs", ("<=", 2.0)),
+    "vehicle_native_rtf": ("x", "simulated s / wall s, build/ssp/vehicle_native.ssp (Vehicle + 4 native "
+                           "controllers), our master, Gauss-Seidel", None),
+    "vehicle_native_rtf_ratio": ("x", "vehicle_native_rtf / vehicle_rtf, pair by pair in the same run",
+                                 (">=", 1.4)),
 }
 
 FULL = {
@@ -83,6 +93,7 @@ FULL = {
     "qc_stop": 8.0, "veh_stop": 8.0, "qc_libcosim_stop": 2.0, "veh_libcosim_stop": 1.0,
     "rss_short": 60.0, "rss_long": 600.0, "rss_repeats": 1,
     "report": {"cases": None, "plots": True},
+    "native_record_stop": 100.0, "native_fmu_steps": 20_000,
 }
 QUICK = {
     "repeats": 1,
@@ -90,6 +101,7 @@ QUICK = {
     "qc_stop": 0.5, "veh_stop": 0.3, "qc_libcosim_stop": 0.1, "veh_libcosim_stop": 0.05,
     "rss_short": 0.2, "rss_long": 1.0, "rss_repeats": 1,
     "report": {"cases": ["bump_25"], "actuators": ["ideal"], "plots": False},
+    "native_record_stop": 100.0, "native_fmu_steps": 5_000,
 }
 
 
@@ -244,6 +256,67 @@ def w_controller_fmu(args: dict) -> dict:
         system.close()
 
 
+def w_native_record(args: dict) -> dict:
+    """Record the controller inputs of a closed-loop quarter-car run on the bump (in-process Python loop) as raw
+    doubles for bench/native_bench.c, and the Python channel's final torque over them."""
+    import numpy as np
+    from trailarm.study.inprocess import run_quarter_car
+
+    out = run_quarter_car(float(args["stop"]))
+    rows = np.column_stack([out["arm_angle"][:-1], out["acc_body"][:-1], out["tau_applied"][:-1]])
+    rows.astype("<f8").tofile(args["path"])
+    np.save(args["path"] + ".tau.npy", out["tau_cmd"][1:])
+    return {"steps": int(len(rows)), "final_tau": float(out["tau_cmd"][-1])}
+
+
+def w_native_fmu(args: dict) -> dict:
+    """AlqControllerNative.fmu through FMPy's raw function pointers on recorded inputs (like w_controller_fmu)."""
+    import numpy as np
+    from trailarm.cosim.fmi import FmuArchive, Instance, ValueBlock, read_model
+
+    rows = np.fromfile(args["path"], dtype="<f8").reshape(-1, 3)[: int(args["steps"])]
+    tau_ref = np.load(args["path"] + ".tau.npy")[: len(rows)]
+    model = read_model(NATIVE_FMU)
+    archive = FmuArchive(model)
+    inst = Instance(archive, "controller")
+    inst.instantiate(logging_on=False)
+    inst.check(inst.setup_experiment(0.0, None), "fmi2SetupExperiment")
+    ins = ValueBlock("Real", [model.variables[k] for k in ("arm_angle", "acc_vertical", "tau_applied")])
+    outs = ValueBlock("Real", [model.variables["tau_cmd"]])
+    for j in range(3):
+        ins.values[j] = float(rows[0, j])
+    inst.check(inst.set(ins), "set inputs")
+    inst.check(inst.enter_initialization_mode(), "enter")
+    inst.check(inst.exit_initialization_mode(), "exit")
+    f = inst.functions
+    set_real, do_step, get_real = f["fmi2SetReal"], f["fmi2DoStep"], f["fmi2GetReal"]
+    c, ivr, iv, ovr, ov = inst.component, ins.vrs, ins.values, outs.vrs, outs.values
+    n = len(rows)
+    dts, taus = np.empty(n), np.empty(n)
+    pc = time.perf_counter_ns
+    data = rows.tolist()
+    for k in range(n):
+        y, acc, ta = data[k]
+        t0 = pc()
+        iv[0] = y
+        iv[1] = acc
+        iv[2] = ta
+        s1 = set_real(c, ivr, 3, iv)
+        s2 = do_step(c, k * 1e-3, 1e-3, 1)
+        s3 = get_real(c, ovr, 1, ov)
+        tau = ov[0]
+        dts[k] = pc() - t0
+        if s1 | s2 | s3:
+            raise RuntimeError(f"FMU status {s1}/{s2}/{s3} at step {k}")
+        taus[k] = tau
+    inst.close()
+    archive.cleanup()
+    us = dts[int(args["warmup"]):] / 1e3
+    peak = float(np.max(np.abs(tau_ref)))
+    return {"median_us": float(np.median(us)), "mean_us": float(np.mean(us)), "p99_us": float(np.percentile(us, 99)),
+            "max_rel_error_vs_python": float(np.max(np.abs(taus - tau_ref)) / peak)}
+
+
 def w_cosim(args: dict) -> dict:
     """One run of an SSP through our master (recording ``names`` every step); loop wall = the stepping only."""
     from trailarm.cosim.master import Master
@@ -376,7 +449,8 @@ def w_rss(args: dict) -> dict:
 
 
 WORKERS = {"controller": w_controller, "controller_fmu": w_controller_fmu, "cosim": w_cosim,
-           "inprocess": w_inprocess, "libcosim": w_libcosim, "rss": w_rss}
+           "inprocess": w_inprocess, "libcosim": w_libcosim, "rss": w_rss, "native_record": w_native_record,
+           "native_fmu": w_native_fmu}
 
 
 def run_worker(name: str, args: dict, timeout: float = 3600.0) -> dict:
@@ -531,6 +605,39 @@ def bench_system(system: str, cfg: dict, tmp: Path, results: dict, extra: dict) 
                      "stop_time_s": stop, "libcosim_stop_time_s": lstop, "recorded": names}
 
 
+def bench_native(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
+    """The native controller (issue 12): C step, FMU step through FMPy, and the vehicle with native controllers."""
+    from trailarm.fmus.native_build import CFLAGS, controller_sources
+
+    rec = str(tmp / "native_inputs.bin")
+    r0 = run_worker("native_record", {"stop": cfg["native_record_stop"], "path": rec})
+    exe = tmp / "native_bench"
+    src = controller_sources()
+    subprocess.run(["cc", *CFLAGS, f"-I{src}", str(REPO / "bench" / "native_bench.c"), *map(str, sorted(src.glob(
+        "*.c"))), "-lm", "-o", str(exe)], check=True, capture_output=True, text=True)
+    c_us, fmu_us, ratio, rtf_n, rtf_p, err = [], [], [], [], [], []
+    for _ in range(cfg["repeats"]):
+        proc = subprocess.run([str(exe), rec, "5"], check=True, capture_output=True, text=True)
+        d = json.loads(proc.stdout)
+        c_us.append(d["median_us"])
+        f = run_worker("native_fmu", {"path": rec, "steps": cfg["native_fmu_steps"], "warmup": 1000})
+        fmu_us.append(f["median_us"])
+        err.append(f["max_rel_error_vs_python"])
+        p = run_worker("cosim", {"ssp": str(VEH_SSP), "stop": cfg["veh_stop"], "names": VEH_RECORD})
+        nat = run_worker("cosim", {"ssp": str(VEH_NATIVE_SSP), "stop": cfg["veh_stop"], "names": VEH_RECORD})
+        rtf_p.append(p["sim_s"] / p["wall_s"])
+        rtf_n.append(nat["sim_s"] / nat["wall_s"])
+        ratio.append(rtf_n[-1] / rtf_p[-1])
+        log(f"  native: C step {c_us[-1]:.3f} us, FMU {fmu_us[-1]:.2f} us (max rel. error vs Python "
+            f"{err[-1]:.2g}), vehicle_native RTF {rtf_n[-1]:.2f} vs vehicle {rtf_p[-1]:.2f} (x{ratio[-1]:.2f})")
+    results["native_channel_step_us"] = _stat(c_us)
+    results["native_controller_fmu_step_us"] = _stat(fmu_us)
+    results["vehicle_native_rtf"] = _stat(rtf_n)
+    results["vehicle_native_rtf_ratio"] = _stat(ratio)
+    extra["native"] = {"recorded_steps": r0["steps"], "c_final_tau_vs_python": [d["final_tau"], r0["final_tau"]],
+                       "fmu_max_rel_error_vs_python": max(err), "vehicle_rtf_same_run": _stat(rtf_p)}
+
+
 def bench_rss(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
     ratios, short, long_ = [], [], []
     for r in range(cfg["rss_repeats"]):
@@ -577,7 +684,7 @@ def bench_report(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
 
 GROUPS = {"controller": bench_controller, "quarter_car": lambda c, t, r, e: bench_system("quarter_car", c, t, r, e),
           "vehicle": lambda c, t, r, e: bench_system("vehicle", c, t, r, e), "rss": bench_rss,
-          "report": bench_report}
+          "report": bench_report, "native": bench_native}
 
 
 def _met(key: str, value: float) -> bool | None:
@@ -690,7 +797,7 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [g for g in groups if g not in GROUPS]
     if unknown:
         p.error(f"unknown group(s) {unknown}; known: {', '.join(GROUPS)}")
-    for ssp in (QC_SSP, VEH_SSP):
+    for ssp in (QC_SSP, VEH_SSP, VEH_NATIVE_SSP):
         if not ssp.is_file():
             log(f"{ssp.relative_to(REPO)} missing: building (trailarm build)")
             subprocess.run([sys.executable, "-m", "trailarm", "build"], check=True, cwd=REPO)
