@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup fmus ssp test demo report bench lint clean
+.PHONY: setup fmus ssp test demo report bench lint clean fmus-win64 test-win64
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -21,6 +21,15 @@ fmus: $(STAMP)
 	$(BIN)/trailarm build
 
 ssp: fmus
+
+# the native controller FMU with its win64 DLL: needs MinGW-w64 (Debian: apt-get install gcc-mingw-w64-x86-64)
+fmus-win64: $(STAMP)
+	@command -v x86_64-w64-mingw32-gcc >/dev/null || { echo "make fmus-win64: x86_64-w64-mingw32-gcc not found; install MinGW-w64 (Debian: sudo apt-get install gcc-mingw-w64-x86-64)"; exit 1; }
+	TRAILARM_REQUIRE_WIN64=1 $(BIN)/trailarm build
+
+# the win64 DLL under Wine through the MinGW-built C test host (skips with a message without Wine/MinGW)
+test-win64: fmus-win64
+	$(BIN)/python -m pytest -q -m wine tests/test_native_fmu.py
 
 test: fmus
 	$(BIN)/python -m pytest -q
