@@ -309,11 +309,19 @@ def w_native_fmu(args: dict) -> dict:
         if s1 | s2 | s3:
             raise RuntimeError(f"FMU status {s1}/{s2}/{s3} at step {k}")
         taus[k] = tau
+    floor = np.empty(n)  # the same three ctypes crossings doing nothing (nvr = 0): the host-side floor
+    for k in range(n):
+        t0 = pc()
+        set_real(c, ivr, 0, iv)
+        get_real(c, ovr, 0, ov)
+        get_real(c, ovr, 0, ov)
+        floor[k] = pc() - t0
     inst.close()
     archive.cleanup()
     us = dts[int(args["warmup"]):] / 1e3
     peak = float(np.max(np.abs(tau_ref)))
     return {"median_us": float(np.median(us)), "mean_us": float(np.mean(us)), "p99_us": float(np.percentile(us, 99)),
+            "ctypes_floor_median_us": float(np.median(floor[int(args["warmup"]):] / 1e3)),
             "max_rel_error_vs_python": float(np.max(np.abs(taus - tau_ref)) / peak)}
 
 
@@ -615,27 +623,30 @@ def bench_native(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
     src = controller_sources()
     subprocess.run(["cc", *CFLAGS, f"-I{src}", str(REPO / "bench" / "native_bench.c"), *map(str, sorted(src.glob(
         "*.c"))), "-lm", "-o", str(exe)], check=True, capture_output=True, text=True)
-    c_us, fmu_us, ratio, rtf_n, rtf_p, err = [], [], [], [], [], []
+    c_us, fmu_us, ratio, rtf_n, rtf_p, err, floor_us = [], [], [], [], [], [], []
     for _ in range(cfg["repeats"]):
         proc = subprocess.run([str(exe), rec, "5"], check=True, capture_output=True, text=True)
         d = json.loads(proc.stdout)
         c_us.append(d["median_us"])
         f = run_worker("native_fmu", {"path": rec, "steps": cfg["native_fmu_steps"], "warmup": 1000})
         fmu_us.append(f["median_us"])
+        floor_us.append(f["ctypes_floor_median_us"])
         err.append(f["max_rel_error_vs_python"])
         p = run_worker("cosim", {"ssp": str(VEH_SSP), "stop": cfg["veh_stop"], "names": VEH_RECORD})
         nat = run_worker("cosim", {"ssp": str(VEH_NATIVE_SSP), "stop": cfg["veh_stop"], "names": VEH_RECORD})
         rtf_p.append(p["sim_s"] / p["wall_s"])
         rtf_n.append(nat["sim_s"] / nat["wall_s"])
         ratio.append(rtf_n[-1] / rtf_p[-1])
-        log(f"  native: C step {c_us[-1]:.3f} us, FMU {fmu_us[-1]:.2f} us (max rel. error vs Python "
+        log(f"  native: C step {c_us[-1]:.3f} us, FMU {fmu_us[-1]:.2f} us (3 empty ctypes calls "
+            f"{floor_us[-1]:.2f} us; max rel. error vs Python "
             f"{err[-1]:.2g}), vehicle_native RTF {rtf_n[-1]:.2f} vs vehicle {rtf_p[-1]:.2f} (x{ratio[-1]:.2f})")
     results["native_channel_step_us"] = _stat(c_us)
     results["native_controller_fmu_step_us"] = _stat(fmu_us)
     results["vehicle_native_rtf"] = _stat(rtf_n)
     results["vehicle_native_rtf_ratio"] = _stat(ratio)
     extra["native"] = {"recorded_steps": r0["steps"], "c_final_tau_vs_python": [d["final_tau"], r0["final_tau"]],
-                       "fmu_max_rel_error_vs_python": max(err), "vehicle_rtf_same_run": _stat(rtf_p)}
+                       "fmu_max_rel_error_vs_python": max(err), "vehicle_rtf_same_run": _stat(rtf_p),
+                       "fmu_ctypes_floor_us": _stat(floor_us)}
 
 
 def bench_rss(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:

@@ -166,9 +166,15 @@ def build_project_fmus(out_dir: Path, names: list[str] | None = None, log=print)
     built = []
     for name in names or [*table, *NATIVE_FMUS]:
         if name in NATIVE_FMUS:
-            from trailarm.fmus.native_build import build_native_fmu
+            from trailarm.fmus.native_build import REFERENCE, build_native_fmu
 
-            path = build_native_fmu(out_dir, log=log)
+            reference = Path(out_dir) / f"{REFERENCE}.fmu"
+            if reference.is_file() and (names is None or REFERENCE in names):
+                path = build_native_fmu(out_dir, reference, log=log)
+            else:  # the reference modelDescription from a fresh build of AlqController.fmu
+                with tempfile.TemporaryDirectory(prefix="trailarm_ref_") as tmp:
+                    script, bundle, modules = table[REFERENCE]
+                    path = build_native_fmu(out_dir, build_fmu(script, Path(tmp), bundle, modules), log=log)
             log(f"built and validated {path}")
             built.append(path)
             continue

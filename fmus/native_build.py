@@ -137,25 +137,22 @@ def _native_model_description(reference_md: bytes, guid: str, c_files: list[str]
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-def _reference_model_description(out_dir: Path) -> bytes:
-    ref = Path(out_dir) / f"{REFERENCE}.fmu"
-    if not ref.is_file():
-        from trailarm.fmus.build import build_project_fmus
-
-        with tempfile.TemporaryDirectory(prefix="trailarm_ref_") as tmp:
-            ref_built = build_project_fmus(Path(tmp), [REFERENCE], log=lambda *_: None)[0]
-            with zipfile.ZipFile(ref_built) as zf:
-                return zf.read("modelDescription.xml")
-    with zipfile.ZipFile(ref) as zf:
+def _reference_model_description(reference: Path) -> bytes:
+    if not Path(reference).is_file():
+        raise NativeBuildError(f"{reference} does not exist: the native FMU copies the modelDescription of "
+                               f"{REFERENCE}.fmu, build that first (trailarm build)")
+    with zipfile.ZipFile(reference) as zf:
         return zf.read("modelDescription.xml")
 
 
-def build_native_fmu(out_dir: Path, log=print, cc: str | None = None) -> Path:
+def build_native_fmu(out_dir: Path, reference: Path | None = None, log=print, cc: str | None = None) -> Path:
     """Build and validate ``out_dir/AlqControllerNative.fmu`` (linux64 always, win64 when MinGW-w64 is present).
 
     Parameters
     ----------
-    out_dir : destination folder (the reference ``AlqController.fmu`` is read from here if present).
+    out_dir : destination folder.
+    reference : the built ``AlqController.fmu`` whose modelDescription is copied (default ``out_dir`` /
+        ``AlqController.fmu``).
     log : progress/notice printer.
     cc : C compiler for linux64 (default ``$CC`` or ``cc``).
     """
@@ -166,7 +163,7 @@ def build_native_fmu(out_dir: Path, log=print, cc: str | None = None) -> Path:
     cc = cc or os.environ.get("CC") or "cc"
     if shutil.which(cc) is None:
         raise NativeBuildError(f"no C compiler '{cc}' found; install one (Debian: apt-get install gcc) or set CC")
-    reference_md = _reference_model_description(out_dir)
+    reference_md = _reference_model_description(reference or out_dir / f"{REFERENCE}.fmu")
     digest = hashlib.sha256(_source_digest(source_files()).encode() + reference_md.split(b"<ModelVariables>")[-1])
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "trailarm:" + NAME + ":" + digest.hexdigest())) + "}"
     with tempfile.TemporaryDirectory(prefix="trailarm_native_") as tmp:
