@@ -56,7 +56,7 @@ def _status_adapter_library() -> Path:
         partial = lib.with_suffix(f".{os.getpid()}.partial")
         try:
             compile_shared([STATUS_ADAPTER], fmi2_header_dir(), partial, os.environ.get("CC") or "cc",
-                           extra=["-D_GNU_SOURCE", "-ldl"])
+                           extra=["-ldl"])
         except Exception as exc:
             raise FmuBuildError(f"compiling the pythonfmu status adapter failed: {exc}") from exc
         os.replace(partial, lib)

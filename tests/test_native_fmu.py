@@ -351,3 +351,22 @@ def test_outputs_are_every_fmu_output(native):
     assert tuple(v.name for v in md.modelVariables if v.causality == "output") == OUTPUTS
     assert len(python_outputs(__import__("trailarm.controller.channel", fromlist=["AlqChannel"]).AlqChannel(
         __import__("trailarm.controller.params", fromlist=["AlqParams"]).AlqParams()))) == len(OUTPUTS)
+
+
+def test_build_without_mingw_says_so_in_one_line_and_keeps_sources(tmp_path, monkeypatch):
+    import trailarm.fmus.native_build as nb
+
+    real_which = shutil.which
+    monkeypatch.setattr(nb.shutil, "which", lambda name: None if name == nb.MINGW else real_which(name))
+    monkeypatch.delenv(nb.REQUIRE_WIN64_ENV, raising=False)
+    lines: list[str] = []
+    path = nb.build_native_fmu(tmp_path, project_fmu("AlqController"), log=lines.append)
+    assert len(lines) == 1 and nb.MINGW in lines[0] and "no win64 binary" in lines[0]
+    with zipfile.ZipFile(path) as zf:
+        names = zf.namelist()
+    assert "binaries/linux64/AlqControllerNative.so" in names and not any("win64" in n for n in names)
+    assert "sources/alq_channel.c" in names and "sources/fmi2Functions.h" in names
+    monkeypatch.setenv(nb.REQUIRE_WIN64_ENV, "1")  # make fmus-win64: a missing MinGW is an error
+    with pytest.raises(nb.NativeBuildError, match="gcc-mingw-w64-x86-64"):
+        nb.build_native_fmu(tmp_path / "w", project_fmu("AlqController"), log=lines.append)
+    assert not (tmp_path / "w" / "AlqControllerNative.fmu").exists()

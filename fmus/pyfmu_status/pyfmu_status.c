@@ -9,11 +9,12 @@
  *     fmi2ExitInitializationMode).
  * Log messages reach the host with status >= fmi2Warning always, others when the host enabled logging; every '%'
  * is doubled so that hosts that use the text as a printf format print it unchanged. Per-instance state only. */
+#ifndef _GNU_SOURCE
 #define _GNU_SOURCE /* dladdr */
+#endif
 #include "fmi2Functions.h"
 
 #include <dlfcn.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -38,18 +39,18 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String instanceName, f
                         fmi2String category, fmi2String message, ...)
 {
     Shim *s = (Shim *)env;
-    char text[4096], out[8192];
+    char out[8192];
     size_t i, j = 0;
-    va_list ap;
     if (!s) return;
     if (status > s->worst) s->worst = status;
     if (!s->host_cb.logger || (!s->host_logging && status < fmi2Warning)) return;
-    va_start(ap, message);
-    vsnprintf(text, sizeof(text), message ? message : "", ap);
-    va_end(ap);
-    for (i = 0; text[i] && j + 2 < sizeof(out); ++i) {
-        if (text[i] == '%') out[j++] = '%';
-        out[j++] = text[i];
+    /* pythonfmu passes the text as a format without arguments. It is never formatted here (a stray '%' in an
+     * exception text would read missing arguments): "%%" (fmus/layer.py escape_log) and a lone '%' both mean one
+     * '%', which is doubled again for the host. */
+    for (i = 0; message && message[i] && j + 2 < sizeof(out); ++i) {
+        if (message[i] == '%' && message[i + 1] == '%') ++i;
+        if (message[i] == '%') out[j++] = '%';
+        out[j++] = message[i];
     }
     out[j] = '\0';
     s->host_cb.logger(s->host_cb.componentEnvironment, instanceName, status, category, out);
