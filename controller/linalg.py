@@ -2,7 +2,8 @@
 
 The FMU runtime may not import scipy, so this module provides what the controller needs for matrices of size ≤ ~10:
 
-* :func:`expm` – matrix exponential by scaling and squaring with a diagonal [8/8] Padé approximant;
+* :func:`expm` – matrix exponential by scaling and squaring with a diagonal [8/8] Padé approximant, in plain
+  Python floats (the C port computes the same bits);
 * :func:`zoh` / :func:`foh` – exact discretisation of ``x' = A x + B v`` for a held (ZOH) or linearly interpolated (FOH)
   input;
 * :func:`lyap` – continuous Lyapunov equation by a Kronecker-product linear solve;
@@ -43,10 +44,15 @@ _PADE_NORM = 0.5
 def expm(a: np.ndarray) -> np.ndarray:
     """Matrix exponential ``e^A`` (scaling and squaring, [8/8] Padé).
 
+    Computed in plain Python floats with a fixed operation order -- matrix products as sequential sums, Gaussian
+    elimination with partial pivoting for the Padé quotient -- so the result does not depend on the BLAS/LAPACK build
+    or the CPU, and the C port (``controller/native/alq_linalg.c``, ``alq_expm``) computes the same bits. Meant for
+    the controller's small matrices (n ≲ 10; it is called only when a channel is built).
+
     Parameters
     ----------
     a : ndarray, shape (n, n)
-        Real square matrix (intended for n ≲ 20).
+        Real square matrix.
 
     Returns
     -------
@@ -59,22 +65,89 @@ def expm(a: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ValueError("expm: matrix has non-finite entries")
     n = a.shape[0]
-    norm = float(np.max(np.sum(np.abs(a), axis=0))) if n else 0.0
+    rows = a.tolist()
+    norm = 0.0
+    for j in range(n):  # 1-norm: largest column sum
+        col = 0.0
+        for i in range(n):
+            col += abs(rows[i][j])
+        if col > norm:
+            norm = col
     s = 0 if norm <= _PADE_NORM else int(math.ceil(math.log2(norm / _PADE_NORM)))
-    x = a / (2.0**s)
-    eye = np.eye(n)
-    num = _PADE_C[0] * eye
-    den = _PADE_C[0] * eye
-    power = eye
+    scale = 2.0**s
+    x = [[v / scale for v in row] for row in rows]
+    power = [[1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
+    num = [[_PADE_C[0] * v for v in row] for row in power]
+    den = [row[:] for row in num]
     for k in range(1, _PADE_Q + 1):
-        power = power @ x
-        term = _PADE_C[k] * power
-        num = num + term
-        den = den + term if k % 2 == 0 else den - term
-    result = np.linalg.solve(den, num)
+        power = _matmul(power, x)
+        ck = _PADE_C[k]
+        for i in range(n):
+            pi, ni, di = power[i], num[i], den[i]
+            for j in range(n):
+                term = ck * pi[j]
+                ni[j] = ni[j] + term
+                di[j] = di[j] + term if k % 2 == 0 else di[j] - term
+    result = _solve(den, num)
     for _ in range(s):
-        result = result @ result
-    return result
+        result = _matmul(result, result)
+    return np.array(result, dtype=float).reshape(n, n)
+
+
+def _matmul(p: list, q: list) -> list:
+    """``p @ q`` for square lists of rows, each entry a sequential sum over k (the order of alq_linalg.c)."""
+    n = len(p)
+    out = []
+    for i in range(n):
+        pi = p[i]
+        row = []
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += pi[k] * q[k][j]
+            row.append(acc)
+        out.append(row)
+    return out
+
+
+def _solve(d: list, rhs: list) -> list:
+    """``D X = R`` (square, lists of rows; copies) by Gaussian elimination with partial pivoting (as alq_linalg.c)."""
+    n = len(d)
+    d = [row[:] for row in d]
+    r = [row[:] for row in rhs]
+    for c in range(n):
+        piv = c
+        best = abs(d[c][c])
+        for i in range(c + 1, n):
+            v = abs(d[i][c])
+            if v > best:
+                best = v
+                piv = i
+        if not best > 0.0:
+            raise np.linalg.LinAlgError("expm: singular Padé denominator")
+        if piv != c:
+            d[c], d[piv] = d[piv], d[c]
+            r[c], r[piv] = r[piv], r[c]
+        dc, rc = d[c], r[c]
+        for i in range(c + 1, n):
+            di = d[i]
+            f = di[c] / dc[c]
+            if f == 0.0:
+                continue
+            for j in range(c, n):
+                di[j] -= f * dc[j]
+            ri = r[i]
+            for j in range(n):
+                ri[j] -= f * rc[j]
+    out = [[0.0] * n for _ in range(n)]
+    for j in range(n):
+        for i in range(n - 1, -1, -1):
+            acc = r[i][j]
+            di = d[i]
+            for c in range(i + 1, n):
+                acc -= di[c] * out[c][j]
+            out[i][j] = acc / di[i]
+    return out
 
 
 def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -6,9 +6,11 @@ Back-to-back inputs (docs/controller-fmu.md, "Keeping C and Python in step"): th
 in-process closed loops (study/inprocess.py) on every paper road case for the quarter car and the vehicle, and
 random sequences that exercise saturation, measured torque, reference switching across the observer grid, the
 other modes and the optional estimator features. Both implementations get the same inputs; every output must agree
-to TOL of its peak (the per-step arithmetic is the same operations in the same order; the constants Phi, Gamma and
-the initial Riccati solution differ in the last bits because numpy's BLAS/LAPACK and the C code round differently:
-expm of the observer block is 14..141 ulps off the exact value in numpy and 15..79 ulps in C)."""
+to TOL of its peak, and bit for bit over the second half of every sequence: the per-step arithmetic is the same
+operations in the same order, and so is the matrix exponential behind Phi and Gamma (controller/linalg.expm in plain
+floats). Only the initial Riccati solution (numpy's eigen-solver in Python, Bass + Kleinman in C) differs in the last
+bits; the first LQ updates (every 10 samples, Kleinman from the last gain) replace it by the same bits in both, and
+the outputs become identical within the first second (measured: from step 1 .. 1028)."""
 
 from __future__ import annotations
 
@@ -25,12 +27,8 @@ import pytest
 from tests.isolated import REPO, project_fmu
 from tests.native_support import OUTPUTS, NativeController, python_outputs, relative_errors, replay
 
-#: issue 12 targets 1e-12 of the peak. Measured (this suite): vehicle cases <= 2.6e-13, random sets <= 4.4e-13, but
-#: the quarter-car cases reach 1.5e-12 .. 6.4e-12 on tau_cmd (its peak is small against the two nearly cancelling
-#: terms of tau = (u_bar + q1 w) torque_scale, so the last-bit differences of the constants show more). The bound
-#: below is the one the suite can hold; bit-exactness needs the Python reference to compute Phi, Gamma and the initial
-#: CARE the way the C code does (docs/controller-fmu.md).
-TOL = 1e-11
+#: issue 12: <= 1e-12 of each signal's peak (measured: <= 8e-15, and bit for bit after the first gain updates)
+TOL = 1e-12
 HOST_SRC = REPO / "tests" / "c_host" / "fmu_host.c"
 
 
@@ -58,6 +56,10 @@ def _assert_back_to_back(values, y, acc, tau, label):
     errors = relative_errors(nat, py)
     worst = max(errors, key=errors.get)
     assert errors[worst] <= TOL, f"{label}: {worst} differs by {errors[worst]:.3g} of its peak ({errors})"
+    # bit for bit once the initial gain has been replaced by the first LQ updates (measured: from step <= 1028)
+    differing = np.nonzero(np.any(nat != py, axis=1))[0]
+    assert len(differing) == 0 or differing[-1] < len(y) // 2, \
+        f"{label}: native and Python outputs still differ at step {differing[-1]} of {len(y)}"
     return nat, py
 
 

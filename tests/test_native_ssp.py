@@ -1,7 +1,8 @@
 """build/ssp/vehicle_native.ssp: the vehicle with four native controller FMUs (ssp/vehicle_native).
 
 * libcosim (an independent C++ master) runs it and agrees with our Jacobi run;
-* it is the vehicle.ssp closed loop (Python controllers) to the back-to-back tolerance of tests/test_native_fmu.py.
+* it is the vehicle.ssp closed loop (Python controllers) to 1e-12 of each signal's peak (the initial LQ gains differ in
+  the last bits, tests/test_native_fmu.py, and the plant keeps those differences).
 """
 
 from __future__ import annotations
@@ -62,4 +63,4 @@ def test_vehicle_native_closed_loop_equals_the_python_controllers(built):
             runs[name] = master.run(2.0)
     for n in NAMES:
         a, b = runs["vehicle_native"][n], runs["vehicle"][n]
-        assert np.max(np.abs(a - b)) <= 1e-11 * np.max(np.abs(b)), n
+        assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b)), n  # measured: <= 3e-14

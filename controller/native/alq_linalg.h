@@ -2,10 +2,11 @@
  *
  * Matrices are row-major double arrays. Every function mirrors the Python function of the same name; the scalar
  * 3x3 kernels (lyap3, hurwitz3, pd3, kleinman3) perform the same floating-point operations in the same order as
- * the Python code, so with -ffp-contract=off they return the same bits. expm/zoh/foh use the same Pade scaling
- * and squaring as linalg.expm (numpy's BLAS/LAPACK may round differently: results agree to ~1e-16 relative).
- * care3 replaces the Hamiltonian-eigenvector CARE of linalg.care by Kleinman iterations from a Bass stabilising
- * gain (same solution, to rounding). */
+ * the Python code, so with -ffp-contract=off they return the same bits. So do expm/zoh/foh: linalg.expm works in
+ * plain Python floats with the loops of alq_expm (sequential sums, the same Gaussian elimination). care3 replaces
+ * the Hamiltonian-eigenvector CARE of linalg.care (numpy eig) by Kleinman iterations from a Bass stabilising gain:
+ * the same solution to rounding, not the same bits (it only gives the initial LQ gain; the first gain updates,
+ * Kleinman from the last gain, return identical bits in both). */
 #ifndef ALQ_LINALG_H
 #define ALQ_LINALG_H
 
