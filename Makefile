@@ -29,7 +29,7 @@ fmus-win64: $(STAMP)
 
 # the win64 DLL under Wine through the MinGW-built C test host (skips with a message without Wine/MinGW)
 test-win64: fmus-win64
-	$(BIN)/python -m pytest -q -m wine tests/test_native_fmu.py
+	$(BIN)/python -m pytest -q -m wine tests/test_native_fmu.py tests/test_pyfmu_status.py
 
 test: fmus
 	$(BIN)/python -m pytest -q

@@ -46,17 +46,22 @@ class FmuBuildError(RuntimeError):
 STATUS_ADAPTER = HERE / "pyfmu_status" / "pyfmu_status.c"
 
 
-def _status_adapter_library() -> Path:
-    """The compiled pythonfmu status adapter (fmus/pyfmu_status/pyfmu_status.c), built once per source version."""
-    from trailarm.fmus.native_build import compile_shared, fmi2_header_dir
+def _status_adapter_library(windows: bool = False) -> Path | None:
+    """The compiled pythonfmu status adapter (fmus/pyfmu_status/pyfmu_status.c), built once per source version:
+    linux64 with the system C compiler, win64 with MinGW-w64 (None when MinGW-w64 is not installed)."""
+    from trailarm.fmus.native_build import MINGW, compile_shared, fmi2_header_dir
 
+    compiler = shutil.which(MINGW) if windows else (os.environ.get("CC") or "cc")
+    if compiler is None:
+        return None
     digest = hashlib.sha256(STATUS_ADAPTER.read_bytes()).hexdigest()[:16]
-    lib = Path(tempfile.gettempdir()) / f"trailarm-pyfmu-status-{os.getuid()}-{digest}.so"
+    ext = "dll" if windows else "so"
+    lib = Path(tempfile.gettempdir()) / f"trailarm-pyfmu-status-{os.getuid()}-{digest}.{ext}"
     if not lib.is_file():
         partial = lib.with_suffix(f".{os.getpid()}.partial")
         try:
-            compile_shared([STATUS_ADAPTER], fmi2_header_dir(), partial, os.environ.get("CC") or "cc",
-                           extra=["-ldl"])
+            compile_shared([STATUS_ADAPTER], fmi2_header_dir(), partial, compiler, windows=windows,
+                           extra=[] if windows else ["-ldl"])
         except Exception as exc:
             raise FmuBuildError(f"compiling the pythonfmu status adapter failed: {exc}") from exc
         os.replace(partial, lib)
@@ -64,15 +69,23 @@ def _status_adapter_library() -> Path:
 
 
 def _add_status_adapter(fmu: Path, tmp: Path) -> None:
-    """Put the status adapter in front of pythonfmu's linux64 library (it returns fmi2Error where pythonfmu 0.7.0
-    can only say fmi2Discard; see fmus/pyfmu_status/pyfmu_status.c and docs/design.md)."""
-    inner = f"binaries/linux64/{fmu.stem}.so"
+    """Put the status adapter in front of pythonfmu's library (it returns fmi2Error where pythonfmu 0.7.0 can only
+    say fmi2Discard; see fmus/pyfmu_status/pyfmu_status.c and docs/design.md): linux64 always, win64 when MinGW-w64
+    is installed (else pythonfmu's DLL stays as it is)."""
+    adapters = {}
+    for platform, ext, windows in (("linux64", "so", False), ("win64", "dll", True)):
+        lib = _status_adapter_library(windows)
+        if lib is not None:
+            adapters[f"binaries/{platform}/{fmu.stem}.{ext}"] = (f"binaries/{platform}/{fmu.stem}_pythonfmu.{ext}", lib)
     rewritten = tmp / f"{fmu.stem}.adapted.fmu"
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(rewritten, "w", zipfile.ZIP_DEFLATED) as dst:
+        present = set(src.namelist())
         for item in src.infolist():
-            name = f"binaries/linux64/{fmu.stem}_pythonfmu.so" if item.filename == inner else item.filename
+            name = adapters[item.filename][0] if item.filename in adapters else item.filename
             dst.writestr(name, src.read(item.filename))
-        dst.write(_status_adapter_library(), inner)
+        for original, (_, lib) in adapters.items():
+            if original in present:
+                dst.write(lib, original)
     os.replace(rewritten, fmu)
 
 

@@ -2,7 +2,8 @@
  *
  * pythonfmu 0.7.0 can only report fmi2OK / fmi2Discard (do_step's return value) or fmi2Fatal (any Python exception)
  * -- never fmi2Error (docs/design.md, "pythonfmu status mapping"). This small library is the FMU's
- * binaries/linux64/<id>.so: it loads pythonfmu's library (renamed <id>_pythonfmu.so, next to it), forwards every
+ * binaries/linux64/<id>.so (and win64/<id>.dll when MinGW-w64 is installed): it loads pythonfmu's library (renamed
+ * <id>_pythonfmu.so / .dll, next to it), forwards every
  * FMI 2.0 co-simulation call, and returns fmi2Error where the FMU refused the call:
  *   - fmi2DoStep returning fmi2Discard (the layer refused the step, a non-finite input, or the model failed);
  *   - any call during which the FMU logged a message with status fmi2Error (e.g. a refused parameter set at
@@ -14,10 +15,42 @@
 #endif
 #include "fmi2Functions.h"
 
-#include <dlfcn.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#ifdef _WIN32
+#include <windows.h>
+#define LIB_EXT ".dll"
+/* the path of this DLL (the module that contains fmi2Instantiate) */
+static int own_path(char *buf, size_t len)
+{
+    HMODULE self = NULL;
+    DWORD n;
+    if (!GetModuleHandleExA(GET_MODULE_HANDLE_EX_FLAG_FROM_ADDRESS | GET_MODULE_HANDLE_EX_FLAG_UNCHANGED_REFCOUNT,
+                            (LPCSTR)(void *)&fmi2Instantiate, &self))
+        return 0;
+    n = GetModuleFileNameA(self, buf, (DWORD)len);
+    return n > 0 && n < len;
+}
+/* dependencies of pythonfmu's DLL (python3.dll) are searched from its own folder first, then as usual */
+static void *lib_open(const char *path) { return (void *)LoadLibraryExA(path, NULL, LOAD_WITH_ALTERED_SEARCH_PATH); }
+static void *lib_sym(void *lib, const char *name) { return (void *)GetProcAddress((HMODULE)lib, name); }
+static const char *lib_error(void) { return "LoadLibraryEx failed"; }
+#else
+#include <dlfcn.h>
+#define LIB_EXT ".so"
+static int own_path(char *buf, size_t len)
+{
+    Dl_info info;
+    if (!dladdr((void *)&fmi2Instantiate, &info) || !info.dli_fname || strlen(info.dli_fname) >= len) return 0;
+    strcpy(buf, info.dli_fname);
+    return 1;
+}
+static void *lib_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
+static void *lib_sym(void *lib, const char *name) { return dlsym(lib, name); }
+static const char *lib_error(void) { return dlerror(); }
+#endif
 
 typedef struct Shim {
     fmi2Component inner;
@@ -74,23 +107,20 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    Dl_info info;
     char path[4096];
-    size_t n;
+    size_t n, e = strlen(LIB_EXT);
     void *lib;
     Shim *s;
     if (!functions) return NULL;
-    if (!dladdr((void *)&fmi2Instantiate, &info) || !info.dli_fname ||
-        (n = strlen(info.dli_fname)) < 4 || n + 16 > sizeof(path) || strcmp(info.dli_fname + n - 3, ".so") != 0) {
+    if (!own_path(path, sizeof(path) - 16) || (n = strlen(path)) <= e) {
         host_log(functions, instanceName, "pythonfmu status adapter: cannot locate its own library file");
         return NULL;
     }
-    memcpy(path, info.dli_fname, n - 3);
-    strcpy(path + n - 3, "_pythonfmu.so");
-    lib = dlopen(path, RTLD_NOW | RTLD_LOCAL); /* never closed: pythonfmu's library must stay loaded */
+    strcpy(path + n - e, "_pythonfmu" LIB_EXT); /* <dir>/<id>.so -> <dir>/<id>_pythonfmu.so (.dll on Windows) */
+    lib = lib_open(path); /* never closed: pythonfmu's library must stay loaded */
     if (!lib) {
         char msg[4600];
-        snprintf(msg, sizeof(msg), "pythonfmu status adapter: cannot load %s: %s", path, dlerror());
+        snprintf(msg, sizeof(msg), "pythonfmu status adapter: cannot load %s: %s", path, lib_error());
         for (n = 0; msg[n]; ++n)
             if (msg[n] == '%') msg[n] = '#';
         host_log(functions, instanceName, msg);
@@ -99,7 +129,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s = (Shim *)calloc(1, sizeof(Shim));
     if (!s) return NULL;
 #define F(name)                                                                                                      \
-    s->name = (fmi2##name##TYPE *)dlsym(lib, "fmi2" #name);                                                          \
+    s->name = (fmi2##name##TYPE *)lib_sym(lib, "fmi2" #name);                                                          \
     if (!s->name) {                                                                                                  \
         host_log(functions, instanceName, "pythonfmu status adapter: fmi2" #name " missing in pythonfmu's library"); \
         free(s);                                                                                                     \
