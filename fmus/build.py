@@ -114,6 +114,8 @@ def project_fmus() -> dict[str, tuple[Path, dict[str, Path], list[Path]]]:
         "QuarterCar": (slaves / "QuarterCar.py", {"plant": plant}, [PLANT_VARS]),
         "AlqController": (slaves / "AlqController.py", {"controller": controller}, []),
         "Vehicle": (slaves / "Vehicle.py", {"plant": plant}, [PLANT_VARS]),
+        # the same vehicle rebuilt in Exudyn (issue 14); exudyn itself comes from the host Python's site-packages
+        "VehicleExudyn": (slaves / "VehicleExudyn.py", {"plant": plant}, [PLANT_VARS]),
     }
     return {k: v for k, v in table.items() if v[0].is_file()}
 

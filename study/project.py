@@ -44,12 +44,15 @@ def computed_parameters() -> dict[str, dict[str, dict[str, float]]]:
     from trailarm.plant.vehicle_params import VehicleParams, static_wheel_loads
 
     front, mid, _rear = static_wheel_loads(VehicleParams())
+    vehicle = {
+        "controller_front.ssv": channel_model(corner_quarter_car(front)),
+        "controller_mid.ssv": channel_model(corner_quarter_car(mid)),
+    }
     return {
         "quarter_car": {"controller.ssv": channel_model(QuarterCarParams())},
-        "vehicle": {
-            "controller_front.ssv": channel_model(corner_quarter_car(front)),
-            "controller_mid.ssv": channel_model(corner_quarter_car(mid)),
-        },
+        "vehicle": vehicle,
+        # the swap (issue 14): the controller exactly as tuned on our plant, theta0 from OUR plant's linearisation
+        "vehicle_exudyn": {name: dict(values) for name, values in vehicle.items()},
     }
 
 

@@ -1,0 +1,174 @@
+"""VehicleExudyn FMU: the six-wheel vehicle of plant-spec §3 rebuilt as an Exudyn multibody system, FMI 2.0 CS.
+
+A second, independent plant with the interface of ``Vehicle.fmu`` (same inputs, outputs, names, units and signs; the
+same parameter names where the two models share them), so that ``vehicle_exudyn.ssp`` is ``vehicle.ssp`` with the
+plant swapped.  A thin face over ``plant.exudyn_vehicle.ExudynVehicle``: hull, four trailing arms on revolute joints
+with torque actuators, hydropneumatic struts as force elements between their mounts, rear double A-arms, tyres as
+radial point contacts that lift off, arm end stops, the paper's roads with axle delays.  Exudyn's generalized-alpha
+integrator advances the engine over each 1 ms communication step with the torques held; outputs at the step's end.
+
+``exudyn`` is imported from the host Python's site-packages (``pip install exudyn``); without it the FMU refuses to
+initialise with a message saying so.  FMU state get/set/serialize: supported (the engine restarts every step from its
+initial configuration, which the state holds).  An engine failure (Newton divergence, strut bottoming out) ends the
+step with fmi2Discard and a logged message.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pythonfmu import DefaultExperiment
+from VehicleExudyn_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
+from VehicleExudyn_impl.plant.exudyn_vehicle import ExudynVehicle, RearGeometry
+from VehicleExudyn_impl.plant.params import ArmParams, StrutParams, TyreParams
+from VehicleExudyn_impl.plant.roads import V_REF, make_road
+from VehicleExudyn_impl.plant.vehicle import ARM_CORNERS, OUTPUT_UNITS
+from VehicleExudyn_impl.plant.vehicle_params import RearCornerParams, VehicleParams
+from VehicleExudyn_impl.plant_vars import ARM, STRUT, TYRE, add_road_parameters, make_road_from
+
+HULL = {
+    "m_total": ("kg", "total vehicle mass (hull = m_total - unsprung masses)"),
+    "I_yy": ("kg.m2", "hull pitch inertia about its centre of gravity"),
+    "I_xx": ("kg.m2", "hull roll inertia about its centre of gravity (yaw inertia I_xx + I_yy; yaw is held)"),
+    "h_cg": ("m", "hull centre-of-gravity height above flat ground at the design state"),
+    "half_track": ("m", "lateral distance of the wheel centres from the centre line"),
+    "g": ("m/s2", "gravitational acceleration"),
+}
+REAR = {
+    "m_r": ("kg", "rear unsprung mass per wheel (upright + wheel; the A-arms are massless links)"),
+    "k_r": ("N/m", "rear wheel rate (coil-over spring, vertical, motion ratio 1 at rest)"),
+    "c_r_bump": ("N.s/m", "rear damping, bump"),
+    "c_r_reb": ("N.s/m", "rear damping, rebound"),
+    "s_lo": ("m", "rear bump stop spring travel (negative = compression)"),
+    "s_hi": ("m", "rear rebound stop spring travel"),
+    "k_rstop": ("N/m", "rear stop stiffness"),
+}
+REAR_GEOMETRY = {
+    "rear_arm_length": ("arm_length", "m", "rear A-arms: inner pivot to ball joint (equal, parallel arms)"),
+    "rear_ball_inboard": ("ball_inboard", "m", "rear ball joints inboard of the wheel centre"),
+    "rear_lower_ball_dz": ("lower_ball_dz", "m", "rear lower ball joint below (negative) the wheel centre"),
+    "rear_upper_ball_dz": ("upper_ball_dz", "m", "rear upper ball joint above the wheel centre"),
+    "rear_a_arm_base": ("a_arm_base", "m", "rear A-arms: distance of the two inner pivots along x"),
+    "rear_tie_rod_dx": ("tie_rod_dx", "m", "rear tie rod behind the wheel centre"),
+    "rear_I_upright": ("I_upright", "kg.m2", "rear upright + wheel inertia about each axis"),
+    "rear_spring_height": ("spring_height", "m", "rear coil-over length at rest (vertical)"),
+}
+TRIPLES = {
+    "x_axles": (("x_axle_front", "x_axle_middle", "x_axle_rear"), "wheel-centre x of the axle from the hull CG "
+                "(x forward)"),
+    "driver_seat": (("driver_seat_x", "driver_seat_y", "driver_seat_z"),
+                    "driver seat reference point in the hull frame"),
+    "crew_seat": (("crew_seat_x", "crew_seat_y", "crew_seat_z"), "crew seat reference point in the hull frame"),
+}
+ROAD_KINDS = ("bump", "ramp", "sine", "iso8608", "flat")
+
+_DESCRIPTIONS = {
+    "a": "arm angle {c} (absolute, + = rebound / wheel down), from the engine's pivot and wheel-centre positions",
+    "adot": "arm angular rate {c} (arm relative to hull about the joint axis)",
+    "defl": "suspension deflection {c}, compression positive",
+    "tyre": "vertical tyre force {c} (0 = lifted off)",
+    "contact": "tyre contact flag {c} (1 = in contact)",
+    "p": "strut gas pressure {c}",
+    "stroke": "strut stroke {c} (static length minus length)",
+    "tau_app": "applied (saturated) actuator torque {c}",
+    "power": "actuator power tau_app * adot {c}",
+    "road": "road height under wheel {c}",
+}
+_NAMED = {
+    "acc_driver": "driver seat vertical acceleration z'' - x_d theta'' (roll omitted, paper Fig. 8), kinematic",
+    "acc_driver_full": "driver seat vertical acceleration (the engine's seat point acceleration)",
+    "acc_hull_mid": "hull vertical acceleration above the middle axle, centre line (z'' - x_mid theta'')",
+    "acc_heave": "hull CG vertical (heave) acceleration, kinematic, up positive",
+    "acc_crew": "crew seat vertical acceleration (the engine's seat point acceleration)",
+    "acc_pitch": "hull pitch angular acceleration (+ = nose down)",
+    "acc_roll": "hull roll angular acceleration (+ = right side down)",
+    "heave": "hull CG heave from the static state, up positive",
+    "pitch": "hull pitch angle from the static state (+ = nose down)",
+    "roll": "hull roll angle from the static state (+ = right side down, left side up)",
+    "driver_z": "driver seat vertical displacement",
+    "crew_z": "crew seat vertical displacement",
+}
+
+
+def _describe(name: str) -> str:
+    if name in _NAMED:
+        return _NAMED[name]
+    prefix, corner = name.rsplit("_", 1)
+    return _DESCRIPTIONS[prefix].format(c=corner)
+
+
+class VehicleExudyn(TrailarmSlave):
+    """6x6 vehicle as an Exudyn multibody system (hull, 4 trailing arms, 2 double A-arms), Vehicle.fmu's interface."""
+
+    description = ("6x6 vehicle rebuilt in the Exudyn multibody engine: rigid hull, four torqued trailing arms on "
+                   "revolute joints with hydropneumatic struts, rear double A-arms, point tyres that lift off, end "
+                   "stops, road with axle delays; generalized-alpha integration")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=8.0, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        vp = VehicleParams()
+        rg = RearGeometry()
+        self.add_parameter_table(vp, HULL)
+        for field_name, (names, text) in TRIPLES.items():
+            for name, value, axis in zip(names, getattr(vp, field_name), "xyz", strict=True):
+                label = text if field_name == "x_axles" else f"{text}, {axis}"
+                self.add_real(name, "parameter", "m", label, start=float(value))
+        self.add_parameter_table(vp.arm, ARM)
+        self.add_parameter_table(vp.strut, STRUT)
+        self.add_parameter_table(vp.tyre, TYRE)
+        self.add_parameter_table(vp.rear, REAR)
+        for name, (fname, unit, text) in REAR_GEOMETRY.items():
+            self.add_real(name, "parameter", unit, text, start=float(getattr(rg, fname)))
+        self.add_real("tau_max", "parameter", "N.m", f"actuator torque limit +-tau_max of the four arms; {UNLIMITED:g} "
+                      "= ideal actuator (the paper's simulations)", start=UNLIMITED)
+        self.add_integer("n_sub", "parameter", "generalized-alpha steps per 1 ms communication step", start=1)
+        self.add_real("spectral_radius", "parameter", "1", "generalized-alpha spectral radius rho_inf (1 = no "
+                      "numerical damping)", start=0.9)
+        add_road_parameters(self, "bump", ROAD_KINDS, V_REF)
+        for c in ARM_CORNERS:
+            self.add_real(f"tau_{c}", "input", "N.m", f"actuator torque command {c}, + increases the arm angle")
+        for name, unit in OUTPUT_UNITS.items():
+            if hasattr(type(self), name):
+                raise TypeError(f"VehicleExudyn output {name!r} would shadow a class attribute of the FMU slave")
+            self.add_real(name, "output", unit, _describe(name), depends_on=[])
+        self.model = None
+
+    def _params(self) -> VehicleParams:
+        hull = self.read_parameter_table(HULL)
+        triples = {f: tuple(float(getattr(self, n)) for n in names) for f, (names, _) in TRIPLES.items()}
+        return VehicleParams(arm=ArmParams(**self.read_parameter_table(ARM)),
+                             strut=StrutParams(**self.read_parameter_table(STRUT)),
+                             tyre=TyreParams(**self.read_parameter_table(TYRE)),
+                             rear=RearCornerParams(**self.read_parameter_table(REAR)),
+                             tau_max=fmi_limit(self.tau_max), **hull, **triples)
+
+    def build_model(self) -> None:
+        n_sub = int(self.n_sub)
+        if n_sub < 1:
+            raise ValueError(f"n_sub must be an integer >= 1 (got {n_sub})")
+        road = make_road_from(self, make_road, ROAD_KINDS)
+        rear = RearGeometry(**{fname: float(getattr(self, name)) for name, (fname, _, _) in REAR_GEOMETRY.items()})
+        self.model = ExudynVehicle(self._params(), road=road, speed=float(self.road_speed), rear=rear,
+                                   h=self.fixed_step / n_sub, spectral_radius=float(self.spectral_radius))
+        self._tau_names = [f"tau_{c}" for c in ARM_CORNERS]
+        self._publish()
+
+    def _publish(self) -> None:
+        self.__dict__.update(self.model.outputs)
+
+    def advance(self, t: float, h: float) -> None:
+        d = self.__dict__
+        tau = [float(d[n]) for n in self._tau_names]
+        for name, value in zip(self._tau_names, tau, strict=True):
+            if not math.isfinite(value):
+                raise ValueError(f"input {name} is not finite ({value!r} N.m)")
+        self.model.step(t, h, tau)
+        self._publish()
+
+    def model_state(self):
+        return self.model.get_state()
+
+    def set_model_state(self, state) -> None:
+        self.model.set_state(state)
+        self._publish()
