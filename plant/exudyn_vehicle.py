@@ -144,7 +144,8 @@ class ExudynVehicle:
     """
 
     def __init__(self, params: VehicleParams | None = None, road: Any = None, speed: float | None = None,
-                 rear: RearGeometry | None = None, h: float = 1e-3, spectral_radius: float = 0.9) -> None:
+                 rear: RearGeometry | None = None, h: float = 1e-3, spectral_radius: float = 0.9,
+                 static_guess_dz: float = 0.0) -> None:
         if params is None:
             params = VehicleParams()
         if not isinstance(params, VehicleParams):
@@ -159,6 +160,9 @@ class ExudynVehicle:
             raise ValueError(f"ExudynVehicle.h must be a finite step > 0 s (got {h!r})")
         if not (isinstance(spectral_radius, (int, float)) and 0.0 <= spectral_radius <= 1.0):
             raise ValueError(f"ExudynVehicle.spectral_radius must be in [0, 1] (got {spectral_radius!r})")
+        if not (isinstance(static_guess_dz, (int, float)) and abs(static_guess_dz) < 0.1):
+            raise ValueError(f"ExudynVehicle.static_guess_dz must be a number with |dz| < 0.1 m (got {static_guess_dz!r})")
+        self._guess_dz = float(static_guess_dz)
         self.params = params
         self.rear = rear
         self.h = float(h)
@@ -196,7 +200,8 @@ class ExudynVehicle:
         yt = p.half_track
 
         def rigid(mass, inertia6, position):
-            node = mbs.AddNode(it.NodeRigidBodyRxyz(referenceCoordinates=list(position) + [0.0, 0.0, 0.0]))
+            node = mbs.AddNode(it.NodeRigidBodyRxyz(referenceCoordinates=list(position) + [0.0, 0.0, 0.0],
+                                                    initialCoordinates=[0.0, 0.0, self._guess_dz, 0.0, 0.0, 0.0]))
             body = mbs.AddObject(it.ObjectRigidBody(nodeNumber=node, mass=mass, inertia=list(inertia6)))
             mbs.AddLoad(it.LoadMassProportional(markerNumber=mbs.AddMarker(it.MarkerBodyMass(bodyNumber=body)),
                                                 loadVector=[0.0, 0.0, -g]))
@@ -498,6 +503,9 @@ class ExudynVehicle:
         self.t = 0.0
         self._evaluate_corners()
         self._rear_s0 = [self._cache[4 + j][3][2] for j in range(2)]
+        self._static_arm_angles = [self._cache[i][5][4] for i in range(4)]
+        self._static_pressures = [self._cache[i][5][2] for i in range(4)]
+        self._static_tyre = [self._cache[i][5][0] for i in range(4)] + [self._cache[4 + j][3][0] for j in range(2)]
 
     # ------------------------------------------------------------------------------------------------ stepping
     def reset(self, t: float = 0.0) -> None:
@@ -578,6 +586,15 @@ class ExudynVehicle:
         if not np.all(np.isfinite(q)):
             raise ExudynVehicleError(f"Exudyn state became non-finite at t = {self.t!r} s")
         self._update_outputs()
+
+    def static_summary(self) -> dict:
+        """The engine's static equilibrium (flat road, tau = 0): hull CG height [m], pitch and roll [rad] (world), arm
+        angles [rad], strut pressures [Pa], rear spring travel relative to the design length (compression +) [m],
+        tyre loads [N]."""
+        z, pitch, roll, _, _ = self._static_ref
+        return {"hull_height": z, "pitch": pitch, "roll": roll, "arm_angles": list(self._static_arm_angles),
+                "pressures": list(self._static_pressures), "rear_travel_compression": [-s for s in self._rear_s0],
+                "tyre_loads": list(self._static_tyre)}
 
     def get_state(self) -> tuple:
         """Snapshot of the complete model state: the engine's system state (coordinates, velocities, accelerations,
