@@ -93,13 +93,36 @@ def static_comparison(guess_dz: float = -0.01) -> dict:
 
 
 # ================================================================================================ modes
-def free_responses(kind: str, amplitude: float = 300.0, pulse: float = 0.02, duration: float = 3.0,
-                   patterns: tuple[str, ...] = tuple(_PULSES)) -> tuple[np.ndarray, float]:
-    """Free responses of one plant after short torque pulses (flat road), one experiment per pattern.
+class _WheelPulse:
+    """Road with one half-cosine pulse (height ``h``, length ``T`` in time) under one wheel, flat elsewhere.
 
-    Each experiment: torque ``amplitude * pattern`` for ``pulse`` seconds from rest at the static state, then zero;
-    the identification outputs (heave, pitch, roll, arm angles, rear deflections, relative to the static values)
-    are recorded every 1 ms from the end of the pulse for ``duration`` seconds.
+    The wheel is picked by its axle delay and side, so it works with every plant that calls ``z_zdot(t, delay,
+    side)``; the pulse starts at t = 0 at that wheel.
+    """
+
+    def __init__(self, delay: float, side: int, h: float, T: float, speed: float) -> None:
+        self.delay, self.side, self.h, self.T, self.speed = delay, side, h, T, speed
+
+    def z_zdot(self, t: float, delay: float = 0.0, side: int = 0) -> tuple[float, float]:
+        if side != self.side or abs(delay - self.delay) > 1e-9 or not (0.0 <= t <= self.T):
+            return 0.0, 0.0
+        w = 2.0 * math.pi / self.T
+        return 0.5 * self.h * (1.0 - math.cos(w * t)), 0.5 * self.h * w * math.sin(w * t)
+
+
+#: road pulses under the rear wheels (the rear axle has no actuator), (side, height m)
+_ROAD_PULSES = {"RL": (0, 0.005), "RR": (1, 0.005)}
+_ID_SPEED = 10.0  # m/s, only sets the axle delays that pick the rear wheels
+
+
+def free_responses(kind: str, amplitude: float = 300.0, pulse: float = 0.02, duration: float = 3.0,
+                   patterns: tuple[str, ...] = tuple(_PULSES) + tuple(_ROAD_PULSES)) -> tuple[np.ndarray, float]:
+    """Free responses of one plant after short pulses, one experiment per pattern.
+
+    Torque patterns (:data:`_PULSES`): torque ``amplitude * pattern`` for ``pulse`` seconds from rest at the static
+    state, then zero, flat road.  Road patterns (``"RL"``, ``"RR"``): a 5 mm half-cosine of ``pulse`` seconds under
+    that rear wheel only.  The identification outputs (heave, pitch, roll, arm angles, rear deflections, relative to
+    the static values) are recorded every 1 ms from the end of the pulse for ``duration`` seconds.
 
     Returns
     -------
@@ -111,11 +134,19 @@ def free_responses(kind: str, amplitude: float = 300.0, pulse: float = 0.02, dur
     n_pulse = int(round(pulse / dt))
     n_free = int(round(duration / dt))
     out = []
-    plant = make_plant(kind)
+    from trailarm.plant.vehicle_params import VehicleParams
+
+    xs = VehicleParams().x_axles
+    rear_delay = (xs[0] - xs[2]) / _ID_SPEED
     for name in patterns:
-        plant.reset()
+        if name in _ROAD_PULSES:
+            side, height = _ROAD_PULSES[name]
+            plant = make_plant(kind, road=_WheelPulse(rear_delay, side, height, pulse, _ID_SPEED), speed=_ID_SPEED)
+            tau = [0.0, 0.0, 0.0, 0.0]
+        else:
+            plant = make_plant(kind)
+            tau = [amplitude * v for v in _PULSES[name]]
         base = np.array([plant.outputs[k] for k in _ID_OUTPUTS])
-        tau = [amplitude * v for v in _PULSES[name]]
         t = 0.0
         for k in range(n_pulse):
             plant.step(k * dt, dt, tau)
@@ -199,17 +230,25 @@ def _output_scale() -> np.ndarray:
     return np.array([1.0, half_base, p.half_track] + [p.arm.L_a] * 4 + [1.0, 1.0])
 
 
-def classify(modes: list[dict]) -> dict[str, list[dict]]:
-    """Sort identified modes into heave / pitch / roll / arm hop / rear hop by their dominant scaled component."""
+def classify(modes: list[dict], split_hz: float = 3.0) -> dict[str, list[dict]]:
+    """Sort identified modes into heave / pitch / roll (below ``split_hz``: the largest of the scaled hull
+    components z, theta x half wheelbase, phi x half track) and arm / rear wheel hop (above: arm angles x L_a vs rear
+    deflections)."""
     scale = _output_scale()
     groups: dict[str, list[dict]] = {n: [] for n in MODE_NAMES}
     for md in modes:
         if not (0.2 < md["f_hz"] < 30.0) or not (0.0 < md["zeta"] < 0.9):
             continue  # drift / noise / overdamped realisation artefacts
         mag = np.abs(md["shape"]) * scale
-        k = int(np.argmax(mag))
-        name = {0: "heave", 1: "pitch", 2: "roll"}.get(k, "arm hop" if k < 7 else "rear hop")
-        groups[name].append({**md, "dominance": float(mag[k] / max(mag.sum(), 1e-300))})
+        if md["f_hz"] < split_hz:
+            k = int(np.argmax(mag[:3]))
+            name = ("heave", "pitch", "roll")[k]
+            dom = mag[k] / max(mag[:3].sum(), 1e-300)
+        else:
+            arm, rear = mag[3:7].max(), mag[7:9].max()
+            name = "arm hop" if arm >= rear else "rear hop"
+            dom = max(arm, rear) / max(mag[3:9].sum(), 1e-300)
+        groups[name].append({**md, "dominance": float(dom)})
     return groups
 
 
@@ -250,10 +289,12 @@ def summarise(groups: dict[str, list[dict]]) -> dict[str, dict]:
         if not items:
             continue
         if name in ("arm hop", "rear hop"):
-            f = float(np.mean([m["f_hz"] for m in items]))
-            z = float(np.mean([m["zeta"] for m in items]))
-            out[name] = {"f_hz": f, "zeta": z, "n": len(items),
-                         "f_range": (min(m["f_hz"] for m in items), max(m["f_hz"] for m in items))}
+            # the (near-)repeated hop modes of the four arms / two rear wheels: the most wheel-dominated ones
+            top = sorted(items, key=lambda m: m["dominance"], reverse=True)[: 4 if name == "arm hop" else 2]
+            f = float(np.median([m["f_hz"] for m in top]))
+            z = float(np.median([m["zeta"] for m in top]))
+            out[name] = {"f_hz": f, "zeta": z, "n": len(top),
+                         "f_range": (float(min(m["f_hz"] for m in top)), float(max(m["f_hz"] for m in top)))}
         else:
             best = max(items, key=lambda m: m["dominance"])
             out[name] = {"f_hz": best["f_hz"], "zeta": best["zeta"], "n": len(items)}
@@ -269,7 +310,7 @@ def mode_comparison(amplitude: float = 300.0, duration: float = 3.0) -> dict:
         ``{"ours": {mode: {f_hz, zeta}}, "exudyn": {...}, "ours_jacobian": {...}, "settings": {...}}``.
     """
     result = {"settings": {"amplitude_Nm": amplitude, "pulse_s": 0.02, "duration_s": duration,
-                           "patterns": list(_PULSES), "method": "ERA, order 18, 200 Hz"}}
+                           "patterns": list(_PULSES) + list(_ROAD_PULSES), "method": "ERA, order 18, 200 Hz"}}
     for kind in ("ours", "exudyn"):
         resp, dt = free_responses(kind, amplitude=amplitude, duration=duration)
         result[kind] = summarise(classify(era_modes(resp, dt)))
