@@ -365,3 +365,55 @@ def passive_comparison(cases: list[str] | None = None, stop_time: float | None =
         out[name] = {"ours": o.rms, "exudyn": e.rms, "ours_peak": o.peak, "exudyn_peak": e.peak,
                      "rel_diff": {s: (e.rms[s] - o.rms[s]) / o.rms[s] for s in o.rms}}
     return out
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, complex):
+        return [obj.real, obj.imag]
+    return obj
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m trailarm.study.plant_crossval [--out out/plants.json]``: all three comparisons."""
+    import argparse
+    import json
+    import os
+    import time
+
+    from trailarm.study.paths import OUT
+
+    ap = argparse.ArgumentParser(description="cross-validation of our plant and the Exudyn plant")
+    ap.add_argument("--out", default=str(OUT / "plants.json"))
+    ap.add_argument("--only", default="static,modes,passive")
+    args = ap.parse_args(argv)
+    res: dict = {}
+    for part in args.only.split(","):
+        t0 = time.perf_counter()
+        if part == "static":
+            res["static"] = static_comparison()
+        elif part == "modes":
+            res["modes"] = mode_comparison()
+        elif part == "passive":
+            res["passive"] = passive_comparison()
+        else:
+            raise SystemExit(f"unknown part {part!r}; use static, modes, passive")
+        res.setdefault("wall_s", {})[part] = time.perf_counter() - t0
+        print(f"{part}: {res['wall_s'][part]:.1f} s", flush=True)
+    out = _jsonable(res)
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    tmp = args.out + ".partial"
+    with open(tmp, "w") as fh:
+        json.dump(out, fh, indent=1)
+    os.replace(tmp, args.out)
+    print(json.dumps(out, indent=1)[:6000])
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,233 @@
+"""The swap (issue 14): the ALQ controller as tuned on our plant, unchanged, on the vehicle rebuilt in Exudyn.
+
+``build/ssp/vehicle_exudyn.ssp`` is ``build/ssp/vehicle.ssp`` with the plant FMU replaced by ``VehicleExudyn.fmu``
+and nothing else changed (the same four AlqController channels, parameter sets, connections, step).  Every case is
+run passive and with ALQ, with the ideal and the 5 kN.m actuator, through our master on both SSPs, with the report's
+run parameters (:func:`trailarm.study.report.run_parameters`: roads in space mode, h = 0.04 m) and ride metrics
+(ISO 2631-1 weighted RMS over the whole run).
+
+Scenario sets: the paper's four road cases (``study.cases.CASES``) -- the cases the controller was *tuned* on (on our
+plant) -- and, when available, the held-out set of the evaluation issue.  Hook for the held-out set: pass
+``extra_cases={name: SwapCase(...)}`` to :func:`swap_results`, or provide a module ``trailarm.study.heldout``
+with ``HELD_OUT: dict[str, SwapCase | Case]`` (picked up by :func:`held_out_cases`); each entry is a
+``study.cases.Case`` plus optional extra master parameters (e.g. ``{"vehicle.road_seed": 3}``) and is labelled
+"held-out" in the table.
+
+Entry points: :func:`swap_results` (run and collect), :func:`format_swap_table` (markdown, the report can print it),
+``python -m trailarm.study.swap [--case ...] [--out out/swap.json]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time as _time
+from collections.abc import Mapping
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+
+from trailarm.study.cases import ACTUATORS, CASES, CORNERS, SIGNALS, Case
+from trailarm.study.paths import BUILD, OUT
+
+__all__ = ["SwapCase", "PLANTS", "swap_results", "format_swap_table", "held_out_cases", "run_one", "main"]
+
+#: plant label -> packed SSP (the swap changes the plant FMU only)
+PLANTS: dict[str, Path] = {"ours": BUILD / "ssp" / "vehicle.ssp", "exudyn": BUILD / "ssp" / "vehicle_exudyn.ssp"}
+MODES = ("passive", "alq")
+
+
+@dataclass(frozen=True)
+class SwapCase:
+    """A road case for the swap: a ``study.cases.Case`` plus extra master parameters and its scenario set."""
+
+    case: Case
+    params: dict = field(default_factory=dict)
+    scenario_set: str = "held-out"
+
+
+def held_out_cases() -> dict[str, SwapCase]:
+    """The evaluation issue's held-out set, if its module ``trailarm.study.heldout`` provides ``HELD_OUT``."""
+    import importlib
+
+    try:
+        heldout = importlib.import_module("trailarm.study.heldout")
+    except ModuleNotFoundError:
+        return {}
+    out = {}
+    for name, item in getattr(heldout, "HELD_OUT", {}).items():
+        out[name] = item if isinstance(item, SwapCase) else SwapCase(item)
+    return out
+
+
+def run_one(plant: str, swap_case: SwapCase, actuator: str, mode: str) -> dict:
+    """One run through our master; ride metrics and a summary (picklable)."""
+    import numpy as np
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.recorder import Recorder
+    from trailarm.study.report import run_parameters
+    from trailarm.study.ride import ride_metrics
+
+    ssp = PLANTS[plant]
+    if not ssp.is_file():
+        raise FileNotFoundError(f"{ssp} is missing; build it first (trailarm build)")
+    case = swap_case.case
+    params = run_parameters(case, actuator, mode)
+    params.update(swap_case.params)
+    names = [f"vehicle.{out}" for out, _, _ in SIGNALS.values()]
+    names += [f"vehicle.tau_app_{c}" for c in CORNERS] + [f"vehicle.a_{c}" for c in CORNERS]
+    names += [f"vehicle.tyre_{c}" for c in ("FL", "FR", "ML", "MR", "RL", "RR")]
+    rec = Recorder(names)
+    t0 = _time.perf_counter()
+    with Master(str(ssp), params=params, observers=[rec]) as master:
+        res = master.run(case.stop_time)
+    wall = _time.perf_counter() - t0
+    if res.status != "completed":
+        raise RuntimeError(f"swap run {plant}/{case.name}/{actuator}/{mode} stopped: {res.error}")
+    fs = 1.0 / float(res.meta["step_size"])
+    metrics = {sig: ride_metrics(res[f"vehicle.{out}"], fs, w, k=k) for sig, (out, w, k) in SIGNALS.items()}
+    return {
+        "plant": plant, "case": case.name, "actuator": actuator, "mode": mode, "set": swap_case.scenario_set,
+        "rms": {s: float(m["weighted_rms"]) for s, m in metrics.items()},
+        "peak": {s: float(m["peak"]) for s, m in metrics.items()},
+        "max_abs_tau_app": float(max(np.max(np.abs(res[f"vehicle.tau_app_{c}"])) for c in CORNERS)),
+        "arm_range": [float(min(np.min(res[f"vehicle.a_{c}"]) for c in CORNERS)),
+                      float(max(np.max(res[f"vehicle.a_{c}"]) for c in CORNERS))],
+        "min_tyre_load": float(min(np.min(res[f"vehicle.tyre_{c}"]) for c in ("FL", "FR", "ML", "MR", "RL", "RR"))),
+        "wall_s": wall, "real_time_factor": float(res.meta.get("real_time_factor", float("nan"))),
+    }
+
+
+def _worker_init() -> None:
+    import atexit
+
+    atexit.register(os._exit, 0)  # pythonfmu 0.7.0 can corrupt the heap at interpreter exit (docs/performance.md)
+
+
+def _star(args):
+    return run_one(*args)
+
+
+def swap_results(cases: list[str] | None = None, actuators: list[str] | None = None,
+                 plants: tuple[str, ...] = ("ours", "exudyn"), extra_cases: Mapping[str, SwapCase] | None = None,
+                 include_held_out: bool = True, workers: int | None = None, progress: bool = False) -> dict:
+    """Run the swap: every case x actuator x (passive, ALQ) on every plant, in fresh worker processes.
+
+    Parameters
+    ----------
+    cases : list of str, optional
+        Paper cases (keys of ``study.cases.CASES``); default all four.
+    actuators : list of str, optional
+        Keys of ``study.cases.ACTUATORS`` (``ideal``, ``limited_5kNm``); default both.
+    plants : tuple of str
+        Keys of :data:`PLANTS`.
+    extra_cases : mapping, optional
+        More cases (e.g. the held-out set): name -> :class:`SwapCase`.
+    include_held_out : bool
+        Also run :func:`held_out_cases`.
+
+    Returns
+    -------
+    dict
+        ``{"runs": [...], "table": {set: {case: {actuator: {plant: {signal: {passive, alq, reduction_pct}}}}}}}``.
+    """
+    chosen: dict[str, SwapCase] = {n: SwapCase(CASES[n], scenario_set="paper (tuning)") for n in (cases or CASES)}
+    if include_held_out:
+        chosen.update(held_out_cases())
+    chosen.update(extra_cases or {})
+    acts = actuators or list(ACTUATORS)
+    jobs = [(p, sc, a, m) for sc in chosen.values() for a in acts for m in MODES for p in plants]
+    workers = workers or min(len(jobs), os.cpu_count() or 1, 2)
+    runs = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), desc="swap runs", unit="run", file=sys.stderr, leave=False)
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_worker_init) as pool:
+        for r in pool.map(_star, jobs):
+            runs.append(r)
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    return {"runs": runs, "table": tabulate(runs)}
+
+
+def tabulate(runs: list[dict]) -> dict:
+    """Nest the runs: set -> case -> actuator -> plant -> signal -> {passive, alq, reduction_pct}."""
+    from trailarm.study.ride import reduction_pct
+
+    by = {(r["set"], r["case"], r["actuator"], r["plant"], r["mode"]): r for r in runs}
+    table: dict = {}
+    for (sset, case, act, plant, mode), r in by.items():
+        if mode != "passive" or (sset, case, act, plant, "alq") not in by:
+            continue
+        a = by[(sset, case, act, plant, "alq")]
+        block = table.setdefault(sset, {}).setdefault(case, {}).setdefault(act, {}).setdefault(plant, {})
+        for sig in r["rms"]:
+            block[sig] = {"passive": r["rms"][sig], "alq": a["rms"][sig],
+                          "reduction_pct": reduction_pct(r["rms"][sig], a["rms"][sig])}
+        block["max_abs_tau_app"] = a["max_abs_tau_app"]
+        block["arm_range_alq"] = a["arm_range"]
+    return table
+
+
+def format_swap_table(results: dict, signals: tuple[str, ...] = ("heave", "pitch", "driver", "crew")) -> str:
+    """Markdown table: weighted-RMS reductions of ALQ over passive, our plant beside the Exudyn plant."""
+    lines = ["| set | case | actuator | " + " | ".join(f"{s} ours | {s} Exudyn" for s in signals) + " |",
+             "|---" * (3 + 2 * len(signals)) + "|"]
+    for sset, cases in results["table"].items():
+        for case, acts in cases.items():
+            for act, plants in acts.items():
+                cells = []
+                for s in signals:
+                    for p in ("ours", "exudyn"):
+                        v = plants.get(p, {}).get(s)
+                        cells.append("–" if v is None else f"{v['reduction_pct']:.1f} %")
+                lines.append(f"| {sset} | {case} | {act.replace('_', ' ')} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def format_passive_alq_table(results: dict, signals: tuple[str, ...] = ("heave", "driver")) -> str:
+    """Markdown table of the weighted RMS themselves (passive and ALQ) on both plants [m/s2]."""
+    lines = ["| case | actuator | signal | passive ours | passive Exudyn | ALQ ours | ALQ Exudyn |",
+             "|---|---|---|---|---|---|---|"]
+    for _sset, cases in results["table"].items():
+        for case, acts in cases.items():
+            for act, plants in acts.items():
+                for s in signals:
+                    o, e = plants.get("ours", {}).get(s), plants.get("exudyn", {}).get(s)
+                    if o is None or e is None:
+                        continue
+                    lines.append(f"| {case} | {act.replace('_', ' ')} | {s} | {o['passive']:.4f} | {e['passive']:.4f} "
+                                 f"| {o['alq']:.4f} | {e['alq']:.4f} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description="the swap: the controller tuned on our plant, on the Exudyn plant")
+    p.add_argument("--case", action="append", choices=sorted(CASES), help="paper case (repeatable; default all)")
+    p.add_argument("--actuator", action="append", choices=sorted(ACTUATORS), help="actuator (default both)")
+    p.add_argument("--out", type=Path, default=OUT / "swap.json", help="JSON result (default out/swap.json)")
+    p.add_argument("--workers", type=int, default=None)
+    args = p.parse_args(argv)
+    res = swap_results(args.case, args.actuator, workers=args.workers, progress=True)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.out.with_suffix(".json.partial")
+    tmp.write_text(json.dumps(res, indent=1))
+    os.replace(tmp, args.out)
+    print(format_swap_table(res))
+    print()
+    print(format_passive_alq_table(res))
+    return 0
+
+
+if __name__ == "__main__":
+    rc = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(rc)
