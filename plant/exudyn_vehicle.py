@@ -374,8 +374,23 @@ class ExudynVehicle:
             return primary, part
 
         self._primaries = []
+        self._uf_error: BaseException | None = None
+
+        def guarded(fn):
+            # an exception inside a user function is swallowed by the engine (it reports a failed step): keep it,
+            # so that the step's error names the cause (e.g. StrutVolumeError)
+            def wrapper(mbs_, t, load):
+                try:
+                    return fn(mbs_, t, load)
+                except Exception as exc:
+                    if self._uf_error is None:
+                        self._uf_error = exc
+                    raise
+            return wrapper
+
         for i, a_ in enumerate(self._arms):
             primary, part = arm_corner(i)
+            primary = guarded(primary)
             self._primaries.append(primary)
             mk = a_["markers"]
             mbs.AddLoad(it.LoadForceVector(markerNumber=mk["W"], loadVector=zero3, loadVectorUserFunction=primary))
@@ -430,6 +445,7 @@ class ExudynVehicle:
 
         for j, r_ in enumerate(self._rears):
             primary, part = rear_corner(j)
+            primary = guarded(primary)
             self._primaries.append(primary)
             mk = r_["markers"]
             mbs.AddLoad(it.LoadForceVector(markerNumber=mk["W"], loadVector=zero3, loadVectorUserFunction=primary))
@@ -545,16 +561,21 @@ class ExudynVehicle:
             ss.timeIntegration.startTime = t0
             ss.timeIntegration.endTime = t0 + hs
             ss.timeIntegration.numberOfSteps = 1
+            self._uf_error = None
             try:
                 if self._init_each_step:
                     solver.InitializeSolverInitialConditions(mbs, ss)
                 ok = solver.SolveSteps(mbs, ss)
-            except StrutVolumeError:
-                raise
             except Exception as exc:  # noqa: BLE001
-                raise ExudynVehicleError(f"Exudyn step at t = {t0!r} s failed: {type(exc).__name__}: {exc}") from exc
+                ok, engine_msg = False, f"{type(exc).__name__}: {exc}"
+            else:
+                engine_msg = solver.GetErrorString() if not ok else ""
             if not ok:
-                raise ExudynVehicleError(f"Exudyn step at t = {t0!r} s failed: {solver.GetErrorString()}")
+                cause = self._uf_error
+                if isinstance(cause, StrutVolumeError):
+                    raise StrutVolumeError(f"at t = {t0!r} s: {cause}") from cause
+                detail = f"; cause in a force element: {type(cause).__name__}: {cause}" if cause is not None else ""
+                raise ExudynVehicleError(f"Exudyn step at t = {t0!r} s failed: {engine_msg}{detail}") from cause
             state = sd.GetSystemState()
             sd.SetSystemState(systemStateList=state, configuration=cfg.Initial)
             sd.SetODE2Coordinates_tt(coordinates=sd.GetODE2Coordinates_tt(), configuration=cfg.Initial)

@@ -1,0 +1,90 @@
+"""Cross-validation of the Exudyn plant against our plant (issue 14, docs/plants.md), cheap versions.
+
+Independent references: Exudyn's own multibody kinematics, dynamics and static solver against our Kane model; the
+modes of both plants identified by one procedure (ERA on free responses), checked first against the eigenvalues of
+our model's Jacobian; plant-spec §3.6 reference numbers. Tolerances are the issue's agreement targets (static arm
+angles 0.01 rad, mode frequencies 10 %, passive weighted RMS 20 %) plus tighter checks where the models must agree.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("exudyn")
+
+from trailarm.study import plant_crossval as cv  # noqa: E402
+from trailarm.study.plant_crossval import TARGETS  # noqa: E402
+
+
+def test_static_equilibrium_found_by_exudyn_from_a_perturbed_guess():
+    res = cv.static_comparison(guess_dz=-0.01)  # tyres pressed 10 mm into the road: +7 kN each
+    o, e = res["ours"], res["exudyn"]
+    assert res["ours_residual"] < 1e-9  # our design state is our equilibrium (plant-spec §6 test 1)
+    for c in ("FL", "FR", "ML", "MR"):
+        assert abs(e[f"a_{c}"] - o[f"a_{c}"]) < TARGETS["static_arm_angle_rad"], c
+        assert abs(e[f"a_{c}"] - o[f"a_{c}"]) < 1e-6, c  # same statics: both hold the design state
+        assert e[f"p_{c}"] == pytest.approx(o[f"p_{c}"], rel=1e-6), c
+    assert e["hull_height"] == pytest.approx(o["hull_height"], abs=1e-6)
+    assert abs(e["pitch"]) < 1e-6 and abs(e["defl_RL"]) < 1e-6
+    total = 2 * (e["tyre_FL"] + e["tyre_ML"] + e["tyre_RL"])
+    assert total == pytest.approx(16000.0 * 9.81, rel=1e-9)  # the engine's tyres carry the whole weight
+
+
+@pytest.fixture(scope="module")
+def modes():
+    ours_resp, dt = cv.free_responses("ours", duration=1.2)
+    ex_resp, _ = cv.free_responses("exudyn", duration=1.2)
+    return {"ours": cv.summarise(cv.classify(cv.era_modes(ours_resp, dt, rows=40))),
+            "exudyn": cv.summarise(cv.classify(cv.era_modes(ex_resp, dt, rows=40))),
+            "jacobian": cv.summarise(cv.classify(cv.jacobian_modes()))}
+
+
+def test_mode_identification_reproduces_our_jacobian_eigenvalues(modes):
+    for name in cv.MODE_NAMES:
+        assert modes["ours"][name]["f_hz"] == pytest.approx(modes["jacobian"][name]["f_hz"], rel=0.05), name
+    # plant-spec §3.6 (c_s = c1 only): pitch 0.78, roll 0.95, heave 1.04, arm hop 6.97, rear hop 7.34/7.38 Hz
+    spec = {"pitch": 0.78, "roll": 0.95, "heave": 1.04, "arm hop": 6.97, "rear hop": 7.36}
+    for name, f in spec.items():
+        assert modes["jacobian"][name]["f_hz"] == pytest.approx(f, rel=0.01), name
+
+
+def test_exudyn_modes_within_ten_percent(modes):
+    o, e = modes["ours"], modes["exudyn"]
+    for name in cv.MODE_NAMES:
+        assert e[name]["f_hz"] == pytest.approx(o[name]["f_hz"], rel=TARGETS["mode_frequency_rel"]), name
+        assert 0.5 * o[name]["zeta"] < e[name]["zeta"] < 2.0 * o[name]["zeta"], name
+    # the known difference (docs/plants.md): exact rotations in Exudyn add the weight's destabilising moment, so
+    # roll and pitch come out lower than in our small-angle model; heave and wheel hop agree closely
+    assert e["roll"]["f_hz"] < o["roll"]["f_hz"] and e["pitch"]["f_hz"] < o["pitch"]["f_hz"]
+    for name in ("heave", "arm hop", "rear hop"):
+        assert e[name]["f_hz"] == pytest.approx(o[name]["f_hz"], rel=0.01), name
+
+
+def test_passive_bump_within_twenty_percent_and_against_the_spec_reference():
+    o = cv.passive_run("ours", "bump_25", stop_time=3.0)
+    e = cv.passive_run("exudyn", "bump_25", stop_time=3.0)
+    for sig in ("driver", "heave"):
+        assert e.rms[sig] == pytest.approx(o.rms[sig], rel=TARGETS["passive_rms_rel"]), sig
+        assert e.rms[sig] == pytest.approx(o.rms[sig], rel=0.03), sig
+    # plant-spec §3.6, bump (11) at 25 km/h: peak heave 1.77 m/s2, driver 3.87 m/s2 (verification model)
+    assert e.peak["heave"] == pytest.approx(1.77, rel=0.03)
+    assert e.peak["driver"] == pytest.approx(3.87, rel=0.03)
+    assert math.isfinite(e.rms["pitch"]) and e.rms["crew"] > 0.0
+
+
+def test_exudyn_left_bump_rolls_the_hull_left_side_up():
+    """plant-spec §6 test 9 on the engine: a bump under the left wheels gives phi > 0 (left side up) first."""
+    from trailarm.plant.exudyn_vehicle import ExudynVehicle
+    from trailarm.plant.roads import BumpRoad
+
+    v = ExudynVehicle(road=BumpRoad(h=0.04, speed=25 / 3.6, sides=(True, False)), speed=25 / 3.6)
+    roll = []
+    for k in range(150):
+        v.step(k * 1e-3, 1e-3, [0.0] * 4)
+        roll.append(v.outputs["roll"])
+    roll = np.array(roll)
+    first = roll[np.argmax(np.abs(roll) > 1e-6)]
+    assert first > 0.0 and roll.max() > 1e-4
