@@ -37,6 +37,7 @@ from typing import Any
 REPO = Path(__file__).resolve().parent.parent
 QC_SSP = REPO / "build" / "ssp" / "quarter_car.ssp"
 VEH_SSP = REPO / "build" / "ssp" / "vehicle.ssp"
+VEH_EXUDYN_SSP = REPO / "build" / "ssp" / "vehicle_exudyn.ssp"  # issue 14: the plant rebuilt in Exudyn
 DOC = REPO / "docs" / "performance.md"
 OUT = REPO / "out" / "bench.json"
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
@@ -75,6 +76,8 @@ KEYS: dict[str, tuple[str, str, tuple[str, float] | None]] = {
     "libcosim_overhead_ratio": ("x", "vehicle: co-simulation overhead only, (libcosim - in-process) / (master - "
                                 "in-process), CPU seconds of the same-length runs (pair by pair)", None),
     "quarter_car_libcosim_overhead_ratio": ("x", "quarter car: the same overhead-only ratio", None),
+    "vehicle_exudyn_rtf": ("x", "simulated s / wall s, build/ssp/vehicle_exudyn.ssp (VehicleExudyn + 4 controllers, "
+                           "the swap), our master, Gauss-Seidel", (">=", 1.0)),
 }
 
 FULL = {
@@ -575,9 +578,26 @@ def bench_report(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
                        "plots": rc.get("plots", True)}
 
 
+def bench_exudyn(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
+    """vehicle_exudyn.ssp through our master (issue 14), recording what vehicle.ssp records."""
+    try:
+        import exudyn  # noqa: F401
+    except ImportError:
+        log("  vehicle_exudyn: exudyn is not installed (pip install 'trailarm[exudyn]'): skipped")
+        return
+    rtf, us = [], []
+    for _ in range(cfg["repeats"]):
+        m = run_worker("cosim", {"ssp": str(VEH_EXUDYN_SSP), "stop": cfg["veh_stop"], "names": VEH_RECORD})
+        rtf.append(m["sim_s"] / m["wall_s"])
+        us.append(m["wall_s"] / m["steps"] * 1e6)
+        log(f"  vehicle_exudyn: master {us[-1]:.0f} us/step (RTF {rtf[-1]:.2f}), init {m['init_s']:.2f} s")
+    results["vehicle_exudyn_rtf"] = _stat(rtf)
+    extra["vehicle_exudyn"] = {"master_us_per_step": _stat(us), "stop_time_s": cfg["veh_stop"]}
+
+
 GROUPS = {"controller": bench_controller, "quarter_car": lambda c, t, r, e: bench_system("quarter_car", c, t, r, e),
           "vehicle": lambda c, t, r, e: bench_system("vehicle", c, t, r, e), "rss": bench_rss,
-          "report": bench_report}
+          "report": bench_report, "vehicle_exudyn": bench_exudyn}
 
 
 def _met(key: str, value: float) -> bool | None:
@@ -690,7 +710,7 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [g for g in groups if g not in GROUPS]
     if unknown:
         p.error(f"unknown group(s) {unknown}; known: {', '.join(GROUPS)}")
-    for ssp in (QC_SSP, VEH_SSP):
+    for ssp in (QC_SSP, VEH_SSP, VEH_EXUDYN_SSP):
         if not ssp.is_file():
             log(f"{ssp.relative_to(REPO)} missing: building (trailarm build)")
             subprocess.run([sys.executable, "-m", "trailarm", "build"], check=True, cwd=REPO)

@@ -51,7 +51,7 @@ from typing import Any
 
 import numpy as np
 
-from .elements import StrutVolumeError, gas_state, saturate, stop_torque, strut_force, tyre_force
+from .elements import StrutVolumeError, saturate, stop_torque, strut_force, tyre_force
 from .params import _nonneg, _positive
 from .roads import FlatRoad, axle_delays
 from .vehicle import ARM_CORNERS, CORNERS, OUTPUT_NAMES, OUTPUT_UNITS
@@ -161,7 +161,7 @@ class ExudynVehicle:
         if not (isinstance(spectral_radius, (int, float)) and 0.0 <= spectral_radius <= 1.0):
             raise ValueError(f"ExudynVehicle.spectral_radius must be in [0, 1] (got {spectral_radius!r})")
         if not (isinstance(static_guess_dz, (int, float)) and abs(static_guess_dz) < 0.1):
-            raise ValueError(f"ExudynVehicle.static_guess_dz must be a number with |dz| < 0.1 m (got {static_guess_dz!r})")
+            raise ValueError(f"ExudynVehicle.static_guess_dz must be a number, |dz| < 0.1 m (got {static_guess_dz!r})")
         self._guess_dz = float(static_guess_dz)
         self.params = params
         self.rear = rear
@@ -191,7 +191,7 @@ class ExudynVehicle:
         exu, it = _import_exudyn()
         self._exu = exu
         p, d = self.params, self.design
-        arm, tyre, rp, rg = p.arm, p.tyre, p.rear, self.rear
+        arm, rp, rg = p.arm, p.rear, self.rear
         g = p.g
         SC = exu.SystemContainer()
         mbs = SC.AddSystem()
@@ -251,8 +251,7 @@ class ExudynVehicle:
             D_loc = (geo.xi_D - r_c) * u + geo.eta_D * nrm
             U_hull = P + np.array([geo.x_U, 0.0, geo.z_U])
             sd = d.strut_front if axle == 0 else d.strut_mid
-            mk = {"W": pos_marker(body, W_loc), "D": pos_marker(body, D_loc), "U": pos_marker(hull, U_hull),
-                  "P": pos_marker(hull, P), "Wr": rigid_marker(body, W_loc)}
+            mk = {"W": pos_marker(body, W_loc), "D": pos_marker(body, D_loc), "Wr": rigid_marker(body, W_loc)}
             self._arms.append({"corner": c, "node": node, "body": body, "markers": mk, "strut": sd, "y": y,
                                "P": P, "U_hull": U_hull})
         # ---- rear double A-arms
@@ -283,7 +282,7 @@ class ExudynVehicle:
             mbs.AddObject(it.ObjectConnectorDistance(markerNumbers=[pos_marker(hull, tie_hull),
                                                                     pos_marker(b_up, tie_up - Wc)], distance=L))
             top = Bl + np.array([0.0, 0.0, rg.spring_height])
-            mk = {"W": pos_marker(b_up, [0.0, 0.0, 0.0]), "B": pos_marker(b_up, Bl - Wc), "T": pos_marker(hull, top)}
+            mk = {"W": pos_marker(b_up, [0.0, 0.0, 0.0]), "B": pos_marker(b_up, Bl - Wc)}
             self._rears.append({"corner": c, "node": n_up, "body": b_up, "markers": mk, "y": y,
                                 "Wc": Wc, "top": top})
         self._add_force_elements()
@@ -303,6 +302,11 @@ class ExudynVehicle:
         hull_node = self._n_hull
         k_t, c_t, R0 = tyre.k_t, tyre.c_t, tyre.R0
         tau_max = p.tau_max
+
+        def it_pos(local):  # a position marker on the hull
+            return mbs.AddMarker(it.MarkerBodyPosition(bodyNumber=self._b_hull,
+                                                       localPosition=[float(v) for v in local]))
+
         self._cache = [None] * 6  # per corner: results of the last evaluation
         hull_state = [None]  # engine's hull pose of the current evaluation (fetched by the first corner)
         zero3 = [0.0, 0.0, 0.0]
@@ -320,7 +324,7 @@ class ExudynVehicle:
         def arm_corner(i: int):
             a_ = self._arms[i]
             mk = a_["markers"]
-            mW, mD, mU, mP = mk["W"], mk["D"], mk["U"], mk["P"]
+            mW, mD = mk["W"], mk["D"]
             sd = a_["strut"]
             arm_node = a_["node"]
             alo, ahi, kst, cst = arm.a_stop_lo, arm.a_stop_hi, arm.k_stop, arm.c_stop
@@ -395,7 +399,8 @@ class ExudynVehicle:
             mk = a_["markers"]
             mbs.AddLoad(it.LoadForceVector(markerNumber=mk["W"], loadVector=zero3, loadVectorUserFunction=primary))
             mbs.AddLoad(it.LoadForceVector(markerNumber=mk["D"], loadVector=zero3, loadVectorUserFunction=part(1)))
-            mbs.AddLoad(it.LoadForceVector(markerNumber=mk["U"], loadVector=zero3, loadVectorUserFunction=part(2)))
+            mbs.AddLoad(it.LoadForceVector(markerNumber=it_pos(a_["U_hull"]), loadVector=zero3,
+                                           loadVectorUserFunction=part(2)))
             mbs.AddLoad(it.LoadTorqueVector(markerNumber=mk["Wr"], loadVector=zero3, bodyFixed=True,
                                             loadVectorUserFunction=part(3)))
             hull_rigid = mbs.AddMarker(it.MarkerBodyRigid(bodyNumber=self._b_hull, localPosition=[0.0, 0.0, 0.0]))
@@ -450,7 +455,8 @@ class ExudynVehicle:
             mk = r_["markers"]
             mbs.AddLoad(it.LoadForceVector(markerNumber=mk["W"], loadVector=zero3, loadVectorUserFunction=primary))
             mbs.AddLoad(it.LoadForceVector(markerNumber=mk["B"], loadVector=zero3, loadVectorUserFunction=part(1)))
-            mbs.AddLoad(it.LoadForceVector(markerNumber=mk["T"], loadVector=zero3, loadVectorUserFunction=part(2)))
+            mbs.AddLoad(it.LoadForceVector(markerNumber=it_pos(r_["top"]), loadVector=zero3,
+                                           loadVectorUserFunction=part(2)))
 
     def _road_at(self, t: float, delay: float, side: int) -> tuple[float, float]:
         road = self.road
@@ -640,7 +646,7 @@ class ExudynVehicle:
         try:
             engine, acc, t, tau, tau_app, outputs, cache = state
         except (TypeError, ValueError):
-            raise ValueError("ExudynVehicle.set_state: expected a snapshot returned by ExudynVehicle.get_state()") from None
+            raise ValueError("ExudynVehicle.set_state: expected a snapshot of ExudynVehicle.get_state()") from None
         if len(engine) != len(self._static_state) or len(engine[0]) != len(self._static_state[0]):
             raise ValueError("ExudynVehicle.set_state: the snapshot is of a different model")
         exu = self._exu
