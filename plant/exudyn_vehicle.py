@@ -623,6 +623,50 @@ class ExudynVehicle:
                 "pressures": list(self._static_pressures), "rear_travel_compression": [-s for s in self._rear_s0],
                 "tyre_loads": list(self._static_tyre)}
 
+    def static_with_torque(self, tau: Sequence[float]) -> dict:
+        """Static equilibrium with constant arm torques ``tau`` (FL, FR, ML, MR) [N m] on a flat road, by Exudyn's
+        static solver from the tau = 0 equilibrium; the model's own state is left unchanged.
+
+        Returns
+        -------
+        dict
+            ``arm_angles`` [rad], ``heave`` (hull CG height change) [m], ``pitch`` and ``roll`` [rad] relative to the
+            tau = 0 equilibrium.
+        """
+        exu = self._exu
+        mbs = self.mbs
+        cfg = exu.ConfigurationType
+        saved_tau, saved_road = list(self._tau), self.road
+        state = [np.array(v, dtype=float).copy() for v in mbs.systemData.GetSystemState(configuration=cfg.Current)]
+        init = [np.array(v, dtype=float).copy() for v in mbs.systemData.GetSystemState(configuration=cfg.Initial)]
+        mbs.systemData.SetSystemState(systemStateList=self._static_state, configuration=cfg.Initial)
+        ss = self._settings()
+        st = ss.staticSolver
+        st.newton.numericalDifferentiation.doSystemWideDifferentiation = True
+        st.newton.relativeTolerance = 1e-12
+        st.newton.absoluteTolerance = 1e-9
+        st.newton.maxIterations = 50
+        st.useLoadFactor = False
+        st.adaptiveStep = True
+        self._tau, self.road = [float(v) for v in tau], None
+        try:
+            solver = exu.MainSolverStatic()
+            ok = solver.SolveSystem(mbs, ss)
+            if not ok:
+                raise ExudynVehicleError(f"Exudyn static equilibrium with tau = {tau} did not converge: "
+                                         f"{solver.GetErrorString()}")
+            self._evaluate_corners()
+            z, pitch, roll, _, _ = self._hull_pose()
+            z0, p0, r0, _, _ = self._static_ref
+            out = {"arm_angles": [self._cache[i][5][4] for i in range(4)], "heave": z - z0, "pitch": pitch - p0,
+                   "roll": roll - r0}
+        finally:
+            self._tau, self.road = saved_tau, saved_road
+            mbs.systemData.SetSystemState(systemStateList=init, configuration=cfg.Initial)
+            mbs.systemData.SetSystemState(systemStateList=state, configuration=cfg.Current)
+            self._evaluate_corners()
+        return out
+
     def get_state(self) -> tuple:
         """Snapshot of the complete model state: the engine's system state (coordinates, velocities, accelerations,
         algebraic and data coordinates), time, held input, outputs and element cache.

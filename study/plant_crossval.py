@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["static_comparison", "mode_comparison", "passive_comparison", "era_modes", "jacobian_modes",
+__all__ = ["static_comparison", "static_torque_comparison", "mode_comparison", "passive_comparison", "era_modes", "jacobian_modes",
            "free_responses", "make_plant", "TARGETS", "MODE_NAMES"]
 
 #: agreement targets of issue 14
@@ -90,6 +90,42 @@ def static_comparison(guess_dz: float = -0.01) -> dict:
     diff = {k: e[k] - o[k] for k in o}
     return {"ours": o, "exudyn": e, "diff": diff, "ours_residual": ours.static_residual(),
             "exudyn_newton_from": guess_dz}
+
+
+#: constant-torque static cases (FL, FR, ML, MR) [N m] of plant-spec §3.6
+TORQUE_CASES = {"-5 kN.m front": (-5000.0, -5000.0, 0.0, 0.0), "+3 kN.m all": (3000.0, 3000.0, 3000.0, 3000.0),
+                "-5 kN.m all": (-5000.0, -5000.0, -5000.0, -5000.0)}
+
+
+def ours_static_with_torque(tau) -> dict:
+    """Our plant's static equilibrium with constant torques: Newton (``scipy.optimize.fsolve``) on q_ddot(q) = 0."""
+    from scipy.optimize import fsolve
+    from trailarm.plant.vehicle import Vehicle
+    from trailarm.plant.vehicle_params import VehicleParams
+
+    v = Vehicle(VehicleParams(tau_max=math.inf))
+
+    def residual(q):
+        return v.rhs(0.0, np.concatenate([q, np.zeros(9)]), list(tau))[9:]
+
+    q, info, ier, msg = fsolve(residual, v.q0, xtol=1e-13, full_output=True)
+    if ier != 1 or np.max(np.abs(residual(q))) > 1e-8:
+        raise RuntimeError(f"our static equilibrium with tau = {tau} did not converge: {msg}")
+    return {"arm_angles": [float(a) for a in q[3:7]], "heave": float(q[0]), "pitch": float(q[1]), "roll": float(q[2])}
+
+
+def static_torque_comparison(cases: dict | None = None) -> dict:
+    """Static equilibria with constant arm torques (plant-spec §3.6 cases), both plants."""
+    from trailarm.plant.exudyn_vehicle import ExudynVehicle
+    from trailarm.plant.vehicle_params import VehicleParams
+
+    ex = ExudynVehicle(VehicleParams(tau_max=math.inf))
+    out = {}
+    for name, tau in (cases or TORQUE_CASES).items():
+        o, e = ours_static_with_torque(tau), ex.static_with_torque(tau)
+        out[name] = {"tau": list(tau), "ours": o, "exudyn": e,
+                     "max_arm_diff": max(abs(a - b) for a, b in zip(o["arm_angles"], e["arm_angles"], strict=True))}
+    return out
 
 
 # ================================================================================================ modes
@@ -397,6 +433,7 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         if part == "static":
             res["static"] = static_comparison()
+            res["static_torque"] = static_torque_comparison()
         elif part == "modes":
             res["modes"] = mode_comparison()
         elif part == "passive":
