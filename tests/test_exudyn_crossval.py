@@ -88,3 +88,15 @@ def test_exudyn_left_bump_rolls_the_hull_left_side_up():
     roll = np.array(roll)
     first = roll[np.argmax(np.abs(roll) > 1e-6)]
     assert first > 0.0 and roll.max() > 1e-4
+
+
+def test_static_equilibria_with_constant_torque():
+    """Away from the design state (plant-spec §3.6: -5 kN.m on both front arms -> a_front 0.339 rad, z -22 mm,
+    theta +0.018 rad): Exudyn's static solver against Newton on our model, arm angles within 0.01 rad."""
+    res = cv.static_torque_comparison({k: cv.TORQUE_CASES[k] for k in ("-5 kN.m front", "-5 kN.m all")})
+    for name, r in res.items():
+        assert r["max_arm_diff"] < TARGETS["static_arm_angle_rad"], name
+        assert r["exudyn"]["heave"] == pytest.approx(r["ours"]["heave"], abs=1e-3), name
+    front = res["-5 kN.m front"]["exudyn"]
+    assert front["arm_angles"][0] == pytest.approx(0.339, abs=0.005)
+    assert front["heave"] == pytest.approx(-0.022, abs=0.001) and front["pitch"] == pytest.approx(0.018, abs=0.002)
