@@ -181,7 +181,6 @@ class ExudynVehicle:
         self._wheel_road = tuple((delays[k // 2], k % 2) for k in range(6))  # (delay, side) FL FR ML MR RL RR
         self._tau = [0.0, 0.0, 0.0, 0.0]
         self._init_each_step = True
-        self._settle_damping = 0.0  # extra strut / spring damping used only while settling (0 in every run)
         self._build()
         self._solve_static()
         self.reset()
@@ -282,7 +281,8 @@ class ExudynVehicle:
             mbs.AddObject(it.ObjectConnectorDistance(markerNumbers=[pos_marker(hull, tie_hull),
                                                                     pos_marker(b_up, tie_up - Wc)], distance=L))
             top = Bl + np.array([0.0, 0.0, rg.spring_height])
-            mk = {"W": pos_marker(b_up, [0.0, 0.0, 0.0]), "B": pos_marker(b_up, Bl - Wc)}
+            mk = {"W": pos_marker(b_up, [0.0, 0.0, 0.0]), "B": pos_marker(b_up, Bl - Wc),
+                  "Wr": rigid_marker(b_up, [0.0, 0.0, 0.0])}
             self._rears.append({"corner": c, "node": n_up, "body": b_up, "markers": mk, "y": y,
                                 "Wc": Wc, "top": top})
         self._add_force_elements()
@@ -290,28 +290,33 @@ class ExudynVehicle:
         self._setup_solver()
 
     def _add_force_elements(self) -> None:
-        """Loads with user functions; per corner, the first load computes the corner and caches its results."""
+        """The force elements as Exudyn loads with Python user functions.
+
+        Per residual evaluation: the first load of each corner (its force on the unsprung body at the wheel centre)
+        computes the whole corner from the engine's marker kinematics -- tyre, strut or coil-over, actuator and stop
+        -- and caches the results; the corner's torque load on the same body returns the moment of the strut (or
+        coil-over) force about the wheel centre plus the actuator and stop torques; two loads at the hull CG, last in
+        the list, return the sum of every corner's reactions on the hull (forces and their moments about the CG).
+        Equal and opposite by construction; Exudyn evaluates loads in their order, single-threaded.
+        """
         exu, it = _import_exudyn()
         mbs = self.mbs
         p, d = self.params, self.design
         arm, tyre, rp = p.arm, p.tyre, p.rear
         OVT = exu.OutputVariableType
         POS, VEL = OVT.Position, OVT.Velocity
+        RMAT, OMEGA = OVT.RotationMatrix, OVT.AngularVelocity
         get_m = mbs.GetMarkerOutput
         get_n = mbs.GetNodeOutput
         hull_node = self._n_hull
         k_t, c_t, R0 = tyre.k_t, tyre.c_t, tyre.R0
         tau_max = p.tau_max
-
-        def it_pos(local):  # a position marker on the hull
-            return mbs.AddMarker(it.MarkerBodyPosition(bodyNumber=self._b_hull,
-                                                       localPosition=[float(v) for v in local]))
-
-        self._cache = [None] * 6  # per corner: results of the last evaluation
-        hull_state = [None]  # engine's hull pose of the current evaluation (fetched by the first corner)
-        zero3 = [0.0, 0.0, 0.0]
         road_fn = self._road_at
-        RMAT, OMEGA = OVT.RotationMatrix, OVT.AngularVelocity
+        zero3 = [0.0, 0.0, 0.0]
+        self._cache = [None] * 6  # per corner: (force on body, torque on body, record) of the last evaluation
+        cache = self._cache
+        hull_state = [None]  # the engine's hull pose of the current evaluation (fetched by the first corner)
+        hull_acc = [0.0] * 6  # reactions on the hull of the current evaluation: force, torque about the CG (world)
 
         def hull_point(hp, hv, A, w, b):
             """World position and velocity of the hull-fixed point b (hull frame) from the engine's hull pose."""
@@ -319,63 +324,114 @@ class ExudynVehicle:
             ry = A[3] * b[0] + A[4] * b[1] + A[5] * b[2]
             rz = A[6] * b[0] + A[7] * b[1] + A[8] * b[2]
             return ((hp[0] + rx, hp[1] + ry, hp[2] + rz),
-                    (hv[0] + w[1] * rz - w[2] * ry, hv[1] + w[2] * rx - w[0] * rz, hv[2] + w[0] * ry - w[1] * rx))
+                    (hv[0] + w[1] * rz - w[2] * ry, hv[1] + w[2] * rx - w[0] * rz, hv[2] + w[0] * ry - w[1] * rx),
+                    (rx, ry, rz))
+
+        def add_reaction(fx, fy, fz, arm_x, arm_y, arm_z, tx=0.0, ty=0.0, tz=0.0):
+            """Add force (fx, fy, fz) acting on the hull at CG + arm, and a pure torque, to the hull sums."""
+            h = hull_acc
+            h[0] += fx
+            h[1] += fy
+            h[2] += fz
+            h[3] += arm_y * fz - arm_z * fy + tx
+            h[4] += arm_z * fx - arm_x * fz + ty
+            h[5] += arm_x * fy - arm_y * fx + tz
 
         def arm_corner(i: int):
             a_ = self._arms[i]
-            mk = a_["markers"]
-            mW, mD = mk["W"], mk["D"]
+            mW, mD = a_["markers"]["W"], a_["markers"]["D"]
             sd = a_["strut"]
             arm_node = a_["node"]
             alo, ahi, kst, cst = arm.a_stop_lo, arm.a_stop_hi, arm.k_stop, arm.c_stop
             delay, side = self._wheel_road[i]
-            cache = self._cache
-
             U_loc, P_loc = a_["U_hull"], a_["P"]
             first = i == 0
 
             def primary(mbs_, t, load):
-                if first:  # one fetch of the engine's hull pose per residual evaluation
+                if first:  # one fetch of the engine's hull pose per residual evaluation; reset the hull sums
                     hull_state[0] = (get_n(hull_node, POS).tolist(), get_n(hull_node, VEL).tolist(),
                                      get_n(hull_node, RMAT).tolist(), get_n(hull_node, OMEGA).tolist())
+                    hull_acc[:] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
                 hp, hv, A, wh = hull_state[0]
                 W = get_m(mW, POS).tolist()
                 Wv = get_m(mW, VEL).tolist()
                 D = get_m(mD, POS).tolist()
                 Dv = get_m(mD, VEL).tolist()
                 wa = get_n(arm_node, OMEGA).tolist()
-                U, Uv = hull_point(hp, hv, A, wh, U_loc)
-                P, _ = hull_point(hp, hv, A, wh, P_loc)
+                U, Uv, Ur = hull_point(hp, hv, A, wh, U_loc)
+                P, _, _ = hull_point(hp, hv, A, wh, P_loc)
                 # tyre: radial point contact below the wheel centre
                 zr, zrd = road_fn(t, delay, side)
                 Ft = tyre_force(zr - (W[2] - R0), zrd - Wv[2], k_t, c_t)
-                # strut between the engine's mount points
+                # strut between the engine's mount points (F_s > 0 pushes D away from U)
                 rx, ry, rz = D[0] - U[0], D[1] - U[1], D[2] - U[2]
                 ln = math.sqrt(rx * rx + ry * ry + rz * rz)
                 ldot = (rx * (Dv[0] - Uv[0]) + ry * (Dv[1] - Uv[1]) + rz * (Dv[2] - Uv[2])) / ln
                 Fs, pg = strut_force(ln, ldot, sd)
-                Fs -= self._settle_damping * ldot
                 f = Fs / ln
-                # arm angle: pivot -> wheel-centre line below the hull x-y plane (hull frame)
+                fx, fy, fz = f * rx, f * ry, f * rz  # on the arm at D
+                # arm angle: pivot -> wheel-centre line below the hull x-y plane (hull frame components)
                 dx, dy, dz = W[0] - P[0], W[1] - P[1], W[2] - P[2]
-                hx = A[0] * dx + A[3] * dy + A[6] * dz  # hull-frame components A^T (W - P)
+                hx = A[0] * dx + A[3] * dy + A[6] * dz
                 hz = A[2] * dx + A[5] * dy + A[8] * dz
                 a = math.atan2(-hz, -hx)
-                # rate: relative angular velocity about the hull -y axis
-                ady = -(A[1] * (wa[0] - wh[0]) + A[4] * (wa[1] - wh[1]) + A[7] * (wa[2] - wh[2]))
+                ex, ey, ez = -A[1], -A[4], -A[7]  # joint axis along which a grows: hull -y, world components
+                ady = ex * (wa[0] - wh[0]) + ey * (wa[1] - wh[1]) + ez * (wa[2] - wh[2])
                 tau = saturate(self._tau[i], tau_max)
                 T = tau + stop_torque(a, ady, alo, ahi, kst, cst)
-                res = ([0.0, 0.0, Ft], [f * rx, f * ry, f * rz], [-f * rx, -f * ry, -f * rz], [0.0, -T, 0.0],
-                       [0.0, T, 0.0], (Ft, zr, pg, ln, a, ady, tau))
-                cache[i] = res
-                return res[0]
+                # on the arm: tyre + strut at the wheel centre, strut moment about it, actuator + stop torque
+                qx, qy, qz = D[0] - W[0], D[1] - W[1], D[2] - W[2]
+                force = [fx, fy, Ft + fz]
+                torque = [qy * fz - qz * fy + T * ex, qz * fx - qx * fz + T * ey, qx * fy - qy * fx + T * ez]
+                # on the hull: strut reaction at U, actuator / stop reaction
+                add_reaction(-fx, -fy, -fz, Ur[0], Ur[1], Ur[2], -T * ex, -T * ey, -T * ez)
+                cache[i] = (force, torque, (Ft, zr, pg, ln, a, ady, tau))
+                return force
 
-            def part(k):
-                def fn(mbs_, t, load):
-                    return cache[i][k]
-                return fn
+            def arm_torque(mbs_, t, load):
+                return cache[i][1]
 
-            return primary, part
+            return primary, arm_torque
+
+        Fr0 = d.rear_preload
+        kr, crb, crr = rp.k_r, rp.c_r_bump, rp.c_r_reb
+        slo, shi, krs = rp.s_lo, rp.s_hi, rp.k_rstop
+        spring_len0 = self.rear.spring_height
+
+        def rear_corner(j: int):
+            r_ = self._rears[j]
+            mW, mB = r_["markers"]["W"], r_["markers"]["B"]
+            T_loc = r_["top"]
+            delay, side = self._wheel_road[4 + j]
+            idx = 4 + j
+
+            def primary(mbs_, t, load):
+                hp, hv, A, wh = hull_state[0]
+                W = get_m(mW, POS).tolist()
+                Wv = get_m(mW, VEL).tolist()
+                B = get_m(mB, POS).tolist()
+                Bv = get_m(mB, VEL).tolist()
+                Tp, Tv, Tr = hull_point(hp, hv, A, wh, T_loc)
+                zr, zrd = road_fn(t, delay, side)
+                Ft = tyre_force(zr - (W[2] - R0), zrd - Wv[2], k_t, c_t)
+                rx, ry, rz = B[0] - Tp[0], B[1] - Tp[1], B[2] - Tp[2]
+                ln = math.sqrt(rx * rx + ry * ry + rz * rz)
+                sdot = (rx * (Bv[0] - Tv[0]) + ry * (Bv[1] - Tv[1]) + rz * (Bv[2] - Tv[2])) / ln
+                s = ln - spring_len0  # travel, + = extension
+                Fr = Fr0 - kr * s - (crr if sdot > 0.0 else crb) * sdot + stop_torque(s, sdot, slo, shi, krs, 0.0)
+                f = Fr / ln  # Fr > 0 pushes the lower ball joint away from the hull mount
+                fx, fy, fz = f * rx, f * ry, f * rz
+                qx, qy, qz = B[0] - W[0], B[1] - W[1], B[2] - W[2]
+                force = [fx, fy, Ft + fz]
+                torque = [qy * fz - qz * fy, qz * fx - qx * fz, qx * fy - qy * fx]
+                add_reaction(-fx, -fy, -fz, Tr[0], Tr[1], Tr[2])
+                cache[idx] = (force, torque, (Ft, zr, s, sdot))
+                return force
+
+            def upright_torque(mbs_, t, load):
+                return cache[idx][1]
+
+            return primary, upright_torque
 
         self._primaries = []
         self._uf_error: BaseException | None = None
@@ -392,71 +448,20 @@ class ExudynVehicle:
                     raise
             return wrapper
 
-        for i, a_ in enumerate(self._arms):
-            primary, part = arm_corner(i)
+        bodies = [(a_["body"], arm_corner(i)) for i, a_ in enumerate(self._arms)]
+        bodies += [(r_["body"], rear_corner(j)) for j, r_ in enumerate(self._rears)]
+        for k, (body, (primary, torque_fn)) in enumerate(bodies):
             primary = guarded(primary)
             self._primaries.append(primary)
-            mk = a_["markers"]
-            mbs.AddLoad(it.LoadForceVector(markerNumber=mk["W"], loadVector=zero3, loadVectorUserFunction=primary))
-            mbs.AddLoad(it.LoadForceVector(markerNumber=mk["D"], loadVector=zero3, loadVectorUserFunction=part(1)))
-            mbs.AddLoad(it.LoadForceVector(markerNumber=it_pos(a_["U_hull"]), loadVector=zero3,
-                                           loadVectorUserFunction=part(2)))
-            mbs.AddLoad(it.LoadTorqueVector(markerNumber=mk["Wr"], loadVector=zero3, bodyFixed=True,
-                                            loadVectorUserFunction=part(3)))
-            hull_rigid = mbs.AddMarker(it.MarkerBodyRigid(bodyNumber=self._b_hull, localPosition=[0.0, 0.0, 0.0]))
-            mbs.AddLoad(it.LoadTorqueVector(markerNumber=hull_rigid, loadVector=zero3, bodyFixed=True,
-                                            loadVectorUserFunction=part(4)))
-
-        Fr0 = d.rear_preload
-        kr, crb, crr = rp.k_r, rp.c_r_bump, rp.c_r_reb
-        slo, shi, krs = rp.s_lo, rp.s_hi, rp.k_rstop
-        spring_len0 = self.rear.spring_height
-
-        def rear_corner(j: int):
-            r_ = self._rears[j]
-            mk = r_["markers"]
-            mW, mB = mk["W"], mk["B"]
-            T_loc = r_["top"]
-            delay, side = self._wheel_road[4 + j]
-            cache = self._cache
-            idx = 4 + j
-
-            def primary(mbs_, t, load):
-                W = get_m(mW, POS).tolist()
-                Wv = get_m(mW, VEL).tolist()
-                B = get_m(mB, POS).tolist()
-                Bv = get_m(mB, VEL).tolist()
-                hp, hv, A, wh = hull_state[0]
-                T, Tv = hull_point(hp, hv, A, wh, T_loc)
-                zr, zrd = road_fn(t, delay, side)
-                Ft = tyre_force(zr - (W[2] - R0), zrd - Wv[2], k_t, c_t)
-                rx, ry, rz = B[0] - T[0], B[1] - T[1], B[2] - T[2]
-                ln = math.sqrt(rx * rx + ry * ry + rz * rz)
-                sdot = (rx * (Bv[0] - Tv[0]) + ry * (Bv[1] - Tv[1]) + rz * (Bv[2] - Tv[2])) / ln
-                s = ln - spring_len0  # travel, + = extension
-                Fr = (Fr0 - kr * s - (crr if sdot > 0.0 else crb) * sdot + stop_torque(s, sdot, slo, shi, krs, 0.0)
-                      - self._settle_damping * sdot)
-                f = Fr / ln  # Fr > 0 pushes the upright away from the hull mount
-                res = ([0.0, 0.0, Ft], [f * rx, f * ry, f * rz], [-f * rx, -f * ry, -f * rz], (Ft, zr, s, sdot))
-                cache[idx] = res
-                return res[0]
-
-            def part(k):
-                def fn(mbs_, t, load):
-                    return cache[idx][k]
-                return fn
-
-            return primary, part
-
-        for j, r_ in enumerate(self._rears):
-            primary, part = rear_corner(j)
-            primary = guarded(primary)
-            self._primaries.append(primary)
-            mk = r_["markers"]
-            mbs.AddLoad(it.LoadForceVector(markerNumber=mk["W"], loadVector=zero3, loadVectorUserFunction=primary))
-            mbs.AddLoad(it.LoadForceVector(markerNumber=mk["B"], loadVector=zero3, loadVectorUserFunction=part(1)))
-            mbs.AddLoad(it.LoadForceVector(markerNumber=it_pos(r_["top"]), loadVector=zero3,
-                                           loadVectorUserFunction=part(2)))
+            m_w = self._arms[k]["markers"]["Wr"] if k < 4 else self._rears[k - 4]["markers"]["Wr"]
+            mbs.AddLoad(it.LoadForceVector(markerNumber=m_w, loadVector=zero3, loadVectorUserFunction=primary))
+            mbs.AddLoad(it.LoadTorqueVector(markerNumber=m_w, loadVector=zero3, bodyFixed=False,
+                                            loadVectorUserFunction=torque_fn))
+        m_hull = mbs.AddMarker(it.MarkerBodyRigid(bodyNumber=self._b_hull, localPosition=[0.0, 0.0, 0.0]))
+        mbs.AddLoad(it.LoadForceVector(markerNumber=m_hull, loadVector=zero3,
+                                       loadVectorUserFunction=lambda mbs_, t, load: hull_acc[:3]))
+        mbs.AddLoad(it.LoadTorqueVector(markerNumber=m_hull, loadVector=zero3, bodyFixed=False,
+                                        loadVectorUserFunction=lambda mbs_, t, load: hull_acc[3:]))
 
     def _road_at(self, t: float, delay: float, side: int) -> tuple[float, float]:
         road = self.road
@@ -476,11 +481,11 @@ class ExudynVehicle:
         ss.timeIntegration.generalizedAlpha.spectralRadius = self.spectral_radius
         ss.timeIntegration.numberOfSteps = 1
         ss.timeIntegration.endTime = self.h
-        # Newton tolerances: the residual is reduced 1e6-fold or to 1e-4 (N) per coordinate; tighter settings change
-        # the outputs by < 4e-6 m/s2 on the bump (the loads' Jacobian is not in the iteration matrix, so every
-        # decade costs about one more iteration)
-        ss.timeIntegration.newton.relativeTolerance = 1e-6
-        ss.timeIntegration.newton.absoluteTolerance = 1e-4
+        # Newton tolerances: the residual is reduced 1e5-fold or to 1e-3 per coordinate (~3 iterations per step);
+        # on the bump this changes the outputs by < 1e-5 m/s2 against 1e-10, far below the integrator's own error
+        # at 1 ms (7.6e-4 m/s2 against 0.25 ms steps)
+        ss.timeIntegration.newton.relativeTolerance = 1e-5
+        ss.timeIntegration.newton.absoluteTolerance = 1e-3
         ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = False  # q_ddot is carried over
         ss.linearSolver.solverType = exu.LinearSolverType.EigenDense
         ss.timeIntegration.adaptiveStep = False
@@ -524,10 +529,10 @@ class ExudynVehicle:
         self._static_ref = self._hull_pose()
         self.t = 0.0
         self._evaluate_corners()
-        self._rear_s0 = [self._cache[4 + j][3][2] for j in range(2)]
-        self._static_arm_angles = [self._cache[i][5][4] for i in range(4)]
-        self._static_pressures = [self._cache[i][5][2] for i in range(4)]
-        self._static_tyre = [self._cache[i][5][0] for i in range(4)] + [self._cache[4 + j][3][0] for j in range(2)]
+        self._rear_s0 = [self._cache[4 + j][2][2] for j in range(2)]
+        self._static_arm_angles = [self._cache[i][2][4] for i in range(4)]
+        self._static_pressures = [self._cache[i][2][2] for i in range(4)]
+        self._static_tyre = [self._cache[i][2][0] for i in range(4)] + [self._cache[4 + j][2][0] for j in range(2)]
 
     # ------------------------------------------------------------------------------------------------ stepping
     def reset(self, t: float = 0.0) -> None:
@@ -658,7 +663,7 @@ class ExudynVehicle:
             self._evaluate_corners()
             z, pitch, roll, _, _ = self._hull_pose()
             z0, p0, r0, _, _ = self._static_ref
-            out = {"arm_angles": [self._cache[i][5][4] for i in range(4)], "heave": z - z0, "pitch": pitch - p0,
+            out = {"arm_angles": [self._cache[i][2][4] for i in range(4)], "heave": z - z0, "pitch": pitch - p0,
                    "roll": roll - r0}
         finally:
             self._tau, self.road = saved_tau, saved_road
@@ -750,7 +755,7 @@ class ExudynVehicle:
         L, s0 = p.arm.L_a, math.sin(p.arm.a0)
         arm_res = []
         for i, c in enumerate(ARM_CORNERS):
-            Ft, zr, pg, ln, a, ady, tau = self._cache[i][5]
+            Ft, zr, pg, ln, a, ady, tau = self._cache[i][2]
             arm_res.append((Ft, zr, pg, ln, a, ady))
             out[f"a_{c}"] = a
         for i, c in enumerate(ARM_CORNERS):
@@ -767,7 +772,7 @@ class ExudynVehicle:
         out["roll"] = roll - r0
         for i, c in enumerate(ARM_CORNERS):
             out[f"defl_{c}"] = L * (s0 - math.sin(arm_res[i][4]))
-        rear_res = [self._cache[4 + j][3] for j in range(2)]
+        rear_res = [self._cache[4 + j][2] for j in range(2)]
         self._rear_travel = [r[2] for r in rear_res]
         for j, c in enumerate(CORNERS[4:]):
             out[f"defl_{c}"] = -(rear_res[j][2] - self._rear_s0[j])

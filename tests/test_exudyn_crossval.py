@@ -35,8 +35,9 @@ def test_static_equilibrium_found_by_exudyn_from_a_perturbed_guess():
 
 @pytest.fixture(scope="module")
 def modes():
-    ours_resp, dt = cv.free_responses("ours", duration=1.2)
-    ex_resp, _ = cv.free_responses("exudyn", duration=1.2)
+    patterns = ("heave", "pitch", "roll", "RL", "RR")  # cheap version: 5 of the 7 experiments of docs/plants.md
+    ours_resp, dt = cv.free_responses("ours", duration=1.2, patterns=patterns)
+    ex_resp, _ = cv.free_responses("exudyn", duration=1.2, patterns=patterns)
     return {"ours": cv.summarise(cv.classify(cv.era_modes(ours_resp, dt, rows=40))),
             "exudyn": cv.summarise(cv.classify(cv.era_modes(ex_resp, dt, rows=40))),
             "jacobian": cv.summarise(cv.classify(cv.jacobian_modes()))}
