@@ -18,20 +18,22 @@ at z = 0):
   rate from the engine's marker positions and velocities, force from :func:`.elements.strut_force`;
 * actuator and end stops of each arm: equal and opposite torques about the joint axis on arm and hull; the arm
   angle for the stops is the angle of the engine's pivot -> wheel-centre line below the hull x-y plane;
-* rear double A-arm (RL, RR): an upright (wheel carrier, carries the wheel) hinged on a lower A-arm (rigid body, two
-  revolute joints, axis x) and held by the upper A-arm, a massless link (distance constraint between hull and
-  upright; equal, parallel arms so the upright translates); a coil-over spring-damper (wheel rate, preload,
-  bump/rebound damping, stops of :class:`.vehicle_params.RearCornerParams`) between hull and the lower ball joint;
+* rear double A-arm (RL, RR): an upright (wheel carrier with the wheel, mass ``m_r``) held by a lower and an upper
+  A-arm of two massless links each and a tie rod -- five distance constraints to the hull, equal parallel arms, so
+  the upright translates on a circle; a vertical coil-over (wheel rate, preload, bump/rebound damping, stops of
+  :class:`.vehicle_params.RearCornerParams`) between the hull and the lower ball joint;
 * tyres: radial point contacts at the wheel centres, vertical force ``max(0, k_t delta + c_t delta_dot)`` for
   ``delta = z_r - (Z_W - R0) > 0``, else 0 (lift-off), from :func:`.elements.tyre_force`; the road under each wheel
   from :mod:`.roads` with the axle delays.
 
 Rear geometry that the parameter set does not give is :class:`RearGeometry` ([A] values).
 
-Forces enter as Exudyn loads with Python user functions (one user function per corner computes that corner's
-elements from the engine's marker kinematics; the other loads of the corner return its results within the same
-residual evaluation).  Their Jacobian is not given to the Newton solver, which converges to the same implicit
-solution: at h = 1 ms the iteration matrix is dominated by M/(beta h^2) (the tyre rate is 4e-4 of it).
+Forces enter as Exudyn loads with Python user functions: per residual evaluation one function per corner computes
+the corner's elements from the engine's marker kinematics and returns the force on the unsprung body at the wheel
+centre; a torque load on the same body returns the moment of the strut about the wheel centre plus actuator and
+stop; two loads at the hull CG return the sum of the reactions.  Their Jacobian is not given to the Newton solver,
+which converges to the same implicit solution (at h = 1 ms the iteration matrix is dominated by M/(beta h^2); full
+Newton with the engine's Jacobian per iteration takes as many iterations).
 
 Stepping (co-simulation, :meth:`ExudynVehicle.step`): Exudyn's implicit generalized-alpha integrator over each
 communication step with the inputs held, in the pattern of ``exudyn.artificialIntelligence``: set start and end
@@ -448,9 +450,8 @@ class ExudynVehicle:
                     raise
             return wrapper
 
-        bodies = [(a_["body"], arm_corner(i)) for i, a_ in enumerate(self._arms)]
-        bodies += [(r_["body"], rear_corner(j)) for j, r_ in enumerate(self._rears)]
-        for k, (body, (primary, torque_fn)) in enumerate(bodies):
+        corners = [arm_corner(i) for i in range(len(self._arms))] + [rear_corner(j) for j in range(len(self._rears))]
+        for k, (primary, torque_fn) in enumerate(corners):
             primary = guarded(primary)
             self._primaries.append(primary)
             m_w = self._arms[k]["markers"]["Wr"] if k < 4 else self._rears[k - 4]["markers"]["Wr"]

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["static_comparison", "static_torque_comparison", "mode_comparison", "passive_comparison", "era_modes", "jacobian_modes",
-           "free_responses", "make_plant", "TARGETS", "MODE_NAMES"]
+__all__ = ["static_comparison", "static_torque_comparison", "mode_comparison", "passive_comparison", "era_modes",
+           "jacobian_modes", "free_responses", "make_plant", "TARGETS", "MODE_NAMES", "TORQUE_CASES"]
 
 #: agreement targets of issue 14
 TARGETS = {"static_arm_angle_rad": 0.01, "mode_frequency_rel": 0.10, "passive_rms_rel": 0.20}
