@@ -585,14 +585,17 @@ def bench_exudyn(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
     except ImportError:
         log("  vehicle_exudyn: exudyn is not installed (pip install 'trailarm[exudyn]'): skipped")
         return
-    rtf, us = [], []
+    rtf, us, cpu_rtf = [], [], []
     for _ in range(cfg["repeats"]):
         m = run_worker("cosim", {"ssp": str(VEH_EXUDYN_SSP), "stop": cfg["veh_stop"], "names": VEH_RECORD})
         rtf.append(m["sim_s"] / m["wall_s"])
+        cpu_rtf.append(m["sim_s"] / m["cpu_s"])  # what one free core would give (robust to a loaded machine)
         us.append(m["wall_s"] / m["steps"] * 1e6)
-        log(f"  vehicle_exudyn: master {us[-1]:.0f} us/step (RTF {rtf[-1]:.2f}), init {m['init_s']:.2f} s")
+        log(f"  vehicle_exudyn: master {us[-1]:.0f} us/step (RTF {rtf[-1]:.2f}, per CPU second {cpu_rtf[-1]:.2f}), "
+            f"init {m['init_s']:.2f} s")
     results["vehicle_exudyn_rtf"] = _stat(rtf)
-    extra["vehicle_exudyn"] = {"master_us_per_step": _stat(us), "stop_time_s": cfg["veh_stop"]}
+    extra["vehicle_exudyn"] = {"master_us_per_step": _stat(us), "cpu_rtf": _stat(cpu_rtf),
+                               "stop_time_s": cfg["veh_stop"]}
 
 
 GROUPS = {"controller": bench_controller, "quarter_car": lambda c, t, r, e: bench_system("quarter_car", c, t, r, e),
@@ -651,6 +654,10 @@ def table(bench: dict) -> str:
                          f"us/step, in-process {s['inprocess_us_per_step']['median']:.1f}, libcosim "
                          f"{s['libcosim_us_per_step']['median']:.0f} ({s['stop_time_s']:g} s runs, libcosim pairs "
                          f"{s['libcosim_stop_time_s']:g} s){cpu}.")
+    if "vehicle_exudyn" in ex:
+        e = ex["vehicle_exudyn"]
+        lines.append(f"vehicle_exudyn.ssp: master {e['master_us_per_step']['median']:.0f} us/step wall; simulated s per "
+                     f"CPU s {e['cpu_rtf']['median']:.2f} ({e['stop_time_s']:g} s runs).")
     if "rss" in ex:
         r = ex["rss"]
         lines.append(f"RSS: {r['short_s']:g} s run {r['short_maxrss_mib']['median']:.0f} MiB, {r['long_s']:g} s run "
