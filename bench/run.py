@@ -656,8 +656,8 @@ def table(bench: dict) -> str:
                          f"{s['libcosim_stop_time_s']:g} s){cpu}.")
     if "vehicle_exudyn" in ex:
         e = ex["vehicle_exudyn"]
-        lines.append(f"vehicle_exudyn.ssp: master {e['master_us_per_step']['median']:.0f} us/step wall; simulated s per "
-                     f"CPU s {e['cpu_rtf']['median']:.2f} ({e['stop_time_s']:g} s runs).")
+        lines.append(f"vehicle_exudyn.ssp: master {e['master_us_per_step']['median']:.0f} us/step wall; simulated s "
+                     f"per CPU s {e['cpu_rtf']['median']:.2f} ({e['stop_time_s']:g} s runs).")
     if "rss" in ex:
         r = ex["rss"]
         lines.append(f"RSS: {r['short_s']:g} s run {r['short_maxrss_mib']['median']:.0f} MiB, {r['long_s']:g} s run "
