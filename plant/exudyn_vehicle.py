@@ -182,7 +182,6 @@ class ExudynVehicle:
         self.delays = tuple(delays)
         self._wheel_road = tuple((delays[k // 2], k % 2) for k in range(6))  # (delay, side) FL FR ML MR RL RR
         self._tau = [0.0, 0.0, 0.0, 0.0]
-        self._init_each_step = True
         self._build()
         self._solve_static()
         self.reset()
@@ -575,8 +574,7 @@ class ExudynVehicle:
             ss.timeIntegration.numberOfSteps = 1
             self._uf_error = None
             try:
-                if self._init_each_step:
-                    solver.InitializeSolverInitialConditions(mbs, ss)
+                solver.InitializeSolverInitialConditions(mbs, ss)
                 ok = solver.SolveSteps(mbs, ss)
             except Exception as exc:  # noqa: BLE001
                 ok, engine_msg = False, f"{type(exc).__name__}: {exc}"
