@@ -143,6 +143,26 @@ class ExudynVehicle:
         Integrator step inside a communication step [s] (default 1 ms: one generalized-alpha step per 1 ms step).
     spectral_radius : float, optional
         Generalized-alpha spectral radius rho_inf (1 = no numerical damping; Exudyn's default 0.9).
+    static_guess_dz : float, optional
+        Start Exudyn's static solver from the design configuration moved vertically by this much [m] (|dz| < 0.1;
+        cross-validation: the engine must find the equilibrium itself).
+
+    Attributes
+    ----------
+    mbs : exudyn.MainSystem
+        The engine's system (bodies, joints, loads).
+    design : VehicleDesign
+        The static design whose parameters (strut precharge, rear preload, pivot positions) the model uses.
+    t : float
+        Time of the current state [s].
+    outputs : dict
+        Output name -> value at the current state (names and units of :data:`.vehicle.OUTPUT_UNITS`).
+
+    Notes
+    -----
+    After construction the model is at rest in the engine's static equilibrium (flat road, tau = 0); ``reset``
+    returns there.  ``step(t, dt, tau_cmd)``, ``get_state``/``set_state`` (exact replay), ``static_summary``,
+    ``static_with_torque`` are the interface; :class:`.vehicle.Vehicle` has the same ``step``/``outputs``.
     """
 
     def __init__(self, params: VehicleParams | None = None, road: Any = None, speed: float | None = None,
@@ -540,6 +560,7 @@ class ExudynVehicle:
         exu = self._exu
         mbs = self.mbs
         self._tau = [0.0, 0.0, 0.0, 0.0]
+        self._tau_app = [0.0, 0.0, 0.0, 0.0]
         cfg = exu.ConfigurationType
         mbs.systemData.SetSystemState(systemStateList=self._static_state, configuration=cfg.Initial)
         mbs.systemData.SetODE2Coordinates_tt(coordinates=np.zeros(len(self._static_state[0])),
@@ -555,6 +576,8 @@ class ExudynVehicle:
             raise ExudynVehicleError(f"Exudyn solver initialisation failed: {exc}") from exc
         self._solver.it.currentTime = self.t
         mbs.systemData.SetSystemState(systemStateList=self._static_state, configuration=cfg.Current)
+        mbs.systemData.SetODE2Coordinates_tt(coordinates=np.zeros(len(self._static_state[0])),
+                                             configuration=cfg.Current)  # at rest in equilibrium
         mbs.systemData.SetTime(self.t)
         self._update_outputs(evaluate=True)
 

@@ -101,3 +101,26 @@ def test_static_equilibria_with_constant_torque():
     front = res["-5 kN.m front"]["exudyn"]
     assert front["arm_angles"][0] == pytest.approx(0.339, abs=0.005)
     assert front["heave"] == pytest.approx(-0.022, abs=0.001) and front["pitch"] == pytest.approx(0.018, abs=0.002)
+
+
+def test_reset_and_state_snapshot_replay_in_process():
+    """reset() returns to the engine's equilibrium at rest; set_state(get_state()) replays the same bits."""
+    from trailarm.plant.exudyn_vehicle import ExudynVehicle
+    from trailarm.plant.roads import SineRoad
+
+    v = ExudynVehicle(road=SineRoad(h=0.04, speed=70 / 3.6, mode="space"))
+    start = dict(v.outputs)
+    for k in range(60):
+        v.step(k * 1e-3, 1e-3, [800.0, -800.0, 0.0, 300.0])
+    snap = v.get_state()
+    run = []
+    for k in range(60, 90):
+        v.step(k * 1e-3, 1e-3, [-500.0, 0.0, 200.0, 0.0])
+        run.append(dict(v.outputs))
+    v.set_state(snap)
+    for k, ref in zip(range(60, 90), run, strict=True):
+        v.step(k * 1e-3, 1e-3, [-500.0, 0.0, 200.0, 0.0])
+        assert v.outputs == ref
+    v.reset()
+    assert v.outputs == start
+    assert abs(start["acc_heave"]) < 1e-9 and start["tau_app_FL"] == 0.0 and start["heave"] == 0.0
