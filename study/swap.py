@@ -13,7 +13,8 @@ with ``HELD_OUT: dict[str, SwapCase | Case]`` (picked up by :func:`held_out_case
 ``study.cases.Case`` plus optional extra master parameters (e.g. ``{"vehicle.road_seed": 3}``) and is labelled
 "held-out" in the table.
 
-Entry points: :func:`swap_results` (run and collect), :func:`format_swap_table` (markdown, the report can print it),
+Entry points: :func:`swap_report` (run, write ``out/swap.json``, return the markdown tables -- what ``trailarm
+report`` can call), :func:`swap_results` (run and collect), :func:`format_swap_table`,
 ``python -m trailarm.study.swap [--case ...] [--out out/swap.json]``.
 """
 
@@ -33,7 +34,8 @@ from pathlib import Path
 from trailarm.study.cases import ACTUATORS, CASES, CORNERS, SIGNALS, Case
 from trailarm.study.paths import BUILD, OUT
 
-__all__ = ["SwapCase", "PLANTS", "swap_results", "format_swap_table", "held_out_cases", "run_one", "main"]
+__all__ = ["SwapCase", "PLANTS", "swap_results", "swap_report", "format_swap_table", "format_passive_alq_table",
+           "held_out_cases", "run_one", "tabulate", "main"]
 
 #: plant label -> packed SSP (the swap changes the plant FMU only)
 PLANTS: dict[str, Path] = {"ours": BUILD / "ssp" / "vehicle.ssp", "exudyn": BUILD / "ssp" / "vehicle_exudyn.ssp"}
@@ -208,6 +210,27 @@ def format_passive_alq_table(results: dict, signals: tuple[str, ...] = ("heave",
     return "\n".join(lines)
 
 
+def swap_report(out: Path = OUT / "swap.json", cases: list[str] | None = None, actuators: list[str] | None = None,
+                workers: int | None = None, progress: bool = False) -> str:
+    """Run the swap, write the JSON ``out`` atomically and return the markdown tables (for ``trailarm report``).
+
+    Skips cleanly (returns a one-line note) when ``exudyn`` is not installed or ``vehicle_exudyn.ssp`` is missing.
+    """
+    try:
+        import exudyn  # noqa: F401
+    except ImportError:
+        return "(swap skipped: exudyn is not installed -- pip install 'trailarm[exudyn]')"
+    if not PLANTS["exudyn"].is_file():
+        return f"(swap skipped: {PLANTS['exudyn']} is missing -- run trailarm build)"
+    res = swap_results(cases, actuators, workers=workers, progress=progress)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".json.partial")
+    tmp.write_text(json.dumps(res, indent=1))
+    os.replace(tmp, out)
+    return format_swap_table(res) + "\n\n" + format_passive_alq_table(res)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description="the swap: the controller tuned on our plant, on the Exudyn plant")
     p.add_argument("--case", action="append", choices=sorted(CASES), help="paper case (repeatable; default all)")
@@ -215,14 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=OUT / "swap.json", help="JSON result (default out/swap.json)")
     p.add_argument("--workers", type=int, default=None)
     args = p.parse_args(argv)
-    res = swap_results(args.case, args.actuator, workers=args.workers, progress=True)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".json.partial")
-    tmp.write_text(json.dumps(res, indent=1))
-    os.replace(tmp, args.out)
-    print(format_swap_table(res))
-    print()
-    print(format_passive_alq_table(res))
+    print(swap_report(args.out, args.case, args.actuator, workers=args.workers, progress=True))
     return 0
 
 

@@ -138,3 +138,34 @@ def test_swap_ssp_differs_from_vehicle_ssp_in_the_plant_only():
             return s.replace("resources/VehicleExudyn.fmu", "resources/Vehicle.fmu")
 
         assert strip(za.read("SystemStructure.ssd")) == strip(zb.read("SystemStructure.ssd"))
+
+
+def test_swap_closed_loop_short_run_through_our_master(tmp_path):
+    """The controller tuned on our plant runs on vehicle_exudyn.ssp (0.6 s of the bump, ideal actuator) and acts as
+    on our plant: the same torque commands within 10 % (peak and RMS; measured 6 %), arm angles within 1 mrad."""
+    project_fmu("VehicleExudyn")
+    if not (BUILD_SSP / "vehicle_exudyn.ssp").is_file():
+        pytest.skip("build the SSPs first (trailarm build)")
+    res = run_isolated(f"""
+        import json, numpy as np
+        from trailarm.cosim.master import Master
+        from trailarm.cosim.recorder import Recorder
+        from trailarm.study.cases import CASES
+        from trailarm.study.report import run_parameters
+        out = {{}}
+        ssps = {{"ours": {str(BUILD_SSP / "vehicle.ssp")!r}, "exudyn": {str(BUILD_SSP / "vehicle_exudyn.ssp")!r}}}
+        for plant, ssp in ssps.items():
+            names = ["ctrl_FL.tau_cmd", "ctrl_ML.tau_cmd", "vehicle.a_FL", "vehicle.acc_driver"]
+            with Master(ssp, params=run_parameters(CASES["bump_25"], "ideal", "alq"), observers=[Recorder(names)]) as m:
+                r = m.run(0.6)
+            assert r.status == "completed", r.error
+            out[plant] = {{n: np.asarray(r[n]).tolist() for n in names}}
+        print(json.dumps(out))
+    """)
+    o, e = res["ours"], res["exudyn"]
+    for n in ("ctrl_FL.tau_cmd", "ctrl_ML.tau_cmd"):
+        a, b = np.array(o[n]), np.array(e[n])
+        assert np.max(np.abs(a)) > 1000.0  # the controller works hard on the bump
+        assert np.max(np.abs(b - a)) < 0.10 * np.max(np.abs(a)), n
+        assert np.sqrt(np.mean((b - a) ** 2)) < 0.10 * np.sqrt(np.mean(a**2)), n
+    assert np.max(np.abs(np.array(e["vehicle.a_FL"]) - np.array(o["vehicle.a_FL"]))) < 1e-3
