@@ -502,7 +502,7 @@ class ExudynVehicle:
         ss.timeIntegration.numberOfSteps = 1
         ss.timeIntegration.endTime = self.h
         # Newton tolerances: the residual is reduced 1e5-fold or to 1e-3 per coordinate (~3 iterations per step);
-        # on the bump this changes the outputs by < 1e-5 m/s2 against 1e-10, far below the integrator's own error
+        # on the bump this changes the outputs by < 5e-5 m/s2 against 1e-10, far below the integrator's own error
         # at 1 ms (7.6e-4 m/s2 against 0.25 ms steps)
         ss.timeIntegration.newton.relativeTolerance = 1e-5
         ss.timeIntegration.newton.absoluteTolerance = 1e-3
