@@ -56,11 +56,27 @@ import numpy as np
 from .elements import StrutVolumeError, saturate, stop_torque, strut_force, tyre_force
 from .params import _nonneg, _positive
 from .roads import FlatRoad, axle_delays
-from .vehicle import ARM_CORNERS, CORNERS, OUTPUT_NAMES, OUTPUT_UNITS
+from .vehicle import ARM_CORNERS, CORNERS
+from .vehicle import OUTPUT_UNITS as _VEHICLE_UNITS
 from .vehicle_params import VehicleParams, design_vehicle
 
 __all__ = ["ExudynVehicle", "ExudynVehicleError", "RearGeometry", "exudyn_available", "OUTPUT_NAMES",
            "OUTPUT_UNITS"]
+
+
+#: The outputs this model computes, in order (the interface of plant.vehicle.Vehicle / Vehicle.fmu at the time of
+#: writing; units taken from there).  Listed explicitly so that an output added to the Kane model later is not
+#: silently exported as a constant by VehicleExudyn.fmu (tests/test_exudyn_fmu.py compares the two interfaces).
+OUTPUT_NAMES: tuple[str, ...] = tuple(
+    [f"a_{c}" for c in ARM_CORNERS] + [f"adot_{c}" for c in ARM_CORNERS]
+    + ["acc_driver", "acc_driver_full", "acc_hull_mid", "acc_heave", "acc_crew", "acc_pitch", "acc_roll",
+       "heave", "pitch", "roll"]
+    + [f"defl_{c}" for c in CORNERS] + [f"tyre_{c}" for c in CORNERS] + [f"contact_{c}" for c in CORNERS]
+    + [f"p_{c}" for c in ARM_CORNERS] + [f"stroke_{c}" for c in ARM_CORNERS] + [f"tau_app_{c}" for c in ARM_CORNERS]
+    + [f"power_{c}" for c in ARM_CORNERS] + [f"road_{c}" for c in CORNERS] + ["driver_z", "crew_z"]
+)
+#: Output name -> unit.
+OUTPUT_UNITS: dict[str, str] = {name: _VEHICLE_UNITS[name] for name in OUTPUT_NAMES}
 
 
 class ExudynVehicleError(RuntimeError):

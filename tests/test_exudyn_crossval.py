@@ -123,4 +123,7 @@ def test_reset_and_state_snapshot_replay_in_process():
         assert v.outputs == ref
     v.reset()
     assert v.outputs == start
+    from trailarm.plant.exudyn_vehicle import OUTPUT_NAMES
+
+    assert tuple(start) == OUTPUT_NAMES  # every declared output is computed, in order
     assert abs(start["acc_heave"]) < 1e-9 and start["tau_app_FL"] == 0.0 and start["heave"] == 0.0

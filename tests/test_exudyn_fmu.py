@@ -142,7 +142,8 @@ def test_swap_ssp_differs_from_vehicle_ssp_in_the_plant_only():
 
 def test_swap_closed_loop_short_run_through_our_master(tmp_path):
     """The controller tuned on our plant runs on vehicle_exudyn.ssp (0.6 s of the bump, ideal actuator) and acts as
-    on our plant: the same torque commands within 10 % (peak and RMS; measured 6 %), arm angles within 3 mrad (swing 0.09 rad)."""
+    on our plant: the same torque commands within 10 % (peak and RMS; measured 6 %), arm angles within 3 mrad
+    (swing 0.09 rad)."""
     project_fmu("VehicleExudyn")
     if not (BUILD_SSP / "vehicle_exudyn.ssp").is_file():
         pytest.skip("build the SSPs first (trailarm build)")

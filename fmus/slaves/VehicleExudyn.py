@@ -19,10 +19,10 @@ import math
 
 from pythonfmu import DefaultExperiment
 from VehicleExudyn_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
-from VehicleExudyn_impl.plant.exudyn_vehicle import ExudynVehicle, RearGeometry
+from VehicleExudyn_impl.plant.exudyn_vehicle import OUTPUT_UNITS, ExudynVehicle, RearGeometry
 from VehicleExudyn_impl.plant.params import ArmParams, StrutParams, TyreParams
 from VehicleExudyn_impl.plant.roads import V_REF, make_road
-from VehicleExudyn_impl.plant.vehicle import ARM_CORNERS, OUTPUT_UNITS
+from VehicleExudyn_impl.plant.vehicle import ARM_CORNERS
 from VehicleExudyn_impl.plant.vehicle_params import RearCornerParams, VehicleParams
 from VehicleExudyn_impl.plant_vars import ARM, STRUT, TYRE, add_road_parameters, make_road_from
 
