@@ -44,16 +44,19 @@ def computed_parameters() -> dict[str, dict[str, dict[str, float]]]:
     from trailarm.plant.vehicle_params import VehicleParams, static_wheel_loads
 
     front, mid, _rear = static_wheel_loads(VehicleParams())
-    vehicle = {
-        "controller_front.ssv": channel_model(corner_quarter_car(front)),
-        "controller_mid.ssv": channel_model(corner_quarter_car(mid)),
-    }
     return {
         "quarter_car": {"controller.ssv": channel_model(QuarterCarParams())},
-        "vehicle": vehicle,
-        # the swap (issue 14): the controller exactly as tuned on our plant, theta0 from OUR plant's linearisation
-        "vehicle_exudyn": {name: dict(values) for name, values in vehicle.items()},
+        "vehicle": {
+            "controller_front.ssv": channel_model(corner_quarter_car(front)),
+            "controller_mid.ssv": channel_model(corner_quarter_car(mid)),
+        },
     }
+
+
+#: SSP systems packed with another system's parameter sets: the swap (issue 14) is vehicle.ssp with the plant FMU
+#: replaced and nothing else changed, so it takes ssp/vehicle/resources/*.ssv (and their computed theta0, from OUR
+#: plant's linearisation) instead of keeping copies that could drift apart
+SHARED_RESOURCES: dict[str, str] = {"vehicle_exudyn": "vehicle"}
 
 
 def merge_ssv(source: Path, extra: dict[str, float], note: str) -> bytes:
@@ -88,8 +91,9 @@ def build_ssp(name: str, fmu_dir: Path, out_dir: Path) -> Path:
             raise FileNotFoundError(f"SSP {name}: component {comp.get('name')!r} needs {fmu}; build the FMUs first "
                                     f"(trailarm build)")
         resources[source] = fmu
-    computed = computed_parameters().get(name, {})
-    for ssv in sorted((src / "resources").glob("*.ssv")):
+    base = SHARED_RESOURCES.get(name, name)
+    computed = computed_parameters().get(base, {})
+    for ssv in sorted((SSP_SOURCES / base / "resources").glob("*.ssv")):
         arc = f"resources/{ssv.name}"
         if ssv.name in computed:
             resources[arc] = merge_ssv(ssv, computed[ssv.name], "initial plant model theta0 from the plant "
