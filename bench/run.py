@@ -39,6 +39,7 @@ QC_SSP = REPO / "build" / "ssp" / "quarter_car.ssp"
 VEH_SSP = REPO / "build" / "ssp" / "vehicle.ssp"
 VEH_NATIVE_SSP = REPO / "build" / "ssp" / "vehicle_native.ssp"
 NATIVE_FMU = REPO / "build" / "fmus" / "AlqControllerNative.fmu"
+VEH_EXUDYN_SSP = REPO / "build" / "ssp" / "vehicle_exudyn.ssp"  # issue 14: the plant rebuilt in Exudyn
 DOC = REPO / "docs" / "performance.md"
 OUT = REPO / "out" / "bench.json"
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
@@ -85,6 +86,8 @@ KEYS: dict[str, tuple[str, str, tuple[str, float] | None]] = {
                            "controllers), our master, Gauss-Seidel", None),
     "vehicle_native_rtf_ratio": ("x", "vehicle_native_rtf / vehicle_rtf, pair by pair in the same run",
                                  (">=", 1.4)),
+    "vehicle_exudyn_rtf": ("x", "simulated s / wall s, build/ssp/vehicle_exudyn.ssp (VehicleExudyn + 4 controllers, "
+                           "the swap), our master, Gauss-Seidel", (">=", 1.0)),
 }
 
 FULL = {
@@ -693,9 +696,29 @@ def bench_report(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
                        "plots": rc.get("plots", True)}
 
 
+def bench_exudyn(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
+    """vehicle_exudyn.ssp through our master (issue 14), recording what vehicle.ssp records."""
+    try:
+        import exudyn  # noqa: F401
+    except ImportError:
+        log("  vehicle_exudyn: exudyn is not installed (pip install 'trailarm[exudyn]'): skipped")
+        return
+    rtf, us, cpu_rtf = [], [], []
+    for _ in range(cfg["repeats"]):
+        m = run_worker("cosim", {"ssp": str(VEH_EXUDYN_SSP), "stop": cfg["veh_stop"], "names": VEH_RECORD})
+        rtf.append(m["sim_s"] / m["wall_s"])
+        cpu_rtf.append(m["sim_s"] / m["cpu_s"])  # what one free core would give (robust to a loaded machine)
+        us.append(m["wall_s"] / m["steps"] * 1e6)
+        log(f"  vehicle_exudyn: master {us[-1]:.0f} us/step (RTF {rtf[-1]:.2f}, per CPU second {cpu_rtf[-1]:.2f}), "
+            f"init {m['init_s']:.2f} s")
+    results["vehicle_exudyn_rtf"] = _stat(rtf)
+    extra["vehicle_exudyn"] = {"master_us_per_step": _stat(us), "cpu_rtf": _stat(cpu_rtf),
+                               "stop_time_s": cfg["veh_stop"]}
+
+
 GROUPS = {"controller": bench_controller, "quarter_car": lambda c, t, r, e: bench_system("quarter_car", c, t, r, e),
           "vehicle": lambda c, t, r, e: bench_system("vehicle", c, t, r, e), "rss": bench_rss,
-          "report": bench_report, "native": bench_native}
+          "report": bench_report, "native": bench_native, "vehicle_exudyn": bench_exudyn}
 
 
 def _met(key: str, value: float) -> bool | None:
@@ -749,6 +772,10 @@ def table(bench: dict) -> str:
                          f"us/step, in-process {s['inprocess_us_per_step']['median']:.1f}, libcosim "
                          f"{s['libcosim_us_per_step']['median']:.0f} ({s['stop_time_s']:g} s runs, libcosim pairs "
                          f"{s['libcosim_stop_time_s']:g} s){cpu}.")
+    if "vehicle_exudyn" in ex:
+        e = ex["vehicle_exudyn"]
+        lines.append(f"vehicle_exudyn.ssp: master {e['master_us_per_step']['median']:.0f} us/step wall; simulated s "
+                     f"per CPU s {e['cpu_rtf']['median']:.2f} ({e['stop_time_s']:g} s runs).")
     if "rss" in ex:
         r = ex["rss"]
         lines.append(f"RSS: {r['short_s']:g} s run {r['short_maxrss_mib']['median']:.0f} MiB, {r['long_s']:g} s run "
@@ -808,7 +835,7 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [g for g in groups if g not in GROUPS]
     if unknown:
         p.error(f"unknown group(s) {unknown}; known: {', '.join(GROUPS)}")
-    for ssp in (QC_SSP, VEH_SSP, VEH_NATIVE_SSP):
+    for ssp in (QC_SSP, VEH_SSP, VEH_NATIVE_SSP, VEH_EXUDYN_SSP):
         if not ssp.is_file():
             log(f"{ssp.relative_to(REPO)} missing: building (trailarm build)")
             subprocess.run([sys.executable, "-m", "trailarm", "build"], check=True, cwd=REPO)

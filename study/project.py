@@ -38,8 +38,10 @@ def channel_model(qc_params) -> dict[str, float]:
     return {"theta0_b0": float(theta[0]), "theta0_a1": float(theta[1]), "theta0_a0": float(theta[2])}
 
 
-#: SSP systems that share another system's parameter sets (``ssp/<that>/resources``) and computed values
-SHARED_RESOURCES = {"vehicle_native": "vehicle"}
+#: SSP systems packed with another system's parameter sets (``ssp/<that>/resources``) and computed values, instead of
+#: keeping copies that could drift apart: the native-controller system (issue 12) and the swap (issue 14, vehicle.ssp
+#: with the plant FMU replaced and nothing else changed; its theta0 come from OUR plant's linearisation)
+SHARED_RESOURCES: dict[str, str] = {"vehicle_native": "vehicle", "vehicle_exudyn": "vehicle"}
 
 
 def computed_parameters() -> dict[str, dict[str, dict[str, float]]]:
