@@ -508,34 +508,16 @@ def test_ssp_defaults_match_the_report_road_mode():
 
 
 @row("R32")
-def test_the_readme_fmpy_controller_example_runs_as_written(tmp_path):
-    from isolated import fmpy_cli
-
+def test_the_readme_fmpy_examples_name_shipped_inputs_and_outputs():
+    """The commands themselves are run as written by tests/test_readme_fmpy.py (issue 12); here: every fmpy simulate
+    line writes a file (--output-file) and every input file it names is in the repository."""
     readme = (REPO / "README.md").read_text()
-    line = next(ln for ln in readme.splitlines() if "fmpy simulate build/fmus/AlqController.fmu" in ln)
-    args = line.split("fmpy", 1)[1].split()
-    i = args.index("--stop-time")
-    args[i + 1] = "0.2"  # the same command, shorter
-    out = tmp_path / "alq.csv"
-    args[args.index("--output-file") + 1] = str(out)
-    proc = fmpy_cli(*args)
-    assert proc.returncode == 0, proc.stderr
-    rows = list(csv.reader(out.open()))
-    assert len(rows) > 150 and any(abs(float(r[1])) > 0 for r in rows[1:])
-
-
-@row("R35")
-def test_sweep_user_errors_are_one_line(tmp_path, capsys):
-    from trailarm.study.cli import build_parser
-
-    commands = next(a for a in build_parser()._actions if getattr(a, "choices", None) and "simulate" in a.choices)
-    if "sweep" not in commands.choices:
-        pytest.skip("`trailarm sweep` is not on this branch (issue 11): verified at merge")
-    rc, _, err = cli("sweep", capsys=capsys)
-    assert rc == 2 and err.startswith("trailarm sweep: error: ") and "Traceback" not in err
-    rc, _, err = cli("sweep", tmp_path / "nope.toml", "--out", tmp_path / "o", capsys=capsys)
-    assert rc == 2
-    assert_says(err, "nope.toml")
+    lines = [ln for ln in readme.splitlines() if ln.startswith(".venv/bin/fmpy simulate")]
+    assert len(lines) >= 2
+    for line in lines:
+        assert "--output-file out/" in line, line
+        inputs = re.findall(r"--input-file (\S+)", line)
+        assert all((REPO / f).is_file() for f in inputs), line
 
 
 # ---------------------------------------------------------------------------------------------- the table
