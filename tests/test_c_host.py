@@ -54,11 +54,13 @@ def _unzip(fmu: Path, dest: Path) -> tuple[Path, str]:
     return dest, guid
 
 
-@pytest.mark.parametrize("name", ["AlqController", "QuarterCar", "Vehicle"])
+@pytest.mark.parametrize("name", ["AlqController", "QuarterCar", "Vehicle", "AlqControllerNative"])
 def test_project_fmu_steps_and_exits_cleanly_in_a_c_host(host, name, tmp_path):
     folder, guid = _unzip(project_fmu(name), tmp_path / name)
     site = sysconfig.get_paths()["purelib"]
     env = {**os.environ, "LD_PRELOAD": str(_libpython()), "PYTHONPATH": site}
+    if name == "AlqControllerNative":  # the C controller FMU: no Python at all in the host process
+        env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME")}
     for run in range(RUNS):
         proc = subprocess.run([str(host), str(folder), name, guid, "2000"], capture_output=True, text=True,
                               env=env, timeout=300)
