@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup fmus ssp test demo report bench lint clean
+.PHONY: setup fmus ssp test demo report bench lint clean fmus-win64 test-win64 soak
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,6 +22,15 @@ fmus: $(STAMP)
 
 ssp: fmus
 
+# the native controller FMU with its win64 DLL: needs MinGW-w64 (Debian: apt-get install gcc-mingw-w64-x86-64)
+fmus-win64: $(STAMP)
+	@command -v x86_64-w64-mingw32-gcc >/dev/null || { echo "make fmus-win64: x86_64-w64-mingw32-gcc not found; install MinGW-w64 (Debian: sudo apt-get install gcc-mingw-w64-x86-64)"; exit 1; }
+	TRAILARM_REQUIRE_WIN64=1 $(BIN)/trailarm build
+
+# the win64 DLL under Wine through the MinGW-built C test host (skips with a message without Wine/MinGW)
+test-win64: fmus-win64
+	$(BIN)/python -m pytest -q -m wine tests/test_native_fmu.py tests/test_pyfmu_status.py
+
 test: fmus
 	$(BIN)/python -m pytest -q
 
@@ -30,6 +39,10 @@ demo: fmus
 
 report: fmus
 	$(BIN)/trailarm report
+
+# fuzzing (>= 2,000 inputs per test) and long/repeated runs (1 h drive, 200 instantiate/free cycles); not in `make test`
+soak: fmus
+	nice -n 10 $(BIN)/python -m pytest -q -m "fuzz or soak" tests
 
 bench: fmus
 	$(BIN)/python bench/run.py $(BENCH_ARGS)

@@ -63,7 +63,8 @@ def run_parameters(case: Case, actuator: str, mode: str) -> dict[str, object]:
     return params
 
 
-def run_case(case_name: str, actuator: str, mode: str, out_dir: str, ssp: str = str(VEHICLE_SSP)) -> dict:
+def run_case(case_name: str, actuator: str, mode: str, out_dir: str, ssp: str = str(VEHICLE_SSP),
+             extra: dict[str, object] | None = None) -> dict:
     """Run one case through the SSP with our master; write its CSV; return metrics and paths (picklable)."""
     from trailarm.cosim.master import Master
     from trailarm.cosim.recorder import Recorder
@@ -74,7 +75,8 @@ def run_case(case_name: str, actuator: str, mode: str, out_dir: str, ssp: str = 
     names += [f"ctrl_{c}.{v}" for v in CONTROLLER_COLUMNS for c in CORNERS]
     recorder = Recorder(names)
     t0 = _time.perf_counter()
-    with Master(ssp, params=run_parameters(case, actuator, mode), observers=[recorder]) as master:
+    params = {**run_parameters(case, actuator, mode), **(extra or {})}  # user overrides (report --param) win
+    with Master(ssp, params=params, observers=[recorder]) as master:
         results = master.run(case.stop_time)
     wall = _time.perf_counter() - t0
     if results.status != "completed":
@@ -123,18 +125,19 @@ def _relative(path: str) -> str:
 
 
 def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int | None = None,
-            progress: bool = True) -> list[dict]:
+            progress: bool = True, params: dict[str, object] | None = None) -> list[dict]:
     """Run every (case, actuator, mode) through the sweep engine (:class:`trailarm.study.sweep.Engine`: a Dask
     LocalCluster of one-thread workers, each with a runner process that keeps the unpacked SSP and FMUs; pythonfmu
-    FMUs share one interpreter per process, fmi-notes §1.3). Same results as :func:`run_case` in-process."""
+    FMUs share one interpreter per process, fmi-notes §1.3). Same results as :func:`run_case` in-process;
+    ``params`` (user overrides) win over the case's own."""
     from trailarm.study.sweep import Engine, file_sha256
 
     keys = [(c, a, m) for c in cases for a in actuators for m in MODES]
     names = [f"vehicle.{v}" for v in VEHICLE_COLUMNS] + [f"ctrl_{c}.{v}" for v in CONTROLLER_COLUMNS for c in CORNERS]
     sha = file_sha256(VEHICLE_SSP)
     jobs = [{"run_id": f"{c}-{a}-{m}", "ssp_path": str(VEHICLE_SSP), "ssp_sha": sha, "stop_time": CASES[c].stop_time,
-             "params": run_parameters(CASES[c], a, m), "metrics": [], "record": names, "timeout": None}
-            for c, a, m in keys]
+             "params": {**run_parameters(CASES[c], a, m), **(params or {})}, "metrics": [], "record": names,
+             "timeout": None} for c, a, m in keys]
     workers = workers or min(len(jobs), os.cpu_count() or 1, 2)
     results: list[dict | None] = [None] * len(jobs)
     bar = None
@@ -258,8 +261,11 @@ def write_report(report: dict, out_dir: Path) -> Path:
 
 
 def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] | None = None,
-           plots: bool = True, workers: int | None = None) -> int:
-    """``trailarm report``: run the cases, print the tables, write the JSON, CSVs and plots."""
+           plots: bool = True, workers: int | None = None, params: dict[str, object] | None = None) -> int:
+    """``trailarm report``: run the cases, print the tables, write the JSON, CSVs and plots.
+
+    ``params``: user overrides (``component.variable`` -> value) applied to every run after the case's own.
+    """
     cases = cases or list(CASES)
     actuators = actuators or list(ACTUATORS)
     for name in cases:
@@ -270,10 +276,17 @@ def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] |
             raise ValueError(f"unknown actuator {name!r}; known: {', '.join(ACTUATORS)}")
     if not VEHICLE_SSP.is_file():
         raise FileNotFoundError(f"{VEHICLE_SSP} is missing: run `trailarm build` (make fmus) first")
+    if params:  # refuse an unknown name or a bad value now, not after minutes of simulation
+        from trailarm.cosim.master import Master
+
+        with Master(str(VEHICLE_SSP), params=params):
+            pass
     out_dir = Path(out_dir)
     t0 = _time.perf_counter()
-    results = run_all(cases, actuators, out_dir, workers=workers)
+    results = run_all(cases, actuators, out_dir, workers=workers, params=params)
     rep = assemble(results)
+    if params:
+        rep["settings"]["overrides"] = {k: str(v) for k, v in params.items()}
     rep["wall_time_s"] = _time.perf_counter() - t0
     for case in cases:
         for actuator in actuators:
