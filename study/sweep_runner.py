@@ -327,6 +327,9 @@ def main(argv: list[str]) -> None:
 
     read_fd, write_fd, parent = int(argv[0]), int(argv[1]), int(argv[2])
     _die_with_parent(parent)
+    # Ctrl-C in a terminal reaches the whole process group: the client stops the sweep (unfinished runs stay
+    # pending and run next time); a runner must not record that as a failed run
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     recv, send = Connection(read_fd, writable=False), Connection(write_fd, readable=False)
     systems: dict = {}
     archives: dict = {}
