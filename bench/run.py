@@ -89,7 +89,7 @@ KEYS: dict[str, tuple[str, str, tuple[str, float] | None]] = {
     "vehicle_exudyn_rtf": ("x", "simulated s / wall s, build/ssp/vehicle_exudyn.ssp (VehicleExudyn + 4 controllers, "
                            "the swap), our master, Gauss-Seidel", (">=", 1.0)),
     "sweep_speedup_2w": ("x", "`trailarm sweep` of 8 vehicle runs (bump, 4 speeds x passive/ALQ): wall of the runs "
-                         "with 1 worker / with 2 workers (LocalCluster start excluded, runner start included)",
+                         "with 1 worker / with 2 workers (LocalCluster and runner start-up excluded)",
                          (">=", 1.8)),
     "sweep_overhead_ratio": ("x", "the same sweep on 1 worker: wall per run / a plain in-process Master run of the "
                              "same case (system loaded once, same recorded outputs)", ("<=", 1.05)),
