@@ -30,7 +30,7 @@ from .lq import LqGainScheduler, build, e_system_vectors, poly_power
 from .model import GradientEstimator, projection_bounds
 from .observer import ObserverBank, steady_state_direction
 from .params import AlqParams
-from .reference import ReferenceCalculator
+from .reference import AnchoredReference, ReferenceCalculator
 
 __all__ = ["AlqChannel", "AlqChannelState"]
 
@@ -102,6 +102,11 @@ class AlqChannel:
         self._u_op = p.tau0
         self._tau_lim = 0.0 if p.mode == "passive" else p.tau_max
         self._switching = p.mode == "alq"
+        self._skyhook = p.mode == "skyhook"
+        self._anchored = p.reference_form == "anchored"
+        self._aref = (AnchoredReference(p.r_min, p.r_max, p.r_init, p.velocity_gain, p.anchor_cutoff, p.dt,
+                                        hf_cutoff=p.hf_cutoff) if self._anchored else None)
+        self._governor = self._anchored and self._switching and math.isfinite(p.tau_max)
         lower, upper = projection_bounds(self._theta0, p.m, p.box_frac, p.b0_min_frac)
         self._est = GradientEstimator(
             p.n, p.m, self._theta0, p.filter_pole, p.dt, p.gamma, p.alpha_n, lower, upper,
@@ -139,6 +144,8 @@ class AlqChannel:
         self._b_hat, self._k_o = e_system_vectors(self._theta0, p.n, p.m, p.q1, self._a_star)
         self._bank.reset(steady_state_direction(self._theta0, p.n, p.m), y0, r0)
         self._ref.reset(0.0)
+        if self._aref is not None:
+            self._aref.reset(y0)
         self._w = (p.tau0 / self._u_scale) / p.q1
         self._y_prev = y0
         self._r_prev = r0
@@ -155,7 +162,8 @@ class AlqChannel:
 
     # -- the per-sample update
     def step(
-        self, arm_angle: float, acc_vertical: float, tau_applied: float = math.nan, reference: float | None = None
+        self, arm_angle: float, acc_vertical: float, tau_applied: float = math.nan, reference: float | None = None,
+        body_velocity: float = 0.0, arm_rate: float = 0.0,
     ) -> float:
         """One control sample at ``t_k`` (control-spec §1.7 update order): the torque command for ``[t_k, t_k+1)``.
 
@@ -172,6 +180,9 @@ class AlqChannel:
         reference : float, optional
             Externally given reference [rad] replacing eq (4) (tests, [JL] Fig. 5/6); clipped to ``[r_min, r_max]``. The
             eq (4) low-pass still runs.
+        body_velocity, arm_rate : float, optional
+            Mode ``"skyhook"`` only: the hull's vertical velocity above the wheel [m/s] (ideal sensor) and the arm
+            rate [rad/s] (strut-damping cancellation).
 
         Returns
         -------
@@ -198,6 +209,8 @@ class AlqChannel:
             if ta == ta:
                 u_prev = ta
         r_ext = None if reference is None else _check_finite("reference", reference)
+        if self._skyhook:
+            return self._skyhook_step(y, body_velocity, arm_rate)
 
         q1 = self._q1
         us = self._u_scale
@@ -212,6 +225,9 @@ class AlqChannel:
         est.propagate_y(y_dev)
         # 2. reference (step 1)
         r = self._ref.update(acc)
+        if self._aref is not None:
+            a_bar, r_raw = self._aref.update(y, acc)
+            r = self._clip_ref(r_raw)
         if r_ext is not None:
             r = self._clip_ref(r_ext)
         # 3. adaptive law and certainty-equivalence vectors (steps 2-5)
@@ -246,6 +262,8 @@ class AlqChannel:
         else:
             u_bar = -sum(k * x for k, x in zip(lq.k_list, bank.x_hat, strict=True))
         tau_unsat = (u_bar + q1 * self._w) * us
+        if self._governor and r_ext is None:
+            r, u_bar, tau_unsat = self._govern(r, a_bar, u_bar, tau_unsat, lq.k_list)
         lim = self._tau_lim
         tau = lim if tau_unsat > lim else (-lim if tau_unsat < -lim else tau_unsat)
         self._y_prev = y
@@ -255,6 +273,55 @@ class AlqChannel:
         self.tau_unsat = tau_unsat
         self.reference = r
         self.estimation_error = eps
+        return tau
+
+    def _govern(self, r: float, a_bar: float, u_bar: float, tau_r: float, k: list) -> tuple[float, float, float]:
+        """Saturation-aware reference: cut the increment r − ā so that |τ_unsat| ≤ headroom·tau_max.
+
+        ê = F(X; r) is affine in r on each interpolation segment (eq (2)), hence so is τ(r): with τ_a = τ(clip(ā))
+        the reference ``r' = r_a + (r − r_a)(±h τ_max − τ_a)/(τ(r) − τ_a)`` delivers exactly the limit (one
+        re-evaluation if r' lies in another segment is not needed: the result is within the limit to first order).
+        If even the anchor needs more than the headroom, the reference is the anchor (the regulator keeps the rest).
+        """
+        p = self.params
+        hl = p.headroom * self._tau_lim
+        if -hl <= tau_r <= hl:
+            return r, u_bar, tau_r
+        bank = self._bank
+        us = self._u_scale
+        w_term = self._q1 * self._w
+        ra = self._clip_ref(a_bar)
+        xa = bank.interpolate(ra)
+        u_a = -sum(ki * xi for ki, xi in zip(k, xa, strict=True))
+        tau_a = (u_a + w_term) * us
+        if abs(tau_a) >= hl or tau_r == tau_a:
+            bank.x_hat = xa
+            return ra, u_a, tau_a
+        target = hl if tau_r > 0.0 else -hl
+        r_new = ra + (r - ra) * ((target - tau_a) / (tau_r - tau_a))
+        x_new = bank.interpolate(r_new)
+        bank.x_hat = x_new
+        u_new = -sum(ki * xi for ki, xi in zip(k, x_new, strict=True))
+        return r_new, u_new, (u_new + w_term) * us
+
+    def _skyhook_step(self, y: float, v_body: float, arm_rate: float) -> float:
+        """Mode ``"skyhook"``: τ = −c v_body L_a cos a + the strut's passive damping torque (cancellation)."""
+        p = self.params
+        v = _check_finite("body_velocity", v_body)
+        w = _check_finite("arm_rate", arm_rate)
+        tau = -p.skyhook_c * v * p.arm_length * math.cos(y)
+        lever = p.strut_lever
+        if lever != 0.0:
+            ldot = lever * w
+            c2 = p.strut_c2_reb if ldot > 0.0 else p.strut_c2_bump
+            tau += (p.strut_c1 + c2 * abs(ldot)) * ldot * lever
+        lim = self._tau_lim
+        self.tau_unsat = tau
+        tau = lim if tau > lim else (-lim if tau < -lim else tau)
+        self.step_index += 1
+        self._y_prev = y
+        self._tau_prev = tau
+        self.tau_cmd = tau
         return tau
 
     # -- read-outs (SI)
@@ -331,6 +398,8 @@ class AlqChannel:
             "reference": self.reference,
             "estimation_error": self.estimation_error,
             "step_index": self.step_index,
+            "aref": None if self._aref is None else (list(self._aref.stages), self._aref.started,
+                                                     self._aref.velocity),
         }
         return AlqChannelState(self.params, data)
 
@@ -356,3 +425,8 @@ class AlqChannel:
         self.reference = float(d["reference"])
         self.estimation_error = float(d["estimation_error"])
         self.step_index = int(d["step_index"])
+        if self._aref is not None and d.get("aref") is not None:
+            stages, started, vel = d["aref"]
+            self._aref.stages = [float(x) for x in stages]
+            self._aref.started = bool(started)
+            self._aref.velocity = float(vel)

@@ -11,9 +11,10 @@ import math
 import numbers
 from dataclasses import dataclass
 
-__all__ = ["AlqParams", "DEFAULT_THETA0", "MODES", "GAIN_UPDATES"]
+__all__ = ["AlqParams", "DEFAULT_THETA0", "MODES", "GAIN_UPDATES", "REFERENCE_FORMS"]
 
-MODES = ("alq", "ordinary_alq", "passive")
+MODES = ("alq", "ordinary_alq", "passive", "skyhook")
+REFERENCE_FORMS = ("eq4", "anchored")
 GAIN_UPDATES = ("are", "newton")
 
 # Initial model of the default quarter car (plant-spec §2.5/§4.2 front corner at a0 = 0.45 rad, tau0 = 0):
@@ -125,6 +126,24 @@ class AlqParams:
     ref_change_tol : float
         δ_r of control-spec §1.7 step 7: the observer reset (eq (3)) fires when ``|r_k − r_{k−1}| > ref_change_tol``
         [rad].
+    reference_form : str
+        ``"eq4"`` (the paper's eq (4), default) or ``"anchored"`` (:class:`controller.reference.AnchoredReference`:
+        anchored to the low-passed arm angle, band-limited velocity increment, saturation-aware governor).
+    velocity_gain : float
+        K_v of the anchored reference [rad/(m/s)].
+    anchor_cutoff : float
+        Complementary split frequency f_a of the anchored reference [Hz].
+    headroom : float
+        Reference governor (anchored form, finite tau_max): the reference increment is cut so that the unsaturated
+        command stays within ``headroom · tau_max``, in (0, 1].
+    skyhook_c : float
+        Mode ``"skyhook"``: sky-hook damping rate c [N s/m]; ``τ = −c v_body L_a cos a + cancellation``.
+    arm_length : float
+        L_a [m] (skyhook force -> arm torque).
+    strut_lever, strut_c1, strut_c2_bump, strut_c2_reb : float
+        Strut-damping cancellation of the skyhook mode: lever ``dl/da`` [m/rad] at the design angle and the strut's
+        bleed [N s/m] and orifice [N s²/m²] coefficients; the passive damping torque ``(c1 + c2|l̇|) l̇ · l'`` with
+        ``l̇ = l' ȧ`` is added back (0 = no cancellation).
     """
 
     dt: float = 1e-3
@@ -159,8 +178,29 @@ class AlqParams:
     foh: bool = True
     torque_scale: float | None = None
     ref_change_tol: float = 0.0
+    reference_form: str = "eq4"
+    velocity_gain: float = 4.0
+    anchor_cutoff: float = 0.2
+    headroom: float = 0.9
+    skyhook_c: float = 0.0
+    arm_length: float = 0.5
+    strut_lever: float = 0.0
+    strut_c1: float = 0.0
+    strut_c2_bump: float = 0.0
+    strut_c2_reb: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.reference_form not in REFERENCE_FORMS:
+            raise ValueError(f"AlqParams.reference_form must be one of {REFERENCE_FORMS} (got {self.reference_form!r})")
+        _nonnegative("velocity_gain", self.velocity_gain)
+        _positive("anchor_cutoff", self.anchor_cutoff, "Hz")
+        _positive("headroom", self.headroom)
+        if self.headroom > 1.0:
+            raise ValueError(f"AlqParams.headroom must be in (0, 1] (got {self.headroom})")
+        for name in ("skyhook_c", "strut_c1", "strut_c2_bump", "strut_c2_reb"):
+            _nonnegative(name, getattr(self, name))
+        _positive("arm_length", self.arm_length, "m")
+        _finite("strut_lever", self.strut_lever)
         if self.mode not in MODES:
             raise ValueError(f"AlqParams.mode must be one of {MODES} (got {self.mode!r})")
         if self.gain_update not in GAIN_UPDATES:

@@ -86,3 +86,72 @@ class ReferenceCalculator:
         st[1] = x
         r = self.r_init + self.k_ref * math.tanh(-x / self.acc_scale) * self.span
         return self.r_min if r < self.r_min else (self.r_max if r > self.r_max else r)
+
+
+class AnchoredReference:
+    """Reference anchored to the arm angle at low frequency, saturation-aware in the channel (issue 10).
+
+    Complementary split at ``f_a = anchor_cutoff``: below ``f_a`` the reference follows the low-passed *measured arm
+    angle* (so the law asks for no static torque and a constant accelerometer offset moves nothing); above ``f_a`` it
+    adds a skyhook-like increment from an inertial body-velocity estimate::
+
+        a_bar = LP_fa(y)                                   (anchor: first-order low-pass of the arm angle)
+        v_hat = s / (s + w_a)^2 * LP_hf(acc)                (band-limited velocity: leaky integral, then high-pass)
+        r     = clip(a_bar - span tanh(K_v v_hat / span), r_min, r_max)
+
+    ``v_hat`` has zero DC gain (a constant offset b gives v_hat -> 0; its peak after a step of b is b/(e w_a)), and
+    is the body velocity for f >> f_a.  The filters are initialised on the first sample as at rest (the first
+    reading is the accelerometer's offset, the first arm angle the anchor).  Exact ZOH discretisation of each
+    first-order stage.  The channel then limits the increment to the torque headroom (AlqChannel, reference
+    governor).
+
+    Parameters
+    ----------
+    r_min, r_max, r_init : float
+        Reference range and the nominal angle [rad] (span = min(r_max - r_init, r_init - r_min)).
+    velocity_gain : float
+        K_v [rad/(m/s)].
+    anchor_cutoff : float
+        f_a [Hz].
+    dt : float
+        Sample time [s].
+    hf_cutoff : float
+        Guard low-pass on the acceleration [Hz] (``inf`` = off), as in eq (4).
+    """
+
+    def __init__(self, r_min: float, r_max: float, r_init: float, velocity_gain: float, anchor_cutoff: float,
+                 dt: float, hf_cutoff: float = math.inf) -> None:
+        self.r_min = float(r_min)
+        self.r_max = float(r_max)
+        self.span = min(self.r_max - r_init, r_init - self.r_min)
+        self.k_v = float(velocity_gain)
+        w = 2.0 * math.pi * anchor_cutoff
+        self.w = w
+        self.e = math.exp(-w * dt)
+        self.alpha_hf = 1.0 - math.exp(-2.0 * math.pi * hf_cutoff * dt) if math.isfinite(hf_cutoff) else 1.0
+        self.stages = [0.0, 0.0, 0.0, 0.0]  # [guard LP of acc, leaky integral, its LP, anchor LP of y]
+        self.started = False
+        self.velocity = 0.0
+
+    def reset(self, y0: float) -> None:
+        self.stages = [0.0, 0.0, 0.0, float(y0)]
+        self.started = False
+        self.velocity = 0.0
+
+    def update(self, y: float, acc: float) -> tuple[float, float]:
+        """Filter one sample; returns ``(anchor a_bar, unclipped reference a_bar + increment)``."""
+        st = self.stages
+        e = self.e
+        if not self.started:  # at rest: the first reading is the offset
+            p = acc / self.w
+            st[0], st[1], st[2] = acc, p, p
+            self.started = True
+        g = st[0] + self.alpha_hf * (acc - st[0])
+        p = e * st[1] + (1.0 - e) / self.w * g
+        lp = e * st[2] + (1.0 - e) * p
+        a_bar = e * st[3] + (1.0 - e) * y
+        st[0], st[1], st[2], st[3] = g, p, lp, a_bar
+        v = p - lp
+        self.velocity = v
+        span = self.span
+        return a_bar, a_bar - span * math.tanh(self.k_v * v / span)

@@ -58,6 +58,9 @@ UNITS: dict[str, dict[str, int]] = {
     "rad/(N.m)": {"kg": -1, "m": -2, "s": 2, "rad": 1},
     "rad/(N.m.s2)": {"kg": -1, "m": -2, "rad": 1},
     "1/s2": {"s": -2},
+    "N.m/s": {"kg": 1, "m": 2, "s": -3},  # issue 10: actuator_rate_max
+    "m/rad": {"m": 1, "rad": -1},  # issue 10: strut_lever
+    "rad.s/m": {"rad": 1, "s": 1, "m": -1},  # issue 10: velocity_gain
 }
 
 #: FMI stand-in for "no limit": an XML start value cannot be infinite, so limits (e.g. tau_max) of this size or

@@ -85,3 +85,29 @@ class ShiftedRoad:
 
     def z_zdot(self, t: float, delay: float = 0.0, side: int = 0):
         return self.road.z_zdot(t, delay + self.t0, side)
+
+
+#: realism parameters that apply to the quarter car (payload_x needs a hull, so it is Vehicle-only)
+QUARTER_CAR_REALISM = ("acc_bias", "acc_noise_rms", "sensor_seed", "angle_resolution", "actuator_lag",
+                       "actuator_rate_max", "actuator_delay", "payload_mass", "gas_precharge_scale", "damping_scale",
+                       "tyre_stiffness_scale", "road_grade")
+
+
+def add_realism_parameters(slave, units: dict, descriptions: dict, names, unlimited: float) -> None:
+    """Register the realism parameters (plant.realism.Realism, issue 10) with their ideal defaults."""
+    defaults = {"gas_precharge_scale": 1.0, "damping_scale": 1.0, "tyre_stiffness_scale": 1.0,
+                "actuator_rate_max": unlimited}
+    for name in names:
+        if name == "sensor_seed":
+            slave.add_integer(name, "parameter", descriptions[name], start=0)
+        else:
+            slave.add_real(name, "parameter", units[name], descriptions[name], start=defaults.get(name, 0.0))
+
+
+def read_realism(slave, realism_cls, names, fmi_limit):
+    """The ``Realism`` of the slave's parameter values (``actuator_rate_max >= UNLIMITED`` = no limit)."""
+    kw = {}
+    for name in names:
+        v = getattr(slave, name)
+        kw[name] = int(v) if name == "sensor_seed" else (fmi_limit(v) if name == "actuator_rate_max" else float(v))
+    return realism_cls(**kw)

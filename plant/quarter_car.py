@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from dataclasses import replace
 
 import numpy as np
 
@@ -28,7 +29,8 @@ from .elements import (
     stop_torque,
 )
 from .geometry import ArmGeometry, design_corner, static_strut_moment
-from .params import QuarterCarParams, StrutDesign
+from .params import QuarterCarParams, StrutDesign, StrutParams
+from .realism import Actuator, Realism, Sensors
 
 __all__ = [
     "QuarterCar",
@@ -161,10 +163,19 @@ class QuarterCar:
         road=None,
         n_sub: int = 1,
         start_angle: float | None = None,
+        realism: Realism | None = None,
     ) -> None:
         self.params = QuarterCarParams() if params is None else params
         if not isinstance(self.params, QuarterCarParams):
             raise ValueError(f"QuarterCar.params must be a QuarterCarParams (got {type(self.params).__name__})")
+        self.realism = Realism() if realism is None else realism
+        if not isinstance(self.realism, Realism):
+            raise ValueError(f"QuarterCar.realism must be a plant.realism.Realism (got {realism!r})")
+        self.nominal_params = self.params
+        if not self.realism.nominal_plant:
+            self.params = vary_quarter_car(self.params, self.realism)
+        self._actuator = None if self.realism.ideal_actuator else Actuator(1, self.realism)
+        self._sensors = None if self.realism.ideal_sensors else Sensors(self.realism, self.nominal_params.g)
         if isinstance(n_sub, bool) or not isinstance(n_sub, (int, np.integer)) or n_sub < 1:
             raise ValueError(f"QuarterCar.n_sub must be an integer >= 1 (got {n_sub!r})")
         if road is not None and not callable(getattr(road, "z_zdot", None)):
@@ -208,6 +219,10 @@ class QuarterCar:
             y = self._L_a * (math.sin(a) - self._sin_a0)
         self._y, self._a, self._yd, self._ad = float(y), float(a), 0.0, 0.0
         self._cache = None
+        if self._actuator is not None:
+            self._actuator.reset()
+        if self._sensors is not None:
+            self._sensors.reset()
         zr, zrd = self._road_at(t)
         self._outputs(0.0, zr, zrd)
 
@@ -292,6 +307,8 @@ class QuarterCar:
                 f"QuarterCar.step: applied torque {tau!r} is not finite; pass a finite tau_cmd or set a finite "
                 f"QuarterCarParams.tau_max"
             )
+        if self._actuator is not None:
+            tau = self._actuator.apply([tau], dt)[0]
         acc = self._accel
         road = self.road
         external = road_z is not None
@@ -367,6 +384,27 @@ class QuarterCar:
         self.wheel_z = y - self._L_a * (sa - self._sin_a0)
         self.suspension_deflection = self._L_a * (self._sin_a0 - sa)
         self.contact = F_t > 0.0
+        sens = self._sensors
+        if sens is None:  # measured signals the controller reads (plant.realism); ideal: the true ones
+            self.arm_angle_meas = a
+            self.acc_body_meas = ydd
+        else:
+            self.arm_angle_meas = sens.angle(a)
+            self.acc_body_meas = sens.accelerations([ydd])[0]
+
+    def realism_state(self) -> tuple:
+        """Snapshot of the actuator and sensor states (plant.realism) for FMI get/set state."""
+        return (None if self._actuator is None else self._actuator.get_state(),
+                None if self._sensors is None else self._sensors.get_state(),
+                self.arm_angle_meas, self.acc_body_meas)
+
+    def set_realism_state(self, state: tuple) -> None:
+        act, sens, a_m, acc_m = state
+        if self._actuator is not None and act is not None:
+            self._actuator.set_state(act)
+        if self._sensors is not None and sens is not None:
+            self._sensors.set_state(sens)
+        self.arm_angle_meas, self.acc_body_meas = a_m, acc_m
 
     def energy(self) -> float:
         """Total mechanical energy [J]: kinetic + gravity + tyre + gas + stop potentials (plant-spec §2.3, §6 test 5).
@@ -386,6 +424,23 @@ class QuarterCar:
         U_g = gas_potential(self.geometry.strut_lever(a)[0], self.strut_design)
         U_s = stop_potential(a, arm.a_stop_lo, arm.a_stop_hi, arm.k_stop)
         return T + V_grav + U_t + U_g + U_s
+
+
+def vary_quarter_car(params: QuarterCarParams, r: Realism) -> QuarterCarParams:
+    """The quarter car with the plant variations of ``r`` (plant.realism), hardware of the nominal design kept.
+
+    The strut keeps the nominal design (explicit p_s x ``gas_precharge_scale``, V_s), so the varied corner settles to
+    its own static equilibrium; ``payload_mass`` is added to the body share M_q (``payload_x`` does not apply);
+    dampers x ``damping_scale``; k_t x ``tyre_stiffness_scale``; gravity normal to a grade ``g cos(road_grade)``.
+    """
+    sd = resolve_corner(params)[1]
+    ds = r.damping_scale
+    strut = StrutParams(A_p=sd.A_p, n_poly=sd.n_poly, p_atm=sd.p_atm, k_w_target=params.strut.k_w_target,
+                        c1=sd.c1 * ds, c2_bump=sd.c2_bump * ds, c2_reb=sd.c2_reb * ds,
+                        p_s=sd.p_s * r.gas_precharge_scale, V_s=sd.V_s, V_min_frac=sd.V_min_frac)
+    return replace(params, M_q=params.M_q + r.payload_mass, strut=strut,
+                   tyre=replace(params.tyre, k_t=params.tyre.k_t * r.tyre_stiffness_scale),
+                   g=params.g * math.cos(r.road_grade) if r.road_grade else params.g)
 
 
 # ---------------------------------------------------------------------- analysis (§2.4, §2.5)

@@ -33,11 +33,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from .elements import gas_potential, gas_state, saturate, stop_potential, stop_torque, tyre_force
+from .realism import Actuator, Realism, Sensors
 from .roads import FlatRoad, axle_delays
 from .vehicle_params import VehicleDesign, VehicleParams, design_vehicle
 
@@ -85,6 +87,13 @@ def _output_units() -> dict[str, str]:
         u[f"road_{c}"] = "m"
     u["driver_z"] = "m"
     u["crew_z"] = "m"
+    # realism (issue 10): true hull velocity above each active wheel, and the measured signals controllers read
+    for c in ARM_CORNERS:
+        u[f"vel_body_{c}"] = "m/s"
+    for c in ARM_CORNERS:
+        u[f"a_meas_{c}"] = "rad"
+    u["acc_meas_driver"] = "m/s2"
+    u["acc_meas_hull_mid"] = "m/s2"
     return u
 
 
@@ -137,7 +146,12 @@ class Vehicle:
         road: Any = None,
         n_sub: int = 1,
         speed: float | None = None,
+        realism: Realism | None = None,
     ) -> None:
+        if realism is None:
+            realism = Realism()
+        if not isinstance(realism, Realism):
+            raise ValueError(f"Vehicle.realism must be a plant.realism.Realism (got {realism!r})")
         if params is None:
             params = VehicleParams()
         if not isinstance(params, VehicleParams):
@@ -159,8 +173,16 @@ class Vehicle:
         if speed is not None and not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0.0):
             raise ValueError(f"Vehicle.speed must be a finite speed > 0 m/s (got {speed!r})")
         self.speed = None if speed is None else float(speed)
+        self.realism = realism
+        self.nominal_params = params
         self.design: VehicleDesign = design_vehicle(params)
+        if not realism.nominal_plant:
+            self.params, self.design = _vary(params, self.design, realism)
+        self._actuator = None if realism.ideal_actuator else Actuator(4, realism)
+        self._sensors = None if realism.ideal_sensors else Sensors(realism, params.g)
         self._setup_constants()
+        if not realism.nominal_plant:
+            self._q0 = self._static_equilibrium()
         self.reset()
 
     # ------------------------------------------------------------------------------------------------ setup
@@ -169,6 +191,9 @@ class Vehicle:
         arm, tyre, rear = p.arm, p.tyre, p.rear
         geo = d.geometry
         g = p.g
+        grade = self.realism.road_grade
+        if grade != 0.0:  # normal gravity on the grade; the longitudinal part as a load-transfer pitch moment
+            g = p.g * math.cos(grade)
         self._g = g
         self._Ms = p.M_s
         self._Iyy = p.I_yy
@@ -218,6 +243,14 @@ class Vehicle:
         self._out_c = (p.driver_seat[0], p.driver_seat[1], p.crew_seat[0], p.crew_seat[1], xs[1], arm.L_a,
                        math.sin(arm.a0))
         self._l_s = tuple(sd.l_s for sd in self._arm_design)
+        # realism: hull point above each active wheel (x, y) for vel_body_*, and the grade pitch moment [N m]
+        self._vel_c = tuple((xs[i // 2], yt if i % 2 == 0 else -yt) for i in range(4))
+        self._m_grade = 0.0
+        if grade != 0.0:
+            zw = d.z_wheel0
+            lever = (p.M_s * p.h_cg + 2.0 * m0 * ((p.h_cg + zw[0]) + (p.h_cg + zw[1]))
+                     + 2.0 * rear.m_r * (p.h_cg + zw[2]))
+            self._m_grade = -p.g * math.sin(grade) * lever
         # (axle delay, side) of the six wheels FL FR ML MR RL RR, and the one-entry road cache of _road_values
         self._wheels = tuple((c[17], c[18]) for c in self._arm_c) + tuple((c[11], c[12]) for c in self._rear_c)
         self._road_t: float | None = None
@@ -423,7 +456,8 @@ class Vehicle:
         C12 = A01 * A02 - A00 * A12
         C22 = A00 * A11 - A01 * A01
         idet = 1.0 / (A00 * C00 + A01 * C01 + A02 * C02)
-        return (arms, rear, C00, C01, C02, C11, C12, C22, idet, -Ms * g, (rec_Ft, rec_zr, rec_p, rec_len))
+        return (arms, rear, C00, C01, C02, C11, C12, C22, idet, -Ms * g, (rec_Ft, rec_zr, rec_p, rec_len),
+                self._m_grade)
 
     @staticmethod
     def _finish(part: tuple, tau: Sequence[float]) -> list[float]:
@@ -431,11 +465,11 @@ class Vehicle:
 
         Unrolled over the four arms and two rear corners, in the accumulation order of the one-piece solve.
         """
-        (a1, a2, a3, a4), (e1, e2), C00, C01, C02, C11, C12, C22, idet, r0, _ = part
+        (a1, a2, a3, a4), (e1, e2), C00, C01, C02, C11, C12, C22, idet, r0, _, m_grade = part
         Qz, Qt, Qp, Qa0, tst, Qa2, bz, bt, bp, inv, z1, t1, p1 = a1
         Qa = Qa0 + tau[0] + tst - Qa2
         r0 += Qz - bz * Qa * inv
-        r1 = 0.0 + (Qt - bt * Qa * inv)
+        r1 = m_grade + (Qt - bt * Qa * inv)  # m_grade = 0.0 unless a road grade is set
         r2 = 0.0 + (Qp - bp * Qa * inv)
         q1 = Qa * inv
         Qz, Qt, Qp, Qa0, tst, Qa2, bz, bt, bp, inv, z2, t2, p2 = a2
@@ -564,6 +598,8 @@ class Vehicle:
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"Vehicle.step: dt must be a finite step > 0 s (got {dt!r})")
         tau = self._saturate(tau_cmd)
+        if self._actuator is not None:
+            tau = self._actuator.apply(tau, dt)
         x = self._x
         n = self.n_sub
         if n == 1:
@@ -590,6 +626,10 @@ class Vehicle:
         self._x = list(self._q0) + [0.0] * 9
         self.t = float(t)
         self._tau = [0.0, 0.0, 0.0, 0.0]
+        if self._actuator is not None:
+            self._actuator.reset()
+        if self._sensors is not None:
+            self._sensors.reset()
         self._update_outputs()
 
     def get_state(self) -> tuple:
@@ -603,7 +643,9 @@ class Vehicle:
         tuple
             Immutable snapshot; pass it to :meth:`set_state` unchanged.
         """
-        return (tuple(self._x), self.t, tuple(self._tau), dict(self._outputs), tuple(self._acc))
+        extra = (None if self._actuator is None else self._actuator.get_state(),
+                 None if self._sensors is None else self._sensors.get_state())
+        return (tuple(self._x), self.t, tuple(self._tau), dict(self._outputs), tuple(self._acc), extra)
 
     def set_state(self, state: tuple) -> None:
         """Restore a snapshot taken by :meth:`get_state`.
@@ -614,7 +656,7 @@ class Vehicle:
             Snapshot from :meth:`get_state` (of a vehicle with the same parameters and road).
         """
         try:
-            x, t, tau, outputs, acc = state
+            x, t, tau, outputs, acc, (act, sens) = state
         except (TypeError, ValueError):
             raise ValueError("Vehicle.set_state: expected a snapshot returned by Vehicle.get_state()") from None
         if len(x) != 18 or len(tau) != 4 or len(acc) != 9 or not isinstance(outputs, dict):
@@ -624,6 +666,10 @@ class Vehicle:
         self._tau = [float(v) for v in tau]
         self._outputs = dict(outputs)
         self._acc = [float(v) for v in acc]
+        if self._actuator is not None and act is not None:
+            self._actuator.set_state(act)
+        if self._sensors is not None and sens is not None:
+            self._sensors.set_state(sens)
 
     def set_x(self, x: Sequence[float], t: float | None = None) -> None:
         """Set the state vector directly (initial conditions, tests); outputs are re-evaluated with the held input.
@@ -659,12 +705,22 @@ class Vehicle:
         Ft, zr, pg, ln = part[10]
         ls = self._l_s
         sin = math.sin
+        zd, thd, phd = x[9], x[10], x[11]
+        (xv1, yv1), (xv2, yv2), (xv3, yv3), (xv4, yv4) = self._vel_c
+        acc_d = zdd - xd * thdd
+        acc_m = zdd - x_mid * thdd
+        sens = self._sensors
+        if sens is None:
+            meas = (aFL, aFR, aML, aMR, acc_d, acc_m)
+        else:
+            ad_m, am_m = sens.accelerations([acc_d, acc_m], th)
+            meas = (sens.angle(aFL), sens.angle(aFR), sens.angle(aML), sens.angle(aMR), ad_m, am_m)
         self._outputs = {
             "a_FL": aFL, "a_FR": aFR, "a_ML": aML, "a_MR": aMR,
             "adot_FL": wFL, "adot_FR": wFR, "adot_ML": wML, "adot_MR": wMR,
-            "acc_driver": zdd - xd * thdd,
+            "acc_driver": acc_d,
             "acc_driver_full": zdd - xd * thdd + yd * phdd,
-            "acc_hull_mid": zdd - x_mid * thdd,
+            "acc_hull_mid": acc_m,
             "acc_heave": zdd,
             "acc_crew": zdd - xc * thdd + yc * phdd,
             "acc_pitch": thdd, "acc_roll": phdd,
@@ -684,6 +740,10 @@ class Vehicle:
             "road_FL": zr[0], "road_FR": zr[1], "road_ML": zr[2], "road_MR": zr[3], "road_RL": zr[4], "road_RR": zr[5],
             "driver_z": z - xd * th + yd * ph,
             "crew_z": z - xc * th + yc * ph,
+            "vel_body_FL": zd - xv1 * thd + yv1 * phd, "vel_body_FR": zd - xv2 * thd + yv2 * phd,
+            "vel_body_ML": zd - xv3 * thd + yv3 * phd, "vel_body_MR": zd - xv4 * thd + yv4 * phd,
+            "a_meas_FL": meas[0], "a_meas_FR": meas[1], "a_meas_ML": meas[2], "a_meas_MR": meas[3],
+            "acc_meas_driver": meas[4], "acc_meas_hull_mid": meas[5],
         }
         self._acc = acc
 
@@ -788,6 +848,31 @@ class Vehicle:
         return ref
 
     # ------------------------------------------------------------------------------------------------ helpers
+    def _static_equilibrium(self) -> list[float]:
+        """Static equilibrium coordinates (9) of a varied plant on a flat road with tau = 0 (Newton, FD Jacobian)."""
+        zero = [0.0] * 9
+        tau0 = [0.0, 0.0, 0.0, 0.0]
+
+        def f(q: list[float]) -> np.ndarray:
+            return np.array(self._finish(self._partial(list(q) + zero, None), tau0))
+
+        q = np.array(self._q0, dtype=float)
+        r = f(q)
+        for _ in range(50):
+            if np.max(np.abs(r)) < 1e-10:
+                break
+            jac = np.empty((9, 9))
+            for k in range(9):
+                dq = np.zeros(9)
+                dq[k] = 1e-7
+                jac[:, k] = (f(q + dq) - f(q - dq)) / 2e-7
+            q = q - np.linalg.solve(jac, r)
+            r = f(q)
+        else:
+            raise ValueError(f"Vehicle: no static equilibrium found for the varied plant {self.realism!r} "
+                             f"(residual {np.max(np.abs(r)):.3g})")
+        return [float(v) for v in q]
+
     def static_residual(self) -> float:
         """Static residual ``||q_ddot||_inf`` at the current state with the held input (plant-spec §6 test 1).
 
@@ -797,3 +882,32 @@ class Vehicle:
             Largest |generalised acceleration| [m/s^2 or rad/s^2].
         """
         return max(abs(v) for v in self._accel(self.t, self._x, self._tau))
+
+
+def _vary(params: VehicleParams, design: VehicleDesign, r: Realism) -> tuple[VehicleParams, VehicleDesign]:
+    """Parameters and design of the varied plant (plant.realism): payload, precharge, damping, tyre stiffness.
+
+    The hardware of the nominal design is kept (strut precharge x ``gas_precharge_scale``, mounts, rear preload,
+    static wheel heights); a payload moves the hull CG to ``x_c = m_p x_p / (M_s + m_p)``, so every hull-frame x is
+    re-expressed from the new CG, and I_yy gains the parallel-axis terms of hull and payload.
+    """
+    mp = float(r.payload_mass)
+    ms = params.M_s
+    xc = mp * r.payload_x / (ms + mp) if mp else 0.0
+    i_yy = params.I_yy + ms * xc * xc + mp * (r.payload_x - xc) ** 2 if mp else params.I_yy
+    ds, gs = r.damping_scale, r.gas_precharge_scale
+
+    def shift(t: tuple[float, float, float]) -> tuple[float, float, float]:
+        return (t[0] - xc, t[1], t[2])
+
+    p2 = replace(params, m_total=params.m_total + mp, I_yy=i_yy, x_axles=shift(params.x_axles),
+                 driver_seat=shift(params.driver_seat), crew_seat=shift(params.crew_seat),
+                 tyre=replace(params.tyre, k_t=params.tyre.k_t * r.tyre_stiffness_scale),
+                 rear=replace(params.rear, c_r_bump=params.rear.c_r_bump * ds, c_r_reb=params.rear.c_r_reb * ds))
+
+    def strut(sd):
+        return replace(sd, p_s=sd.p_s * gs, c1=sd.c1 * ds, c2_bump=sd.c2_bump * ds, c2_reb=sd.c2_reb * ds)
+
+    d2 = replace(design, strut_front=strut(design.strut_front), strut_mid=strut(design.strut_mid),
+                 pivots=tuple((xp - xc, zp) for xp, zp in design.pivots))
+    return p2, d2

@@ -22,7 +22,8 @@ def test_fmpy_validate_and_interface(fmu):
 
     md = read_model_description(str(fmu))
     by_name = {v.name: v for v in md.modelVariables}
-    assert {n for n, v in by_name.items() if v.causality == "input"} == {"arm_angle", "acc_vertical", "tau_applied"}
+    assert {n for n, v in by_name.items() if v.causality == "input"} == {"arm_angle", "acc_vertical", "tau_applied",
+                                                                          "body_velocity", "arm_rate"}
     assert by_name["arm_angle"].unit == "rad" and by_name["acc_vertical"].unit == "m/s2"
     assert by_name["tau_cmd"].unit == "N.m" and by_name["reference"].unit == "rad"
     for name in ("theta_hat_b0", "theta_hat_a1", "theta_hat_a0", "lq_gain_1", "estimation_error"):

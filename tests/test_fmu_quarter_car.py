@@ -26,7 +26,8 @@ def test_units_and_descriptions_on_every_variable(fmu):
     md = read_model_description(str(fmu))
     for v in md.modelVariables:
         assert v.description, v.name
-        if v.type == "Real" and v.name not in ("n_poly", "V_min_frac"):
+        if v.type == "Real" and v.name not in ("n_poly", "V_min_frac", "gas_precharge_scale", "damping_scale",
+                                                   "tyre_stiffness_scale"):
             assert v.unit, f"{v.name} has no unit"
     assert float(md.defaultExperiment.stepSize) == 0.001
     outputs = [u.variable.name for u in md.outputs]

@@ -134,6 +134,6 @@ def test_cli_info_lists_components_connections_and_parameters(built):
     proc = subprocess.run([sys.executable, "-m", "trailarm", "info", str(built["vehicle"])], capture_output=True,
                           text=True, cwd=REPO)
     assert proc.returncode == 0, proc.stderr
-    for text in ("ctrl_FL", "ctrl_MR", "vehicle.acc_driver -> ctrl_FR.acc_vertical",
-                 "vehicle.acc_hull_mid -> ctrl_ML.acc_vertical", "ctrl_FL.theta0_b0"):
+    for text in ("ctrl_FL", "ctrl_MR", "vehicle.acc_meas_driver -> ctrl_FR.acc_vertical",
+                 "vehicle.acc_meas_hull_mid -> ctrl_ML.acc_vertical", "ctrl_FL.theta0_b0"):
         assert text in proc.stdout, text

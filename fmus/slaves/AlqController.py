@@ -44,13 +44,23 @@ TUNING = {
     "dead_zone": ("rad", "dead zone on the normalised estimation error (0 = off)"),
     "stability_margin": ("1/s", "reject LQ gains whose closed loop is not this far left of the imaginary axis"),
     "ref_change_tol": ("rad", "observer reset (eq. 3) when the reference moves more than this"),
+    "velocity_gain": ("rad.s/m", "anchored reference: gain K_v of the band-limited body velocity"),
+    "anchor_cutoff": ("Hz", "anchored reference: split frequency; below it the reference follows the arm angle"),
+    "headroom": ("1", "anchored reference governor: keep the unsaturated torque within headroom * tau_max"),
+    "skyhook_c": ("N.s/m", "mode skyhook: sky-hook damping rate c (tau = -c v_body L_a cos a + cancellation)"),
+    "arm_length": ("m", "mode skyhook: trailing arm length L_a (force at the wheel -> arm torque)"),
+    "strut_lever": ("m/rad", "mode skyhook: strut lever dl/da at the design angle for the damping cancellation "
+                    "(0 = none)"),
+    "strut_c1": ("N.s/m", "mode skyhook: strut bleed damping to cancel"),
+    "strut_c2_bump": ("N.s2/m2", "mode skyhook: strut orifice damping (compression) to cancel"),
+    "strut_c2_reb": ("N.s2/m2", "mode skyhook: strut orifice damping (extension) to cancel"),
 }
 MODEL = {  # controller model n = 2, m = 0: a/tau = b0 / (s^2 + a1 s + a0)
     "b0": ("rad/(N.m.s2)", "initial model numerator b0 of b0/(s^2+a1 s+a0), from the plant linearisation"),
     "a1": ("1/s", "initial model denominator coefficient a1 of b0/(s^2+a1 s+a0)"),
     "a0": ("1/s2", "initial model denominator coefficient a0 of b0/(s^2+a1 s+a0)"),
 }
-MODES = ("alq", "ordinary_alq", "passive")
+MODES = ("alq", "ordinary_alq", "passive", "skyhook")
 GAIN_UPDATES = ("are", "newton")
 
 
@@ -67,7 +77,12 @@ class AlqController(TrailarmSlave):
         super().__init__(**kwargs)
         defaults = AlqParams()
         self.add_string("mode", "alq (amended, reference switching) | ordinary_alq (single observer, paper Fig. 5) | "
-                        "passive (zero torque)", start=defaults.mode)
+                        "passive (zero torque) | skyhook (ideal body-velocity skyhook with strut-damping "
+                        "cancellation; baseline)",
+                        start=defaults.mode)
+        self.add_string("reference_form", "eq4 (the paper's eq. 4) | anchored (anchored to the arm angle at low "
+                        "frequency, band-limited velocity increment, saturation-aware governor; controller/README)",
+                        start=defaults.reference_form)
         self.add_string("gain_update", "LQ gain update: are (Riccati solve every gain_update_steps) | newton (one "
                         "warm-started Kleinman step)", start=defaults.gain_update)
         self.add_parameter_table(defaults, TUNING)
@@ -90,6 +105,9 @@ class AlqController(TrailarmSlave):
         self.add_real("acc_vertical", "input", "m/s2", "measured vertical acceleration, kinematic, up positive "
                       "(driver seat for a front arm, hull above the middle axle for a middle arm)")
         self.add_real("tau_applied", "input", "N.m", "measured applied torque (used if use_measured_torque)")
+        self.add_real("body_velocity", "input", "m/s", "mode skyhook: hull vertical velocity above the wheel (ideal "
+                      "sensor)")
+        self.add_real("arm_rate", "input", "rad/s", "mode skyhook: arm angular rate (strut-damping cancellation)")
 
         self.add_real("tau_cmd", "output", "N.m", "torque command to hold over the next step, + increases the arm "
                       "angle", depends_on=[])
@@ -109,6 +127,7 @@ class AlqController(TrailarmSlave):
         theta0 = tuple(float(getattr(self, f"theta0_{name}")) for name in MODEL)
         tau_max = fmi_limit(self.tau_max)
         return AlqParams(mode=str(self.mode), gain_update=str(self.gain_update), theta0=theta0, tau_max=tau_max,
+                         reference_form=str(self.reference_form),
                          gain_update_steps=int(self.gain_update_steps), foh=bool(self.foh),
                          torque_scale=float(self.torque_scale) or None, **values)
 
@@ -133,7 +152,8 @@ class AlqController(TrailarmSlave):
     def advance(self, t: float, h: float) -> None:
         d = self.__dict__
         measured = float(d["tau_applied"]) if d["use_measured_torque"] else math.nan
-        self.channel.step(float(d["arm_angle"]), float(d["acc_vertical"]), measured)
+        self.channel.step(float(d["arm_angle"]), float(d["acc_vertical"]), measured,
+                          body_velocity=float(d["body_velocity"]), arm_rate=float(d["arm_rate"]))
         self._publish()
 
     def model_state(self):

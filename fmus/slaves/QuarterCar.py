@@ -14,8 +14,19 @@ from pythonfmu import DefaultExperiment
 from QuarterCar_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
 from QuarterCar_impl.plant.params import ArmParams, QuarterCarParams, StrutParams, TyreParams
 from QuarterCar_impl.plant.quarter_car import QuarterCar as QuarterCarModel
+from QuarterCar_impl.plant.realism import REALISM_DESCRIPTIONS, REALISM_UNITS, Realism
 from QuarterCar_impl.plant.roads import V_REF, make_road
-from QuarterCar_impl.plant_vars import ARM, ROAD_KINDS, STRUT, TYRE, add_road_parameters, make_road_from
+from QuarterCar_impl.plant_vars import (
+    ARM,
+    QUARTER_CAR_REALISM,
+    ROAD_KINDS,
+    STRUT,
+    TYRE,
+    add_realism_parameters,
+    add_road_parameters,
+    make_road_from,
+    read_realism,
+)
 
 CAR = {
     "M_q": ("kg", "body (hull) mass share carried by the corner"),
@@ -52,6 +63,7 @@ class QuarterCar(TrailarmSlave):
                       "initial arm angle at rest; equal to a0 = static equilibrium", start=qc.arm.a0)
         self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1)
         add_road_parameters(self, "bump", ROAD_KINDS, V_REF)
+        add_realism_parameters(self, REALISM_UNITS, REALISM_DESCRIPTIONS, QUARTER_CAR_REALISM, UNLIMITED)
 
         self.add_real("tau_cmd", "input", "N.m", "actuator torque command at the pivot, + increases the arm angle")
         self.add_real("road_z", "input", "m", "road height under the wheel (road_kind = external), held over the step")
@@ -69,6 +81,10 @@ class QuarterCar(TrailarmSlave):
             ("suspension_deflection", "m", "L_a (sin a0 - sin a), compression positive"),
             ("tau_applied", "N.m", "saturated actuator torque applied over the last step"),
             ("road_z_used", "m", "road height under the wheel at the output time"),
+            ("arm_angle_meas", "rad", "MEASURED arm angle (encoder quantisation, plant.realism); the controller "
+             "reads this"),
+            ("acc_body_meas", "m/s2", "MEASURED body acceleration (bias, noise, grade term); the controller reads "
+             "this"),
         ):
             self.add_real(name, "output", unit, text, depends_on=[])
         self.model = None
@@ -91,8 +107,9 @@ class QuarterCar(TrailarmSlave):
         road = make_road_from(self, make_road, ROAD_KINDS)
         self._external = str(self.road_kind).strip().lower() == "external"
         start = None if self.start_angle == params.arm.a0 else float(self.start_angle)
+        realism = read_realism(self, Realism, QUARTER_CAR_REALISM, fmi_limit)
         self.model = QuarterCarModel(params, road=road,
-                                     n_sub=int(self.n_sub), start_angle=start)
+                                     n_sub=int(self.n_sub), start_angle=start, realism=realism)
         self._publish()
 
     def _publish(self) -> None:
@@ -109,6 +126,8 @@ class QuarterCar(TrailarmSlave):
         d["suspension_deflection"] = m.suspension_deflection
         d["tau_applied"] = m.tau_applied
         d["road_z_used"] = m.road_z_used
+        d["arm_angle_meas"] = m.arm_angle_meas
+        d["acc_body_meas"] = m.acc_body_meas
 
     def advance(self, t: float, h: float) -> None:
         d = self.__dict__
@@ -125,10 +144,12 @@ class QuarterCar(TrailarmSlave):
         self._publish()
 
     def model_state(self):
-        return self.model.get_state(), self.model.tau_applied, self.model.road_z_used, self.model._road_zdot_used
+        m = self.model
+        return m.get_state(), m.tau_applied, m.road_z_used, m._road_zdot_used, m.realism_state()
 
     def set_model_state(self, state) -> None:
-        x, tau, zr, zrd = state
+        x, tau, zr, zrd, realism = state
         self.model.tau_applied, self.model.road_z_used, self.model._road_zdot_used = tau, zr, zrd
         self.model.set_state(x)
+        self.model.set_realism_state(realism)
         self._publish()

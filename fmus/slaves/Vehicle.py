@@ -13,11 +13,20 @@ import math
 from pythonfmu import DefaultExperiment
 from Vehicle_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
 from Vehicle_impl.plant.params import ArmParams, StrutParams, TyreParams
+from Vehicle_impl.plant.realism import REALISM_DESCRIPTIONS, REALISM_UNITS, Realism
 from Vehicle_impl.plant.roads import V_REF, make_road
 from Vehicle_impl.plant.vehicle import ARM_CORNERS, OUTPUT_UNITS
 from Vehicle_impl.plant.vehicle import Vehicle as VehicleModel
 from Vehicle_impl.plant.vehicle_params import RearCornerParams, VehicleParams
-from Vehicle_impl.plant_vars import ARM, STRUT, TYRE, add_road_parameters, make_road_from
+from Vehicle_impl.plant_vars import (
+    ARM,
+    STRUT,
+    TYRE,
+    add_realism_parameters,
+    add_road_parameters,
+    make_road_from,
+    read_realism,
+)
 
 HULL = {
     "m_total": ("kg", "total vehicle mass (hull = m_total - unsprung masses)"),
@@ -56,6 +65,8 @@ _DESCRIPTIONS = {
     "tau_app": "applied (saturated) actuator torque {c}",
     "power": "actuator power tau_app * adot {c}",
     "road": "road height under wheel {c}",
+    "vel_body": "true hull vertical velocity above the wheel centre {c} (ideal body-velocity sensor, skyhook)",
+    "a_meas": "MEASURED arm angle {c} (encoder quantisation, plant.realism); the controllers read this",
 }
 _NAMED = {
     "acc_driver": "driver seat vertical acceleration z'' - x_d theta'' (roll omitted, paper Fig. 8), kinematic",
@@ -70,6 +81,10 @@ _NAMED = {
     "roll": "hull roll angle (+ = right side down, left side up)",
     "driver_z": "driver seat vertical displacement",
     "crew_z": "crew seat vertical displacement",
+    "acc_meas_driver": "MEASURED driver-seat vertical acceleration (bias, noise, grade term); front controllers read "
+                       "this",
+    "acc_meas_hull_mid": "MEASURED hull vertical acceleration above the middle axle (bias, noise, grade term); middle "
+                         "controllers read this",
 }
 
 
@@ -103,6 +118,7 @@ class Vehicle(TrailarmSlave):
                       "= ideal actuator (the paper's simulations)", start=UNLIMITED)
         self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1)
         add_road_parameters(self, "bump", ROAD_KINDS, V_REF)
+        add_realism_parameters(self, REALISM_UNITS, REALISM_DESCRIPTIONS, REALISM_UNITS, UNLIMITED)
         for c in ARM_CORNERS:
             self.add_real(f"tau_{c}", "input", "N.m", f"actuator torque command {c}, + increases the arm angle")
         self._outputs = [name for name in OUTPUT_UNITS]
@@ -124,7 +140,9 @@ class Vehicle(TrailarmSlave):
 
     def build_model(self) -> None:
         road = make_road_from(self, make_road, ROAD_KINDS)
-        self.model = VehicleModel(self._params(), road=road, n_sub=int(self.n_sub), speed=float(self.road_speed))
+        realism = read_realism(self, Realism, REALISM_UNITS, fmi_limit)
+        self.model = VehicleModel(self._params(), road=road, n_sub=int(self.n_sub), speed=float(self.road_speed),
+                                  realism=realism)
         self._tau_names = [f"tau_{c}" for c in ARM_CORNERS]
         self._publish()
 
