@@ -26,7 +26,8 @@ Actuator (between the saturated command and the torque the plant applies, in thi
   mean of the linear ramp, ``(x + x+)/2``; without a lag every step is such a ramp (``inf`` = off).
 
 Plant variations (used by :class:`plant.vehicle.Vehicle` and :class:`plant.quarter_car.QuarterCar`): a payload
-``payload_mass`` [kg] on the hull at ``x = payload_x`` [m] (hull frame, at the hull CG height); the struts' gas
+``payload_mass`` [kg] on the hull at ``x = payload_x`` [m] (hull frame, at the hull CG height; negative = mass removed,
+a lighter hull; the quarter car adds it to its body share M_q); the struts' gas
 precharge (gas mass, ``p_s`` at the design volume) × ``gas_precharge_scale``; every suspension damper (strut bleed and
 orifices, the rear dampers) × ``damping_scale``; the tyre radial stiffness × ``tyre_stiffness_scale``; a road grade
 ``road_grade`` [rad] (normal gravity ``g cos γ``, longitudinal load transfer as a hull pitch moment).  The hardware
@@ -103,7 +104,7 @@ class Realism:
                 continue
             if not math.isfinite(v):
                 raise ValueError(f"Realism.{f.name} must be finite (got {v!r})")
-        for name in ("acc_noise_rms", "angle_resolution", "actuator_lag", "actuator_delay", "payload_mass"):
+        for name in ("acc_noise_rms", "angle_resolution", "actuator_lag", "actuator_delay"):
             if getattr(self, name) < 0.0:
                 raise ValueError(f"Realism.{name} must be >= 0 {REALISM_UNITS[name]} (got {getattr(self, name)!r})")
         for name in ("gas_precharge_scale", "damping_scale", "tyre_stiffness_scale"):

@@ -1,0 +1,111 @@
+"""Evaluation protocol (issue 10, docs/evaluation.md): the tuning and held-out sets never intersect, the held-out
+set covers the issue's list, and every baseline runs through build/ssp/vehicle.ssp with the same bits as the
+in-process loop the evaluation uses (the baselines are parameter sets of the one SSP, not private code paths)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from trailarm.study.evaluation import (
+    BASELINES,
+    HELDOUT_SET,
+    TUNING_SET,
+    load_set,
+    simulate,
+    ssp_parameters,
+)
+
+from tests.isolated import BUILD_SSP, run_isolated
+
+
+@pytest.fixture(scope="module")
+def sets():
+    return load_set(TUNING_SET), load_set(HELDOUT_SET)
+
+
+def test_sets_never_intersect(sets):
+    tuning, heldout = sets
+    assert not {s.name for s in tuning.scenarios} & {s.name for s in heldout.scenarios}
+    assert not {s.key() for s in tuning.scenarios} & {s.key() for s in heldout.scenarios}
+    # stronger: no held-out road (with its speed) is a tuning road, and the random-road seeds are disjoint
+    roads_t = {tuple(sorted(s.road.items())) for s in tuning.scenarios}
+    roads_h = {tuple(sorted(s.road.items())) for s in heldout.scenarios}
+    assert not roads_t & roads_h
+    seeds_t = {s.road["seed"] for s in tuning.scenarios if s.road["kind"] == "iso8608"}
+    seeds_h = {s.road["seed"] for s in heldout.scenarios if s.road["kind"] == "iso8608"}
+    assert not seeds_t & seeds_h
+
+
+def test_heldout_covers_the_issue_list(sets):
+    _, h = sets
+    sc = h.scenarios
+    bumps = [s for s in sc if s.road["kind"] == "bump" and not s.realism and s.coupling == "gauss-seidel"]
+    assert {abs(s.road["h"]) for s in bumps} >= {0.02, 0.08} and any(s.road["h"] < 0 for s in bumps)
+    assert min(s.road["speed_kmh"] for s in bumps) <= 15 and max(s.road["speed_kmh"] for s in bumps) >= 70
+    ramps = [s for s in sc if s.road["kind"] == "ramp"]
+    assert any(s.road["h"] > 0 for s in ramps) and any(s.road["h"] < 0 for s in ramps)
+    iso = [s for s in sc if s.road["kind"] == "iso8608"]
+    assert {s.road["road_class"] for s in iso} >= set("BCDE")
+    assert len({s.road["seed"] for s in iso}) >= 3
+    assert {s.road["speed_kmh"] for s in iso} >= {20.0, 70.0}
+    sines = [s for s in sc if s.road["kind"] == "sine"]
+    assert {s.road["h"] for s in sines} - {0.04} and {s.road["speed_kmh"] for s in sines} - {25.0, 70.0}
+    keys = {k for s in sc for k in s.realism}
+    assert keys >= {"payload_mass", "payload_x", "gas_precharge_scale", "damping_scale", "tyre_stiffness_scale",
+                    "acc_bias", "acc_noise_rms", "angle_resolution", "road_grade", "actuator_lag",
+                    "actuator_rate_max", "actuator_delay"}
+    assert max(s.realism.get("acc_bias", 0.0) for s in sc) == 0.5
+    assert min(s.realism.get("acc_bias", 0.0) for s in sc) == -0.5
+    assert any(s.coupling == "jacobi" for s in sc)
+    assert set(h.actuators) == {"limited_5kNm", "ideal"}
+    assert 5 <= len(h.representative) <= 20
+
+
+def test_bad_set_file_names_the_problem(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\n[[scenario]]\nname = "a"\nroad = { kind = "bump", h = 0.04, speed_kmh = 30.0 }\n'
+                   'realism = { acc_biass = 0.1 }\n')
+    with pytest.raises(ValueError, match="acc_biass"):
+        load_set(bad)
+
+
+STOP = 0.25
+
+
+def test_every_baseline_runs_through_the_ssp_with_the_in_process_bits(sets):
+    _, heldout = sets
+    ssp = BUILD_SSP / "vehicle.ssp"
+    if not ssp.is_file():
+        pytest.skip("build/ssp/vehicle.ssp missing: run make fmus")
+    # a plant-variation + sensor scenario keeps the realism parameters on the SSP path too
+    scenario = heldout.get("bias_p050_bump_h040_v50")
+    jobs = {b: ssp_parameters(scenario, b, "limited_5kNm") for b in BASELINES}
+    code = f"""
+    import json
+    from trailarm.cosim.master import Master
+    jobs = {jobs!r}
+    out = {{}}
+    names = ["vehicle.acc_driver", "vehicle.tau_app_FL", "vehicle.tau_app_MR", "vehicle.heave"]
+    from trailarm.cosim.recorder import Recorder
+    for b, params in jobs.items():
+        rec = Recorder(names)
+        with Master({str(ssp)!r}, params=params, observers=[rec]) as m:
+            res = m.run({STOP})
+        assert res.status == "completed", res.error
+        out[b] = {{n: [float(x) for x in res[n]] for n in names}}
+    print(json.dumps(out))
+    """
+    got = run_isolated(code, timeout=600)
+    for b in BASELINES:
+        ref = simulate(scenario, b, "limited_5kNm", stop_time=STOP)
+        for name in ("acc_driver", "tau_app_FL", "tau_app_MR", "heave"):
+            a = np.array(got[b][f"vehicle.{name}"])
+            assert a.shape == ref[name].shape, (b, name)
+            assert np.array_equal(a, ref[name]), (b, name, float(np.max(np.abs(a - ref[name]))))
+        if b in ("passive", "passive_damped"):
+            assert np.all(ref["tau_app_FL"] == 0.0)
+        else:
+            assert np.max(np.abs(ref["tau_app_FL"])) > 1.0  # the controller acts
+    assert not math.isnan(got["skyhook"]["vehicle.acc_driver"][-1])
