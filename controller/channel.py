@@ -104,8 +104,8 @@ class AlqChannel:
         self._switching = p.mode == "alq"
         self._skyhook = p.mode == "skyhook"
         self._anchored = p.reference_form == "anchored"
-        self._aref = (AnchoredReference(p.r_min, p.r_max, p.r_init, p.velocity_gain, p.anchor_cutoff, p.dt,
-                                        hf_cutoff=p.hf_cutoff) if self._anchored else None)
+        self._aref = (AnchoredReference(p.r_min, p.r_max, p.r_init, p.velocity_gain, p.velocity_cutoff,
+                                        p.anchor_cutoff, p.dt, hf_cutoff=p.hf_cutoff) if self._anchored else None)
         self._governor = self._anchored and self._switching and math.isfinite(p.tau_max)
         lower, upper = projection_bounds(self._theta0, p.m, p.box_frac, p.b0_min_frac)
         self._est = GradientEstimator(
@@ -226,8 +226,7 @@ class AlqChannel:
         # 2. reference (step 1)
         r = self._ref.update(acc)
         if self._aref is not None:
-            a_bar, r_raw = self._aref.update(y, acc)
-            r = self._clip_ref(r_raw)
+            r = self._clip_ref(self._aref.update(y, acc)[1])
         if r_ext is not None:
             r = self._clip_ref(r_ext)
         # 3. adaptive law and certainty-equivalence vectors (steps 2-5)
@@ -252,8 +251,10 @@ class AlqChannel:
                 a_hat, b_hat, _ = build(theta, self._n, self._m, q1, self._a_star)
                 lq.update(a_hat, b_hat)
         # 5. reference switching (step 7)
+        switched = False
         if self._switching and abs(r - self._r_prev) > self.params.ref_change_tol:
             bank.switch_reference(r)
+            switched = True
         # 6. control law and saturation (step 8)
         if self._n == 2:
             k0, k1, k2 = lq.k_list
@@ -262,8 +263,8 @@ class AlqChannel:
         else:
             u_bar = -sum(k * x for k, x in zip(lq.k_list, bank.x_hat, strict=True))
         tau_unsat = (u_bar + q1 * self._w) * us
-        if self._governor and r_ext is None:
-            r, u_bar, tau_unsat = self._govern(r, a_bar, u_bar, tau_unsat, lq.k_list)
+        if self._governor and switched and r_ext is None:
+            r, u_bar, tau_unsat = self._govern(r, u_bar, tau_unsat, lq.k_list)
         lim = self._tau_lim
         tau = lim if tau_unsat > lim else (-lim if tau_unsat < -lim else tau_unsat)
         self._y_prev = y
@@ -275,30 +276,28 @@ class AlqChannel:
         self.estimation_error = eps
         return tau
 
-    def _govern(self, r: float, a_bar: float, u_bar: float, tau_r: float, k: list) -> tuple[float, float, float]:
-        """Saturation-aware reference: cut the increment r − ā so that |τ_unsat| ≤ headroom·tau_max.
+    def _govern(self, r: float, u_bar: float, tau_r: float, k: list) -> tuple[float, float, float]:
+        """Saturation-aware reference: move r so that the unsaturated command stays within ±headroom·tau_max.
 
-        ê = F(X; r) is affine in r on each interpolation segment (eq (2)), hence so is τ(r): with τ_a = τ(clip(ā))
-        the reference ``r' = r_a + (r − r_a)(±h τ_max − τ_a)/(τ(r) − τ_a)`` delivers exactly the limit (one
-        re-evaluation if r' lies in another segment is not needed: the result is within the limit to first order).
-        If even the anchor needs more than the headroom, the reference is the anchor (the regulator keeps the rest).
+        ê = F(X; r) is affine in r on each interpolation segment (eq (2)), hence so is the command τ(r) =
+        (−K̂c F(X; r) + q1 w)·scale.  With the slope dτ/dr from a second evaluation at r + δ, the reference
+        ``r' = r + (clip(τ(r), ±h τ_max) − τ(r)) / (dτ/dr)`` asks exactly for what the headroom can deliver (to first
+        order across a segment boundary); r' is clipped to [r_min, r_max].  No authority (dτ/dr ≈ 0): r is kept.
         """
-        p = self.params
-        hl = p.headroom * self._tau_lim
+        hl = self.params.headroom * self._tau_lim
         if -hl <= tau_r <= hl:
             return r, u_bar, tau_r
         bank = self._bank
         us = self._u_scale
         w_term = self._q1 * self._w
-        ra = self._clip_ref(a_bar)
-        xa = bank.interpolate(ra)
-        u_a = -sum(ki * xi for ki, xi in zip(k, xa, strict=True))
-        tau_a = (u_a + w_term) * us
-        if abs(tau_a) >= hl or tau_r == tau_a:
-            bank.x_hat = xa
-            return ra, u_a, tau_a
+        delta = 1e-3 if r + 1e-3 <= self.params.r_max else -1e-3
+        x2 = bank.interpolate(r + delta)
+        tau2 = (-sum(ki * xi for ki, xi in zip(k, x2, strict=True)) + w_term) * us
+        slope = (tau2 - tau_r) / delta
+        if not abs(slope) > 1e-9 * (abs(tau_r) + 1.0):
+            return r, u_bar, tau_r
         target = hl if tau_r > 0.0 else -hl
-        r_new = ra + (r - ra) * ((target - tau_a) / (tau_r - tau_a))
+        r_new = self._clip_ref(r + (target - tau_r) / slope)
         x_new = bank.interpolate(r_new)
         bank.x_hat = x_new
         u_new = -sum(ki * xi for ki, xi in zip(k, x_new, strict=True))

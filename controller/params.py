@@ -131,8 +131,10 @@ class AlqParams:
         anchored to the low-passed arm angle, band-limited velocity increment, saturation-aware governor).
     velocity_gain : float
         K_v of the anchored reference [rad/(m/s)].
+    velocity_cutoff : float
+        High-pass corner of the anchored reference's body-velocity estimate [Hz] (offset rejection).
     anchor_cutoff : float
-        Complementary split frequency f_a of the anchored reference [Hz].
+        Low-pass corner of the anchored reference's anchor (the measured arm angle) [Hz]; ``inf`` = unfiltered.
     headroom : float
         Reference governor (anchored form, finite tau_max): the reference increment is cut so that the unsaturated
         command stays within ``headroom · tau_max``, in (0, 1].
@@ -180,7 +182,8 @@ class AlqParams:
     ref_change_tol: float = 0.0
     reference_form: str = "eq4"
     velocity_gain: float = 4.0
-    anchor_cutoff: float = 0.2
+    velocity_cutoff: float = 0.2
+    anchor_cutoff: float = math.inf
     headroom: float = 0.9
     skyhook_c: float = 0.0
     arm_length: float = 0.5
@@ -193,7 +196,8 @@ class AlqParams:
         if self.reference_form not in REFERENCE_FORMS:
             raise ValueError(f"AlqParams.reference_form must be one of {REFERENCE_FORMS} (got {self.reference_form!r})")
         _nonnegative("velocity_gain", self.velocity_gain)
-        _positive("anchor_cutoff", self.anchor_cutoff, "Hz")
+        _positive("velocity_cutoff", self.velocity_cutoff, "Hz")
+        _positive_or_inf("anchor_cutoff", self.anchor_cutoff, "Hz", "use inf for the unfiltered arm angle")
         _positive("headroom", self.headroom)
         if self.headroom > 1.0:
             raise ValueError(f"AlqParams.headroom must be in (0, 1] (got {self.headroom})")

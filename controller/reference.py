@@ -89,21 +89,23 @@ class ReferenceCalculator:
 
 
 class AnchoredReference:
-    """Reference anchored to the arm angle at low frequency, saturation-aware in the channel (issue 10).
+    """Reference anchored to the measured arm angle, with a band-limited skyhook increment (issue 10).
 
-    Complementary split at ``f_a = anchor_cutoff``: below ``f_a`` the reference follows the low-passed *measured arm
-    angle* (so the law asks for no static torque and a constant accelerometer offset moves nothing); above ``f_a`` it
-    adds a skyhook-like increment from an inertial body-velocity estimate::
+    The anchor is the measured arm angle itself (``anchor_cutoff = inf``, default) or its first-order low-pass at
+    ``anchor_cutoff``; the increment is a skyhook-like demand from an inertial body-velocity estimate that has zero
+    DC gain::
 
-        a_bar = LP_fa(y)                                   (anchor: first-order low-pass of the arm angle)
-        v_hat = s / (s + w_a)^2 * LP_hf(acc)                (band-limited velocity: leaky integral, then high-pass)
+        a_bar = y                 (or LP_fa(y))                 anchor: the law asks for no static torque
+        v_hat = s / (s + w_v)^2 * LP_hf(acc)                    band-limited velocity, w_v = 2 pi velocity_cutoff
         r     = clip(a_bar - span tanh(K_v v_hat / span), r_min, r_max)
 
-    ``v_hat`` has zero DC gain (a constant offset b gives v_hat -> 0; its peak after a step of b is b/(e w_a)), and
-    is the body velocity for f >> f_a.  The filters are initialised on the first sample as at rest (the first
-    reading is the accelerometer's offset, the first arm angle the anchor).  Exact ZOH discretisation of each
-    first-order stage.  The channel then limits the increment to the torque headroom (AlqChannel, reference
-    governor).
+    With ``a_bar = y`` the arm-angle error the ALQ regulates is ``y - r = span tanh(K_v v_hat / span)``: outside the
+    velocity band (at DC and above the ``hf_cutoff`` guard) the servo asks for nothing and the passive suspension
+    works; in the body-mode band it asks for a skyhook-like arm motion.  ``v_hat`` is the body velocity for
+    ``w_v << w << w_hf``; a constant accelerometer offset b gives ``v_hat -> 0`` (peak ``b/(e w_v)`` after a step
+    of b).  The filters start at rest on the first sample (the first reading is taken as the offset).  Exact ZOH
+    discretisation of every first-order stage.  The channel limits the increment to the torque headroom
+    (``AlqChannel._govern``).
 
     Parameters
     ----------
@@ -111,25 +113,28 @@ class AnchoredReference:
         Reference range and the nominal angle [rad] (span = min(r_max - r_init, r_init - r_min)).
     velocity_gain : float
         K_v [rad/(m/s)].
+    velocity_cutoff : float
+        High-pass corner f_v of the velocity estimate [Hz].
     anchor_cutoff : float
-        f_a [Hz].
+        Low-pass corner of the anchor [Hz]; ``inf`` = the measured arm angle itself.
     dt : float
         Sample time [s].
     hf_cutoff : float
-        Guard low-pass on the acceleration [Hz] (``inf`` = off), as in eq (4).
+        Low-pass on the acceleration [Hz] (``inf`` = off), as the guard of eq (4).
     """
 
-    def __init__(self, r_min: float, r_max: float, r_init: float, velocity_gain: float, anchor_cutoff: float,
-                 dt: float, hf_cutoff: float = math.inf) -> None:
+    def __init__(self, r_min: float, r_max: float, r_init: float, velocity_gain: float, velocity_cutoff: float,
+                 anchor_cutoff: float, dt: float, hf_cutoff: float = math.inf) -> None:
         self.r_min = float(r_min)
         self.r_max = float(r_max)
         self.span = min(self.r_max - r_init, r_init - self.r_min)
         self.k_v = float(velocity_gain)
-        w = 2.0 * math.pi * anchor_cutoff
+        w = 2.0 * math.pi * velocity_cutoff
         self.w = w
         self.e = math.exp(-w * dt)
+        self.e_anchor = math.exp(-2.0 * math.pi * anchor_cutoff * dt) if math.isfinite(anchor_cutoff) else 0.0
         self.alpha_hf = 1.0 - math.exp(-2.0 * math.pi * hf_cutoff * dt) if math.isfinite(hf_cutoff) else 1.0
-        self.stages = [0.0, 0.0, 0.0, 0.0]  # [guard LP of acc, leaky integral, its LP, anchor LP of y]
+        self.stages = [0.0, 0.0, 0.0, 0.0]  # [guard LP of acc, leaky integral, its LP, anchor]
         self.started = False
         self.velocity = 0.0
 
@@ -149,7 +154,8 @@ class AnchoredReference:
         g = st[0] + self.alpha_hf * (acc - st[0])
         p = e * st[1] + (1.0 - e) / self.w * g
         lp = e * st[2] + (1.0 - e) * p
-        a_bar = e * st[3] + (1.0 - e) * y
+        ea = self.e_anchor
+        a_bar = y if ea == 0.0 else ea * st[3] + (1.0 - ea) * y
         st[0], st[1], st[2], st[3] = g, p, lp, a_bar
         v = p - lp
         self.velocity = v

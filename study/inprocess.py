@@ -47,7 +47,7 @@ def alq_params(values: dict[str, Any]):
     theta = [values[f"theta0_{n}"] for n in ("b0", "a1", "a0") if f"theta0_{n}" in values]
     if theta:
         kw["theta0"] = tuple(float(x) for x in theta)
-    for key in ("tau_max", "hf_cutoff"):
+    for key in ("tau_max", "hf_cutoff", "anchor_cutoff"):
         if key in kw and kw[key] >= UNLIMITED:
             kw[key] = math.inf
     if kw.get("torque_scale", None) == 0.0:

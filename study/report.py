@@ -222,8 +222,10 @@ def write_report(report: dict, out_dir: Path) -> Path:
 
 
 def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] | None = None,
-           plots: bool = True, workers: int | None = None) -> int:
+           plots: bool = True, workers: int | None = None, heldout: bool | None = None) -> int:
     """``trailarm report``: run the cases, print the tables, write the JSON, CSVs and plots."""
+    if heldout is None:  # the full report (no case/actuator selection) adds the held-out evaluation (issue 10)
+        heldout = cases is None and actuators is None
     cases = cases or list(CASES)
     actuators = actuators or list(ACTUATORS)
     for name in cases:
@@ -243,6 +245,12 @@ def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] |
         for actuator in actuators:
             print(format_table(rep, case, actuator))
             print()
+    if heldout:
+        # issue 10: held-out evaluation (representative subset) with the baselines; study/evaluation.py
+        from trailarm.study.evaluation import report_hook
+
+        report_hook(rep, out_dir, plots=plots, workers=workers)
+        rep["wall_time_s"] = _time.perf_counter() - t0
     path = write_report(rep, out_dir)
     print(f"wrote {_relative(str(path))} and {len(results)} run CSVs in {_relative(str(out_dir / 'runs'))}")
     if plots:
@@ -256,4 +264,4 @@ def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] |
 
 def demo(out_dir: Path) -> int:
     """``make demo``: the full vehicle on the paper's bump at 25 km/h, ideal actuator, passive vs ALQ."""
-    return report(out_dir, cases=["bump_25"], actuators=["ideal"], plots=True)
+    return report(out_dir, cases=["bump_25"], actuators=["ideal"], plots=True, heldout=False)

@@ -73,13 +73,13 @@ def main(argv=None) -> int:
     elif args.what == "skyhook":
         cands = [("skyhook", {"skyhook_c": c}, None) for c in (10e3, 20e3, 40e3, 80e3, 160e3)]
     else:
-        kv = (2.0, 4.0, 8.0) if args.quick else (2.0, 4.0, 8.0, 16.0)
-        fa = (0.15, 0.4) if args.quick else (0.1, 0.2, 0.4)
-        lq = (1e-2, 1e-1) if args.quick else (1e-2, 3e-2, 1e-1)
-        hr = (0.8,) if args.quick else (0.6, 0.9)
-        cands = [("alq_anchored", {"reference_form": "anchored", "velocity_gain": a, "anchor_cutoff": b,
-                                   "lq_weight": c, "headroom": d}, None)
-                 for a, b, c, d in itertools.product(kv, fa, lq, hr)]
+        kv = (0.5, 1.0, 2.0) if args.quick else (0.5, 1.0, 2.0, 4.0)
+        fv = (0.1, 0.3)
+        lq = (1e-2, 1e-1)
+        fa = (0.1,) if args.quick else (0.1, 0.3)
+        cands = [("alq_anchored", {"reference_form": "anchored", "velocity_gain": a, "velocity_cutoff": b,
+                                   "lq_weight": c, "anchor_cutoff": d, "headroom": 0.9}, None)
+                 for a, b, c, d in itertools.product(kv, fv, lq, fa)]
     best = None
     for baseline, ctrl, plant in cands:
         if baseline == "passive_damped":  # damping is a plant parameter of the zero-torque vehicle

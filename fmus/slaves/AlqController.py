@@ -45,7 +45,7 @@ TUNING = {
     "stability_margin": ("1/s", "reject LQ gains whose closed loop is not this far left of the imaginary axis"),
     "ref_change_tol": ("rad", "observer reset (eq. 3) when the reference moves more than this"),
     "velocity_gain": ("rad.s/m", "anchored reference: gain K_v of the band-limited body velocity"),
-    "anchor_cutoff": ("Hz", "anchored reference: split frequency; below it the reference follows the arm angle"),
+    "velocity_cutoff": ("Hz", "anchored reference: high-pass corner of the body-velocity estimate"),
     "headroom": ("1", "anchored reference governor: keep the unsaturated torque within headroom * tau_max"),
     "skyhook_c": ("N.s/m", "mode skyhook: sky-hook damping rate c (tau = -c v_body L_a cos a + cancellation)"),
     "arm_length": ("m", "mode skyhook: trailing arm length L_a (force at the wheel -> arm torque)"),
@@ -89,6 +89,8 @@ class AlqController(TrailarmSlave):
         theta0 = defaults.theta0_resolved
         for (name, (unit, text)), value in zip(MODEL.items(), theta0, strict=True):
             self.add_real(f"theta0_{name}", "parameter", unit, text, start=value)
+        self.add_real("anchor_cutoff", "parameter", "Hz", f"anchored reference: low-pass corner of the arm-angle "
+                      f"anchor; {UNLIMITED:g} = the measured angle itself", start=UNLIMITED)
         self.add_real("torque_scale", "parameter", "N.m", "torque normalisation; 0 = static torque per rad of theta0",
                       start=0.0)
         self.add_real("tau_max", "parameter", "N.m",
@@ -126,6 +128,7 @@ class AlqController(TrailarmSlave):
         values = self.read_parameter_table(TUNING)
         theta0 = tuple(float(getattr(self, f"theta0_{name}")) for name in MODEL)
         tau_max = fmi_limit(self.tau_max)
+        values["anchor_cutoff"] = fmi_limit(self.anchor_cutoff)
         return AlqParams(mode=str(self.mode), gain_update=str(self.gain_update), theta0=theta0, tau_max=tau_max,
                          reference_form=str(self.reference_form),
                          gain_update_steps=int(self.gain_update_steps), foh=bool(self.foh),
