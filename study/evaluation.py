@@ -56,9 +56,9 @@ ROAD_KINDS = ("bump", "ramp", "sine", "iso8608", "flat")
 COUPLINGS = ("gauss-seidel", "jacobi")
 
 #: best ``damping_scale`` of the passive vehicle on the tuning set (tools/tune_eval.py passive; docs/evaluation.md)
-PASSIVE_DAMPING = 0.5
+PASSIVE_DAMPING = 0.7
 #: sky-hook rate [N s/m] with cancellation, best on the tuning set (tools/tune_eval.py skyhook)
-SKYHOOK_C = 80.0e3
+SKYHOOK_C = 10.0e3
 #: the anchored, saturation-aware ALQ (tools/tune_eval.py anchored, tuning set only)
 ANCHORED: dict[str, Any] = {"reference_form": "anchored", "velocity_gain": 4.0, "anchor_cutoff": 0.2,
                             "headroom": 0.9}
@@ -245,8 +245,12 @@ RECORD = ("acc_heave", "acc_pitch", "acc_driver", "acc_crew") + tuple(f"tau_app_
 
 def simulate(scenario: Scenario, baseline: str, actuator: str, ctrl_overrides: dict | None = None,
              plant_overrides: dict | None = None, stop_time: float | None = None,
-             h: float = 1e-3) -> dict[str, np.ndarray]:
-    """One in-process closed-loop run (same bits as the SSP run); returns ``time`` and the :data:`RECORD` columns."""
+             h: float = 1e-3, acc_step: tuple[float, float] | None = None) -> dict[str, np.ndarray]:
+    """One in-process closed-loop run (same bits as the SSP run); returns ``time`` and the :data:`RECORD` columns.
+
+    ``acc_step = (t_on, offset)``: an accelerometer offset that appears at ``t_on`` (a drift or a grade change after
+    power-up; added to the measured accelerations the channels read), for the offset study.
+    """
     from trailarm.controller.channel import AlqChannel
     from trailarm.plant.realism import Realism
     from trailarm.plant.vehicle import Vehicle
@@ -272,8 +276,13 @@ def simulate(scenario: Scenario, baseline: str, actuator: str, ctrl_overrides: d
     jacobi = scenario.coupling == "jacobi"
     held = [ch.tau_cmd for ch, *_ in chans]
     nan = math.nan
+    step_on = None if acc_step is None else int(round(acc_step[0] / h))
     for n in range(n_steps):
         o = vehicle.outputs
+        if step_on is not None and n >= step_on:
+            o = dict(o)
+            o["acc_meas_driver"] += acc_step[1]
+            o["acc_meas_hull_mid"] += acc_step[1]
         taus = [ch.step(o[a], o[acc], o[ta] if meas else nan, body_velocity=o[vb], arm_rate=o[ad])
                 for ch, meas, a, acc, ta, vb, ad in chans]
         if jacobi:
@@ -540,3 +549,162 @@ def report_hook(rep: dict, out_dir: Path, plots: bool = True, workers: int | Non
         written = plot_heldout(block["heldout"], list(next(iter([load_set(HELDOUT_SET).actuators]))),
                                Path(out_dir) / "plots")
         print(f"wrote {len(written)} held-out plots in {Path(out_dir) / 'plots'}")
+
+
+# ------------------------------------------------------------------------------------------------ studies
+def offset_study(baselines=("alq", "alq_anchored"), offsets=(-0.5, 0.5), stop_time: float = 25.0,
+                 actuator: str = "limited_5kNm") -> dict:
+    """Accelerometer offset target (issue 10): flat road, the offset present from power-up and appearing at 2 s;
+    static hull height change (mean heave over the last 2 s minus the offset-free run) and static torque (mean
+    |tau| of the four arms over the last 2 s)."""
+    flat = Scenario("flat", "offset", {"kind": "flat", "speed_kmh": 30.0}, stop_time)
+    out: dict = {}
+    tail = int(2.0 / 1e-3)
+    for b in baselines:
+        ref = simulate(flat, b, actuator)
+        z0 = float(np.mean(ref["heave"][-tail:]))
+        out[b] = {}
+        for off in offsets:
+            for how in ("power_up", "step_2s"):
+                if how == "power_up":
+                    cols = simulate(flat, b, actuator, plant_overrides={"acc_bias": off})
+                else:
+                    cols = simulate(flat, b, actuator, acc_step=(2.0, off))
+                dz = float(np.mean(cols["heave"][-tail:])) - z0
+                tau = float(np.mean([np.mean(np.abs(cols[f"tau_app_{c}"][-tail:])) for c in CORNERS]))
+                peak = float(np.max(np.abs(cols["heave"] - z0)))
+                out[b][f"{off:+.2f}/{how}"] = {"static_height_change_mm": 1e3 * dz, "static_torque_Nm": tau,
+                                               "static_torque_pct_of_tau_max": 100.0 * tau / 5000.0,
+                                               "peak_height_change_mm": 1e3 * peak}
+    return out
+
+
+def coupling_study(baselines=("skyhook", "lq_fixed", "alq", "alq_anchored"), actuators=tuple(ACTUATORS),
+                   roads=None) -> dict:
+    """Jacobi target (issue 10): the change of the weighted-RMS reductions (points) when every torque reaches the
+    plant one step later (a Jacobi master), on the vehicle (held-out roads) and on the quarter car."""
+    from trailarm.study.inprocess import run_quarter_car
+    from trailarm.study.ride import ride_metrics
+
+    roads = roads or [("bump_h040_v50", {"kind": "bump", "h": 0.04, "speed_kmh": 50.0}),
+                      ("bump_h060_v30", {"kind": "bump", "h": 0.06, "speed_kmh": 30.0}),
+                      ("iso_D_v45_s7", {"kind": "iso8608", "road_class": "D", "speed_kmh": 45.0, "seed": 7})]
+    jobs, meta = [], []
+    for name, road in roads:
+        gs = Scenario(name, "coupling", road, 6.0)
+        jc = Scenario(name + "_jacobi", "coupling", road, 6.0, coupling="jacobi")
+        jobs.append((gs, "passive", actuators[0], None, None))
+        for b in baselines:
+            for a in actuators:
+                jobs.append((gs, b, a, None, None))
+                jobs.append((jc, b, a, None, None))
+                meta.append((name, b, a))
+    res = {(r["scenario"], r["baseline"], r["actuator"]): r for r in run_jobs(jobs)}
+    vehicle: dict = {}
+    for name, b, a in meta:
+        p = res[(name, "passive", actuators[0])]["metrics"]
+        g = res[(name, b, a)]["metrics"]
+        j = res[(name + "_jacobi", b, a)]["metrics"]
+        row = {}
+        for sig in SIGNALS:
+            if g is None or j is None:
+                row[sig] = None
+                continue
+            rg = 100.0 * (p[sig]["weighted_rms"] - g[sig]["weighted_rms"]) / p[sig]["weighted_rms"]
+            rj = 100.0 * (p[sig]["weighted_rms"] - j[sig]["weighted_rms"]) / p[sig]["weighted_rms"]
+            row[sig] = {"gauss_seidel": rg, "jacobi": rj, "change_points": rj - rg}
+        vehicle.setdefault(f"{name}/{a}", {})[b] = row
+    qc: dict = {}
+    for road_name, over in (("bump_h040_v25", {"plant.road_kind": "bump"}),
+                            ("iso_C_v45_s8", {"plant.road_kind": "iso8608", "plant.road_class": "C",
+                                              "plant.road_speed": 12.5, "plant.road_seed": 8})):
+        if over["plant.road_kind"] == "iso8608":
+            from trailarm.plant.roads import make_road as _mk
+            road_obj = _mk("iso8608", road_class="C", speed=12.5, seed=8)
+        else:
+            road_obj = None
+        runs = {}
+        for label, mode, delay in (("passive", "passive", 0), ("gauss_seidel", "alq", 0), ("jacobi", "alq", 1)):
+            cols = _run_qc(mode, delay, road_obj, 8.0)
+            runs[label] = ride_metrics(cols["acc_body"], 1000.0, "Wk")["weighted_rms"]
+        rg = 100.0 * (runs["passive"] - runs["gauss_seidel"]) / runs["passive"]
+        rj = 100.0 * (runs["passive"] - runs["jacobi"]) / runs["passive"]
+        qc[road_name] = {"gauss_seidel": rg, "jacobi": rj, "change_points": rj - rg}
+    del run_quarter_car
+    return {"vehicle": vehicle, "quarter_car": qc}
+
+
+def _run_qc(mode: str, delay: int, road, stop_time: float, gamma: float | None = None, realism=None,
+            ctrl: dict | None = None):
+    """Quarter car + the quarter_car.ssp ALQ channel, in-process, reading the measured outputs; ``delay`` = extra
+    steps between command and plant (1 = Jacobi); returns acc_body, arm_angle, tau and theta_hat columns."""
+    from trailarm.controller.channel import AlqChannel
+    from trailarm.plant.params import QuarterCarParams
+    from trailarm.plant.quarter_car import QuarterCar
+    from trailarm.plant.roads import make_road as _mk
+    from trailarm.study.inprocess import alq_params, quarter_car_values
+
+    _, cv = quarter_car_values()
+    cv = {**cv, "mode": mode, **(ctrl or {})}
+    if gamma is not None:
+        cv["gamma"] = gamma
+    if road is None:
+        road = _mk("bump", h=0.04, mode="time", speed=25 / 3.6)
+    qc = QuarterCar(QuarterCarParams(), road=road, realism=realism)
+    ch = AlqChannel(alq_params(cv))
+    ch.reset(qc.arm_angle_meas)
+    measured = bool(cv.get("use_measured_torque", False))
+    n = int(round(stop_time / 1e-3))
+    acc = np.empty(n + 1)
+    arm = np.empty(n + 1)
+    theta = np.empty((n + 1, 3))
+    acc[0], arm[0], theta[0] = qc.acc_body, qc.arm_angle, ch.theta_hat
+    pending = [ch.tau_cmd] * delay
+    for k in range(n):
+        tau = ch.step(qc.arm_angle_meas, qc.acc_body_meas, qc.tau_applied if measured else math.nan)
+        if delay:
+            pending.append(tau)
+            tau = pending.pop(0)
+        qc.step(k * 1e-3, 1e-3, tau)
+        acc[k + 1], arm[k + 1] = qc.acc_body, qc.arm_angle
+        if k % 100 == 99 or k == n - 1:
+            theta[k + 1] = ch.theta_hat
+        else:
+            theta[k + 1] = theta[k]
+    return {"acc_body": acc, "arm_angle": arm, "theta_hat": theta}
+
+
+def adaptation_study(gammas=(0.0, 1e3, 1e4, 1e5), stop_time: float = 30.0) -> dict:
+    """Adaptation target (issue 10): the quarter car on an ISO 8608 class C road (45 km/h, seed 9) with plant
+    variations; for each gamma the weighted-RMS reduction of the body acceleration and where theta_hat ends,
+    against the linearisation of the *changed* plant (controller.design.theta0_from_quarter_car)."""
+    from trailarm.controller.design import theta0_from_quarter_car
+    from trailarm.plant.params import QuarterCarParams
+    from trailarm.plant.quarter_car import vary_quarter_car
+    from trailarm.plant.realism import Realism
+    from trailarm.plant.roads import make_road as _mk
+    from trailarm.study.ride import ride_metrics
+
+    variations = {"nominal": {}, "precharge_m20": {"gas_precharge_scale": 0.8},
+                  "payload_p25": {"payload_mass": 565.0}, "damping_x2": {"damping_scale": 2.0},
+                  "tyre_m20": {"tyre_stiffness_scale": 0.8}}
+    road = _mk("iso8608", road_class="C", speed=12.5, seed=9)
+    out: dict = {}
+    theta_nom = theta0_from_quarter_car(QuarterCarParams())
+    for tag, rl in variations.items():
+        realism = Realism(**rl)
+        true = theta0_from_quarter_car(vary_quarter_car(QuarterCarParams(), realism)) if rl else theta_nom
+        p = ride_metrics(_run_qc("passive", 0, road, stop_time, realism=realism)["acc_body"], 1000.0, "Wk")
+        entry = {"theta_true": list(true), "theta0": list(theta_nom), "gammas": {}}
+        for g in gammas:
+            cols = _run_qc("alq", 0, road, stop_time, gamma=g, realism=realism)
+            a = ride_metrics(cols["acc_body"], 1000.0, "Wk")
+            th = cols["theta_hat"][-1]
+            dist0 = [abs(t0 - tt) / abs(tt) for t0, tt in zip(theta_nom, true, strict=True)]
+            dist = [abs(x - tt) / abs(tt) for x, tt in zip(th, true, strict=True)]
+            entry["gammas"][f"{g:g}"] = {
+                "rms_reduction_pct": 100.0 * (p["weighted_rms"] - a["weighted_rms"]) / p["weighted_rms"],
+                "theta_hat_end": [float(x) for x in th],
+                "rel_error_to_true_start": dist0, "rel_error_to_true_end": dist}
+        out[tag] = entry
+    return out
