@@ -71,7 +71,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from trailarm.study.report import report
 
-    return report(out_dir=Path(args.out), cases=args.case, actuators=args.actuator, plots=not args.no_plots)
+    return report(out_dir=Path(args.out), cases=args.case, actuators=args.actuator, plots=not args.no_plots,
+                  heldout=False if args.no_heldout else None)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -115,6 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--case", nargs="*", default=None, help="subset of cases (bump_25 ramp_25 sine_25 sine_70)")
     p.add_argument("--actuator", nargs="*", default=None, help="subset of actuators (ideal limited_5kNm)")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-heldout", action="store_true", help="skip the held-out evaluation (issue 10; it runs with "
+                   "the full report: representative subset of studies/sets/heldout.toml, every baseline)")
     p.set_defaults(func=cmd_report)
     return parser
 

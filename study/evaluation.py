@@ -513,9 +513,11 @@ def plot_heldout(heldout: dict, actuators, out_dir: Path, baselines=BASELINES) -
 
 
 def evaluate(set_path: Path = HELDOUT_SET, names: list[str] | None = None, representative: bool = True,
-             baselines=BASELINES, workers: int | None = None, progress: bool = False) -> dict:
+             baselines=BASELINES, workers: int | None = None, progress: bool = False,
+             actuators: list[str] | None = None) -> dict:
     """Run (the representative subset of) a scenario set with every baseline; returns the report block."""
     sset = load_set(set_path)
+    acts = tuple(actuators) if actuators else sset.actuators
     if names:
         scenarios = sset.subset(names)
     elif representative and sset.representative:
@@ -523,13 +525,13 @@ def evaluate(set_path: Path = HELDOUT_SET, names: list[str] | None = None, repre
     else:
         scenarios = list(sset.scenarios)
     t0 = _time.perf_counter()
-    results = run_jobs(jobs_for(scenarios, baselines, sset.actuators), workers=workers, progress=progress)
-    heldout = assemble_heldout(results, scenarios, sset.actuators, baselines)
+    results = run_jobs(jobs_for(scenarios, baselines, acts), workers=workers, progress=progress)
+    heldout = assemble_heldout(results, scenarios, acts, baselines)
     return {"set": sset.name, "file": str(sset.path.relative_to(REPO)) if sset.path.is_relative_to(REPO)
             else str(sset.path), "scenarios": [s.name for s in scenarios],
             "subset": "representative" if (representative and not names and sset.representative) else
             ("named" if names else "full"), "heldout": heldout,
-            "summary": summarise(heldout, sset.actuators, baselines),
+            "summary": summarise(heldout, acts, baselines), "actuators": list(acts),
             "failures": [{k: r[k] for k in ("scenario", "baseline", "actuator", "error")} for r in results
                          if r["error"]],
             "wall_time_s": _time.perf_counter() - t0}
@@ -546,8 +548,7 @@ def report_hook(rep: dict, out_dir: Path, plots: bool = True, workers: int | Non
                                            f"scenarios of {block['file']})"))
     print()
     if plots:
-        written = plot_heldout(block["heldout"], list(next(iter([load_set(HELDOUT_SET).actuators]))),
-                               Path(out_dir) / "plots")
+        written = plot_heldout(block["heldout"], block["actuators"], Path(out_dir) / "plots")
         print(f"wrote {len(written)} held-out plots in {Path(out_dir) / 'plots'}")
 
 

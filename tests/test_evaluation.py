@@ -109,3 +109,37 @@ def test_every_baseline_runs_through_the_ssp_with_the_in_process_bits(sets):
         else:
             assert np.max(np.abs(ref["tau_app_FL"])) > 1.0  # the controller acts
     assert not math.isnan(got["skyhook"]["vehicle.acc_driver"][-1])
+
+
+def test_heldout_block_shape_summary_and_plots(sets, tmp_path):
+    from dataclasses import replace
+
+    from trailarm.study.evaluation import assemble_heldout, jobs_for, plot_heldout, run_jobs, summarise
+
+    _, heldout = sets
+    scenarios = [replace(heldout.get("bump_h040_v50"), stop_time=1.0)]
+    acts = ("limited_5kNm", "ideal")
+    results = run_jobs(jobs_for(scenarios, BASELINES, acts), workers=1)
+    block = assemble_heldout(results, scenarios, acts)
+    assert set(block) == {"bump_h040_v50/limited_5kNm", "bump_h040_v50/ideal"}
+    for by_b in block.values():
+        assert set(by_b) == set(BASELINES) - {"passive"}
+        for b, sigs in by_b.items():
+            if "error" in sigs:  # a run that diverged is reported, not dropped (skyhook + ideal actuator does)
+                assert b == "skyhook" and "non-finite" in sigs["error"]
+                continue
+            assert {"heave", "pitch", "driver", "crew", "actuator", "suspension"} <= set(sigs)
+            v = sigs["driver"]["weighted_rms"]
+            assert set(v) == {"passive", "active", "reduction_pct"}
+            assert v["reduction_pct"] == pytest.approx(100.0 * (v["passive"] - v["active"]) / v["passive"])
+    # the zero-torque baselines use no energy; the controllers do
+    assert block["bump_h040_v50/ideal"]["passive_damped"]["actuator"]["energy"]["active"] == 0.0
+    assert block["bump_h040_v50/ideal"]["alq"]["actuator"]["energy"]["active"] > 0.0
+    summary = summarise(block, acts)
+    e = summary["limited_5kNm"]["alq_anchored"]
+    assert e["n_scenarios"] == 1 and e["n_failed"] == 0
+    assert e["driver_rms_reduction_pct"]["median"] == pytest.approx(
+        block["bump_h040_v50/limited_5kNm"]["alq_anchored"]["driver"]["weighted_rms"]["reduction_pct"])
+    assert e["actuator_max_abs_tau"]["max"] <= 5000.0 + 1e-9
+    written = plot_heldout(block, acts, tmp_path)
+    assert len(written) >= 8 and all(p.stat().st_size > 1000 for p in written)

@@ -24,7 +24,8 @@ def report(tmp_path_factory):
     if not (BUILD_SSP / "vehicle.ssp").is_file():
         subprocess.run([sys.executable, "-m", "trailarm", "build"], check=True, cwd=REPO)
     out = tmp_path_factory.mktemp("report")
-    proc = subprocess.run([sys.executable, "-m", "trailarm", "report", "--out", str(out)], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "trailarm", "report", "--out", str(out), "--no-heldout"],
+                          capture_output=True,
                           text=True, cwd=REPO, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out, json.loads((out / "ride_report.json").read_text()), proc.stdout

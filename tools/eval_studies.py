@@ -36,11 +36,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("study", choices=("heldout", "offset", "coupling", "adaptation"))
     ap.add_argument("--out", default=str(REPO / "out" / "evaluation"))
+    ap.add_argument("--actuator", action="append", choices=("limited_5kNm", "ideal"),
+                    help="heldout: restrict to these actuators (default: the set's)")
     args = ap.parse_args(argv)
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     if args.study == "heldout":
-        block = ev.evaluate(ev.HELDOUT_SET, representative=False, progress=True)
+        block = ev.evaluate(ev.HELDOUT_SET, representative=False, progress=True, actuators=args.actuator)
         print(ev.format_summary(block["summary"], f"held-out set (full, {len(block['scenarios'])} scenarios)"))
         ev.plot_heldout(block["heldout"], list(ev.load_set(ev.HELDOUT_SET).actuators), out_dir / "plots")
         result = block
