@@ -60,8 +60,8 @@ PASSIVE_DAMPING = 0.7
 #: sky-hook rate [N s/m] with cancellation, best on the tuning set (tools/tune_eval.py skyhook)
 SKYHOOK_C = 10.0e3
 #: the anchored, saturation-aware ALQ (tools/tune_eval.py anchored, tuning set only)
-ANCHORED: dict[str, Any] = {"reference_form": "anchored", "velocity_gain": 4.0, "anchor_cutoff": 0.2,
-                            "headroom": 0.9}
+ANCHORED: dict[str, Any] = {"reference_form": "anchored", "velocity_gain": 1.0, "velocity_cutoff": 0.1,
+                            "anchor_cutoff": 0.1, "headroom": 0.9}
 
 BASELINES: tuple[str, ...] = ("passive", "passive_damped", "skyhook", "lq_fixed", "alq", "alq_anchored")
 #: metrics stored per ride signal
