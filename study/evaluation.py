@@ -31,7 +31,6 @@ the suspension working space used (largest range of the active corners' deflecti
 from __future__ import annotations
 
 import math
-import os
 import time as _time
 import tomllib
 from concurrent.futures import ProcessPoolExecutor
@@ -332,7 +331,6 @@ def run_one(scenario: Scenario, baseline: str, actuator: str, ctrl_overrides: di
 
 
 def _job(args):
-    os.nice(5) if hasattr(os, "nice") else None
     return run_one(*args)
 
 

@@ -38,14 +38,35 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(REPO / "out" / "evaluation"))
     ap.add_argument("--actuator", action="append", choices=("limited_5kNm", "ideal"),
                     help="heldout: restrict to these actuators (default: the set's)")
+    ap.add_argument("--fresh", action="store_true", help="heldout: rerun groups already saved")
     args = ap.parse_args(argv)
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     if args.study == "heldout":
-        block = ev.evaluate(ev.HELDOUT_SET, representative=False, progress=True, actuators=args.actuator)
-        print(ev.format_summary(block["summary"], f"held-out set (full, {len(block['scenarios'])} scenarios)"))
-        ev.plot_heldout(block["heldout"], list(ev.load_set(ev.HELDOUT_SET).actuators), out_dir / "plots")
-        result = block
+        # group by group, each saved as it completes (out/evaluation/heldout_<group>.json), then merged
+        sset = ev.load_set(ev.HELDOUT_SET)
+        order = ["bump", "iso8608", "pothole", "ramp", "plant", "sensor", "actuator", "coupling", "sine"]
+        groups = sorted({s.group for s in sset.scenarios}, key=lambda g: order.index(g) if g in order else 99)
+        merged: dict = {"heldout": {}, "scenarios": [], "failures": [], "wall_time_s": 0.0}
+        for g in groups:
+            part_path = out_dir / f"heldout_{g}.json"
+            if part_path.is_file() and not args.fresh:
+                block = json.loads(part_path.read_text())
+            else:
+                names = [s.name for s in sset.scenarios if s.group == g]
+                block = ev.evaluate(ev.HELDOUT_SET, names=names, progress=True, actuators=args.actuator)
+                part_path.write_text(json.dumps(_clean(block), indent=1))
+            merged["heldout"].update(block["heldout"])
+            merged["scenarios"] += block["scenarios"]
+            merged["failures"] += block["failures"]
+            merged["wall_time_s"] += block["wall_time_s"]
+            merged["actuators"] = block["actuators"]
+            print(f"group {g}: {len(block['scenarios'])} scenarios done", flush=True)
+        merged["summary"] = ev.summarise(merged["heldout"], merged["actuators"])
+        merged["set"], merged["file"], merged["subset"] = sset.name, str(sset.path.relative_to(REPO)), "full"
+        print(ev.format_summary(merged["summary"], f"held-out set (full, {len(merged['scenarios'])} scenarios)"))
+        ev.plot_heldout(merged["heldout"], merged["actuators"], out_dir / "plots")
+        result = merged
     elif args.study == "offset":
         result = ev.offset_study()
     elif args.study == "coupling":
