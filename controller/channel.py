@@ -107,6 +107,7 @@ class AlqChannel:
         self._aref = (AnchoredReference(p.r_min, p.r_max, p.r_init, p.velocity_gain, p.velocity_cutoff,
                                         p.anchor_cutoff, p.dt, hf_cutoff=p.hf_cutoff) if self._anchored else None)
         self._governor = self._anchored and self._switching and math.isfinite(p.tau_max)
+        self._compliance = th0_si[p.m] / th0_si[-1]  # static compliance b0/a0 of θ0 [rad/(N m)] (anchored form)
         lower, upper = projection_bounds(self._theta0, p.m, p.box_frac, p.b0_min_frac)
         self._est = GradientEstimator(
             p.n, p.m, self._theta0, p.filter_pole, p.dt, p.gamma, p.alpha_n, lower, upper,
@@ -226,7 +227,7 @@ class AlqChannel:
         # 2. reference (step 1)
         r = self._ref.update(acc)
         if self._aref is not None:
-            r = self._clip_ref(self._aref.update(y, acc)[1])
+            r = self._clip_ref(self._aref.update(y - u_prev * self._compliance, acc)[1])
         if r_ext is not None:
             r = self._clip_ref(r_ext)
         # 3. adaptive law and certainty-equivalence vectors (steps 2-5)

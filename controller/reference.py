@@ -89,13 +89,16 @@ class ReferenceCalculator:
 
 
 class AnchoredReference:
-    """Reference anchored to the measured arm angle, with a band-limited skyhook increment (issue 10).
+    """Reference anchored to the torque-free arm angle, with a band-limited skyhook increment (issue 10).
 
-    The anchor is the measured arm angle itself (``anchor_cutoff = inf``, default) or its first-order low-pass at
-    ``anchor_cutoff``; the increment is a skyhook-like demand from an inertial body-velocity estimate that has zero
-    DC gain::
+    The anchor is the *torque-free* arm angle ``y − u·b0/a0`` (the measured angle minus the static deflection that the
+    applied torque u causes through θ0's static compliance b0/a0), itself (``anchor_cutoff = inf``) or low-passed at
+    ``anchor_cutoff``.  Anchoring to the plain arm angle would be neutrally stable under the servo's integral action
+    (any angle the servo holds becomes the anchor, with the torque that holds it); anchoring to the torque-free angle
+    makes the static torque zero and the static height the passive one.  The increment is a skyhook-like demand from
+    an inertial body-velocity estimate that has zero DC gain::
 
-        a_bar = y                 (or LP_fa(y))                 anchor: the law asks for no static torque
+        a_bar = LP_fa(y − u b0/a0)                             anchor: the law asks for no static torque
         v_hat = s / (s + w_v)^2 * LP_hf(acc)                    band-limited velocity, w_v = 2 pi velocity_cutoff
         r     = clip(a_bar - span tanh(K_v v_hat / span), r_min, r_max)
 
@@ -144,7 +147,11 @@ class AnchoredReference:
         self.velocity = 0.0
 
     def update(self, y: float, acc: float) -> tuple[float, float]:
-        """Filter one sample; returns ``(anchor a_bar, unclipped reference a_bar + increment)``."""
+        """Filter one sample; returns ``(anchor a_bar, unclipped reference a_bar + increment)``.
+
+        ``y`` is the anchor input: the channel passes the torque-free arm-angle estimate ``y − u·b0/a0`` (θ0's static
+        compliance times the applied torque), so the anchor settles where the static torque is zero.
+        """
         st = self.stages
         e = self.e
         if not self.started:  # at rest: the first reading is the offset

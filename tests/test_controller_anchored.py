@@ -44,19 +44,30 @@ def test_velocity_estimate_has_zero_dc_gain_and_integrates_in_band():
     assert amp == pytest.approx(A / wf, rel=0.03)
 
 
-def test_constant_offset_moves_no_reference_and_asks_no_torque():
-    p = AlqParams(reference_form="anchored", velocity_gain=4.0, tau_max=5000.0)
-    ch = AlqChannel(p)
-    ch.reset(0.45)
-    for _ in range(3000):
-        tau = ch.step(0.45, 0.5)
-    assert ch.reference == pytest.approx(0.45, abs=1e-12)
-    assert abs(tau) < 1e-6
-    eq4 = AlqChannel(AlqParams(k_ref=25.0, lpf_cutoff=0.2, tau_max=5000.0))
-    eq4.reset(0.45)
-    for _ in range(3000):
-        eq4.step(0.45, 0.5)
-    assert eq4.reference < 0.30  # eq. 4 (paper form): the offset drives the reference towards r_min
+def _closed_loop_offset(params: AlqParams, offset: float, step_at: int | None, n: int = 12000):
+    from trailarm.plant.realism import Realism
+
+    qc = QuarterCar(realism=Realism(acc_bias=offset if step_at is None else 0.0))
+    ch = AlqChannel(params)
+    ch.reset(qc.arm_angle_meas)
+    for k in range(n):
+        acc = qc.acc_body_meas + (offset if step_at is not None and k >= step_at else 0.0)
+        qc.step(k * DT, DT, ch.step(qc.arm_angle_meas, acc, qc.tau_applied))
+    return qc, ch
+
+
+@pytest.mark.parametrize("offset", [0.5, -0.5])
+def test_constant_offset_leaves_no_static_torque_or_height_change(offset):
+    p = AlqParams(reference_form="anchored", velocity_gain=1.0, velocity_cutoff=0.1, anchor_cutoff=0.1,
+                  tau_max=5000.0)
+    free = QuarterCar()
+    for step_at in (None, 1000):  # offset from power-up, and appearing after 1 s (then decays)
+        qc, ch = _closed_loop_offset(p, offset, step_at, n=25000)
+        assert abs(qc.tau_applied) < 0.01 * 5000.0
+        assert abs(qc.body_z - free.body_z) < 1e-3
+    eq4 = AlqParams(k_ref=25.0, lpf_cutoff=0.2, lq_weight=1e-2, observer_pole=15.0, tau_max=5000.0)
+    qc, ch = _closed_loop_offset(eq4, offset, None, n=8000)
+    assert abs(qc.tau_applied) > 0.2 * 5000.0  # eq. 4 (paper form): the offset asks for static torque
 
 
 def test_governor_keeps_the_unsaturated_command_within_the_headroom():
