@@ -181,9 +181,9 @@ class AlqParams:
     torque_scale: float | None = None
     ref_change_tol: float = 0.0
     reference_form: str = "eq4"
-    velocity_gain: float = 4.0
-    velocity_cutoff: float = 0.2
-    anchor_cutoff: float = math.inf
+    velocity_gain: float = 1.0
+    velocity_cutoff: float = 0.1
+    anchor_cutoff: float = 0.1
     headroom: float = 0.9
     skyhook_c: float = 0.0
     arm_length: float = 0.5

@@ -582,9 +582,6 @@ def coupling_study(baselines=("skyhook", "lq_fixed", "alq", "alq_anchored"), act
                    roads=None) -> dict:
     """Jacobi target (issue 10): the change of the weighted-RMS reductions (points) when every torque reaches the
     plant one step later (a Jacobi master), on the vehicle (held-out roads) and on the quarter car."""
-    from trailarm.study.inprocess import run_quarter_car
-    from trailarm.study.ride import ride_metrics
-
     roads = roads or [("bump_h040_v50", {"kind": "bump", "h": 0.04, "speed_kmh": 50.0}),
                       ("bump_h060_v30", {"kind": "bump", "h": 0.06, "speed_kmh": 30.0}),
                       ("iso_D_v45_s7", {"kind": "iso8608", "road_class": "D", "speed_kmh": 45.0, "seed": 7})]
@@ -613,24 +610,31 @@ def coupling_study(baselines=("skyhook", "lq_fixed", "alq", "alq_anchored"), act
             rj = 100.0 * (p[sig]["weighted_rms"] - j[sig]["weighted_rms"]) / p[sig]["weighted_rms"]
             row[sig] = {"gauss_seidel": rg, "jacobi": rj, "change_points": rj - rg}
         vehicle.setdefault(f"{name}/{a}", {})[b] = row
+    qc = coupling_study_quarter_car()
+    return {"vehicle": vehicle, "quarter_car": qc}
+
+
+def coupling_study_quarter_car() -> dict:
+    """The quarter car + the quarter_car.ssp ALQ, Gauss-Seidel vs one step of coupling delay (Jacobi), on the
+    paper bump (25 km/h, time mode) and an ISO 8608 class C road (45 km/h, seed 8): body-acceleration reduction."""
+    from trailarm.plant.roads import make_road as _mk
+    from trailarm.study.ride import ride_metrics
+
     qc: dict = {}
-    for road_name, over in (("bump_h040_v25", {"plant.road_kind": "bump"}),
-                            ("iso_C_v45_s8", {"plant.road_kind": "iso8608", "plant.road_class": "C",
-                                              "plant.road_speed": 12.5, "plant.road_seed": 8})):
-        if over["plant.road_kind"] == "iso8608":
-            from trailarm.plant.roads import make_road as _mk
-            road_obj = _mk("iso8608", road_class="C", speed=12.5, seed=8)
-        else:
-            road_obj = None
+    for road_name, road_obj in (("bump_h040_v25", None),
+                                ("iso_C_v45_s8", _mk("iso8608", road_class="C", speed=12.5, seed=8))):
         runs = {}
         for label, mode, delay in (("passive", "passive", 0), ("gauss_seidel", "alq", 0), ("jacobi", "alq", 1)):
             cols = _run_qc(mode, delay, road_obj, 8.0)
             runs[label] = ride_metrics(cols["acc_body"], 1000.0, "Wk")["weighted_rms"]
+            if label != "passive":
+                runs[label + "_max_abs_tau"] = float(np.max(np.abs(cols["tau"])))
         rg = 100.0 * (runs["passive"] - runs["gauss_seidel"]) / runs["passive"]
         rj = 100.0 * (runs["passive"] - runs["jacobi"]) / runs["passive"]
-        qc[road_name] = {"gauss_seidel": rg, "jacobi": rj, "change_points": rj - rg}
-    del run_quarter_car
-    return {"vehicle": vehicle, "quarter_car": qc}
+        qc[road_name] = {"gauss_seidel": rg, "jacobi": rj, "change_points": rj - rg,
+                         "max_abs_tau_gauss_seidel": runs["gauss_seidel_max_abs_tau"],
+                         "max_abs_tau_jacobi": runs["jacobi_max_abs_tau"]}
+    return qc
 
 
 def _run_qc(mode: str, delay: int, road, stop_time: float, gamma: float | None = None, realism=None,
@@ -656,6 +660,7 @@ def _run_qc(mode: str, delay: int, road, stop_time: float, gamma: float | None =
     n = int(round(stop_time / 1e-3))
     acc = np.empty(n + 1)
     arm = np.empty(n + 1)
+    taus = np.zeros(n + 1)
     theta = np.empty((n + 1, 3))
     acc[0], arm[0], theta[0] = qc.acc_body, qc.arm_angle, ch.theta_hat
     pending = [ch.tau_cmd] * delay
@@ -665,12 +670,12 @@ def _run_qc(mode: str, delay: int, road, stop_time: float, gamma: float | None =
             pending.append(tau)
             tau = pending.pop(0)
         qc.step(k * 1e-3, 1e-3, tau)
-        acc[k + 1], arm[k + 1] = qc.acc_body, qc.arm_angle
+        acc[k + 1], arm[k + 1], taus[k + 1] = qc.acc_body, qc.arm_angle, qc.tau_applied
         if k % 100 == 99 or k == n - 1:
             theta[k + 1] = ch.theta_hat
         else:
             theta[k + 1] = theta[k]
-    return {"acc_body": acc, "arm_angle": arm, "theta_hat": theta}
+    return {"acc_body": acc, "arm_angle": arm, "theta_hat": theta, "tau": taus}
 
 
 def adaptation_study(gammas=(0.0, 1e3, 1e4, 1e5), stop_time: float = 30.0) -> dict:

@@ -89,8 +89,8 @@ class AlqController(TrailarmSlave):
         theta0 = defaults.theta0_resolved
         for (name, (unit, text)), value in zip(MODEL.items(), theta0, strict=True):
             self.add_real(f"theta0_{name}", "parameter", unit, text, start=value)
-        self.add_real("anchor_cutoff", "parameter", "Hz", f"anchored reference: low-pass corner of the arm-angle "
-                      f"anchor; {UNLIMITED:g} = the measured angle itself", start=UNLIMITED)
+        self.add_real("anchor_cutoff", "parameter", "Hz", f"anchored reference: low-pass corner of the torque-free "
+                      f"arm-angle anchor; {UNLIMITED:g} = unfiltered", start=defaults.anchor_cutoff)
         self.add_real("torque_scale", "parameter", "N.m", "torque normalisation; 0 = static torque per rad of theta0",
                       start=0.0)
         self.add_real("tau_max", "parameter", "N.m",
