@@ -11,8 +11,8 @@ with the same actuator limit (5 kN.m and ideal):
   tuning set, ``tools/tune_eval.py passive``);
 * ``skyhook``: ideal body-velocity sensor above each wheel, strut-damping cancellation, c = :data:`SKYHOOK_C`
   (best on the tuning set, ``tools/tune_eval.py skyhook``);
-* ``lq_fixed``: the vehicle SSP's ALQ with ``gamma = 0`` (fixed model);
-* ``alq``: the vehicle SSP's ALQ as shipped (eq. 4 reference);
+* ``lq_fixed``: the vehicle SSP's ALQ with ``gamma = 0`` (fixed model; the SSP default since issue 10);
+* ``alq``: the vehicle SSP's ALQ with adaptation, ``gamma = 1e3`` (eq. 4 reference; the default before issue 10);
 * ``alq_anchored``: the ALQ with the anchored, saturation-aware reference (controller/README.md), parameters
   :data:`ANCHORED` (tuned on the tuning set, ``tools/tune_eval.py anchored``).
 
@@ -206,7 +206,7 @@ def baseline_setup(baseline: str, overrides: dict | None = None) -> tuple[dict[s
     elif baseline == "lq_fixed":
         ctrl = {"gamma": 0.0}
     elif baseline == "alq":
-        ctrl = {}
+        ctrl = {"gamma": 1.0e3}  # the paper's adaptive ALQ (the SSP default is the fixed model since issue 10)
     elif baseline == "alq_anchored":
         ctrl = dict(ANCHORED)
     else:
