@@ -165,7 +165,7 @@ def project_fmus() -> dict[str, tuple[Path, dict[str, Path], list[Path]]]:
         "AlqController": (slaves / "AlqController.py", {"controller": controller}, [EXIT_GUARD]),
         "Vehicle": (slaves / "Vehicle.py", {"plant": plant}, [PLANT_VARS, ENVELOPE, EXIT_GUARD]),
         # the same vehicle rebuilt in Exudyn (issue 14); exudyn itself comes from the host Python's site-packages
-        "VehicleExudyn": (slaves / "VehicleExudyn.py", {"plant": plant}, [PLANT_VARS]),
+        "VehicleExudyn": (slaves / "VehicleExudyn.py", {"plant": plant}, [PLANT_VARS, ENVELOPE, EXIT_GUARD]),
     }
     return {k: v for k, v in table.items() if v[0].is_file()}
 

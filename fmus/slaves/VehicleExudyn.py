@@ -18,7 +18,10 @@ from __future__ import annotations
 import math
 
 from pythonfmu import DefaultExperiment
-from VehicleExudyn_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
+from pythonfmu.enums import Fmi2Status
+from VehicleExudyn_impl.envelope import Envelope, add_envelope_parameters
+from VehicleExudyn_impl.exit_guard import install as install_exit_guard
+from VehicleExudyn_impl.layer import UNLIMITED, TrailarmSlave, escape_log, fmi_limit
 from VehicleExudyn_impl.plant.exudyn_vehicle import OUTPUT_UNITS, ExudynVehicle, RearGeometry
 from VehicleExudyn_impl.plant.params import ArmParams, StrutParams, TyreParams
 from VehicleExudyn_impl.plant.roads import V_REF, make_road
@@ -107,6 +110,7 @@ class VehicleExudyn(TrailarmSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        install_exit_guard(kwargs.get("resources"), "VehicleExudyn")  # pythonfmu 0.7.0 exit-path fix (exit_guard.py)
         vp = VehicleParams()
         rg = RearGeometry()
         self.add_parameter_table(vp, HULL)
@@ -126,6 +130,7 @@ class VehicleExudyn(TrailarmSlave):
         self.add_real("spectral_radius", "parameter", "1", "generalized-alpha spectral radius rho_inf (1 = no "
                       "numerical damping)", start=0.9)
         add_road_parameters(self, "bump", ROAD_KINDS, V_REF)
+        add_envelope_parameters(self)
         for c in ARM_CORNERS:
             self.add_real(f"tau_{c}", "input", "N.m", f"actuator torque command {c}, + increases the arm angle")
         for name, unit in OUTPUT_UNITS.items():
@@ -149,9 +154,15 @@ class VehicleExudyn(TrailarmSlave):
             raise ValueError(f"n_sub must be an integer >= 1 (got {n_sub})")
         road = make_road_from(self, make_road, ROAD_KINDS)
         rear = RearGeometry(**{fname: float(getattr(self, name)) for name, (fname, _, _) in REAR_GEOMETRY.items()})
-        self.model = ExudynVehicle(self._params(), road=road, speed=float(self.road_speed), rear=rear,
+        params = self._params()
+        self.model = ExudynVehicle(params, road=road, speed=float(self.road_speed), rear=rear,
                                    h=self.fixed_step / n_sub, spectral_radius=float(self.spectral_radius))
         self._tau_names = [f"tau_{c}" for c in ARM_CORNERS]
+        self._envelope = Envelope(lambda text: self.log(escape_log(text), Fmi2Status.warning),
+                                  float(self.env_acc_max), float(self.env_disp_max), float(self.env_stop_time),
+                                  ("acc_heave", "acc_driver", "acc_crew", "acc_hull_mid"),
+                                  ("heave", "driver_z", "crew_z"), tuple(f"a_{c}" for c in ARM_CORNERS),
+                                  params.arm.a_stop_lo, params.arm.a_stop_hi)
         self._publish()
 
     def _publish(self) -> None:
@@ -165,6 +176,7 @@ class VehicleExudyn(TrailarmSlave):
                 raise ValueError(f"input {name} is not finite ({value!r} N.m)")
         self.model.step(t, h, tau)
         self._publish()
+        self._envelope.check(t + h, self.model.outputs)
 
     def model_state(self):
         return self.model.get_state()
