@@ -86,3 +86,85 @@ class ReferenceCalculator:
         st[1] = x
         r = self.r_init + self.k_ref * math.tanh(-x / self.acc_scale) * self.span
         return self.r_min if r < self.r_min else (self.r_max if r > self.r_max else r)
+
+
+class AnchoredReference:
+    """Reference anchored to the torque-free arm angle, with a band-limited skyhook increment (issue 10).
+
+    The anchor is the *torque-free* arm angle ``y − u·b0/a0`` (the measured angle minus the static deflection that the
+    applied torque u causes through θ0's static compliance b0/a0), itself (``anchor_cutoff = inf``) or low-passed at
+    ``anchor_cutoff``.  Anchoring to the plain arm angle would be neutrally stable under the servo's integral action
+    (any angle the servo holds becomes the anchor, with the torque that holds it); anchoring to the torque-free angle
+    makes the static torque zero and the static height the passive one.  The increment is a skyhook-like demand from
+    an inertial body-velocity estimate that has zero DC gain::
+
+        a_bar = LP_fa(y − u b0/a0)                             anchor: the law asks for no static torque
+        v_hat = s / (s + w_v)^2 * LP_hf(acc)                    band-limited velocity, w_v = 2 pi velocity_cutoff
+        r     = clip(a_bar - span tanh(K_v v_hat / span), r_min, r_max)
+
+    With ``a_bar = y`` the arm-angle error the ALQ regulates is ``y - r = span tanh(K_v v_hat / span)``: outside the
+    velocity band (at DC and above the ``hf_cutoff`` guard) the servo asks for nothing and the passive suspension
+    works; in the body-mode band it asks for a skyhook-like arm motion.  ``v_hat`` is the body velocity for
+    ``w_v << w << w_hf``; a constant accelerometer offset b gives ``v_hat -> 0`` (peak ``b/(e w_v)`` after a step
+    of b).  The filters start at rest on the first sample (the first reading is taken as the offset).  Exact ZOH
+    discretisation of every first-order stage.  The channel limits the increment to the torque headroom
+    (``AlqChannel._govern``).
+
+    Parameters
+    ----------
+    r_min, r_max, r_init : float
+        Reference range and the nominal angle [rad] (span = min(r_max - r_init, r_init - r_min)).
+    velocity_gain : float
+        K_v [rad/(m/s)].
+    velocity_cutoff : float
+        High-pass corner f_v of the velocity estimate [Hz].
+    anchor_cutoff : float
+        Low-pass corner of the anchor [Hz]; ``inf`` = the measured arm angle itself.
+    dt : float
+        Sample time [s].
+    hf_cutoff : float
+        Low-pass on the acceleration [Hz] (``inf`` = off), as the guard of eq (4).
+    """
+
+    def __init__(self, r_min: float, r_max: float, r_init: float, velocity_gain: float, velocity_cutoff: float,
+                 anchor_cutoff: float, dt: float, hf_cutoff: float = math.inf) -> None:
+        self.r_min = float(r_min)
+        self.r_max = float(r_max)
+        self.span = min(self.r_max - r_init, r_init - self.r_min)
+        self.k_v = float(velocity_gain)
+        w = 2.0 * math.pi * velocity_cutoff
+        self.w = w
+        self.e = math.exp(-w * dt)
+        self.e_anchor = math.exp(-2.0 * math.pi * anchor_cutoff * dt) if math.isfinite(anchor_cutoff) else 0.0
+        self.alpha_hf = 1.0 - math.exp(-2.0 * math.pi * hf_cutoff * dt) if math.isfinite(hf_cutoff) else 1.0
+        self.stages = [0.0, 0.0, 0.0, 0.0]  # [guard LP of acc, leaky integral, its LP, anchor]
+        self.started = False
+        self.velocity = 0.0
+
+    def reset(self, y0: float) -> None:
+        self.stages = [0.0, 0.0, 0.0, float(y0)]
+        self.started = False
+        self.velocity = 0.0
+
+    def update(self, y: float, acc: float) -> tuple[float, float]:
+        """Filter one sample; returns ``(anchor a_bar, unclipped reference a_bar + increment)``.
+
+        ``y`` is the anchor input: the channel passes the torque-free arm-angle estimate ``y − u·b0/a0`` (θ0's static
+        compliance times the applied torque), so the anchor settles where the static torque is zero.
+        """
+        st = self.stages
+        e = self.e
+        if not self.started:  # at rest: the first reading is the offset
+            p = acc / self.w
+            st[0], st[1], st[2] = acc, p, p
+            self.started = True
+        g = st[0] + self.alpha_hf * (acc - st[0])
+        p = e * st[1] + (1.0 - e) / self.w * g
+        lp = e * st[2] + (1.0 - e) * p
+        ea = self.e_anchor
+        a_bar = y if ea == 0.0 else ea * st[3] + (1.0 - ea) * y
+        st[0], st[1], st[2], st[3] = g, p, lp, a_bar
+        v = p - lp
+        self.velocity = v
+        span = self.span
+        return a_bar, a_bar - span * math.tanh(self.k_v * v / span)

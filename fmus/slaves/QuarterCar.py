@@ -17,8 +17,19 @@ from QuarterCar_impl.exit_guard import install as install_exit_guard
 from QuarterCar_impl.layer import UNLIMITED, TrailarmSlave, escape_log, fmi_limit
 from QuarterCar_impl.plant.params import ArmParams, QuarterCarParams, StrutParams, TyreParams
 from QuarterCar_impl.plant.quarter_car import QuarterCar as QuarterCarModel
+from QuarterCar_impl.plant.realism import REALISM_DESCRIPTIONS, REALISM_UNITS, Realism
 from QuarterCar_impl.plant.roads import V_REF, make_road
-from QuarterCar_impl.plant_vars import ARM, ROAD_KINDS, STRUT, TYRE, add_road_parameters, make_road_from
+from QuarterCar_impl.plant_vars import (
+    ARM,
+    QUARTER_CAR_REALISM,
+    ROAD_KINDS,
+    STRUT,
+    TYRE,
+    add_realism_parameters,
+    add_road_parameters,
+    make_road_from,
+    read_realism,
+)
 
 CAR = {
     "M_q": ("kg", "body (hull) mass share carried by the corner"),
@@ -57,6 +68,7 @@ class QuarterCar(TrailarmSlave):
         self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1)
         add_road_parameters(self, "bump", ROAD_KINDS, V_REF)
         add_envelope_parameters(self)
+        add_realism_parameters(self, REALISM_UNITS, REALISM_DESCRIPTIONS, QUARTER_CAR_REALISM, UNLIMITED)
 
         self.add_real("tau_cmd", "input", "N.m", "actuator torque command at the pivot, + increases the arm angle")
         self.add_real("road_z", "input", "m", "road height under the wheel (road_kind = external), held over the step")
@@ -74,6 +86,10 @@ class QuarterCar(TrailarmSlave):
             ("suspension_deflection", "m", "L_a (sin a0 - sin a), compression positive"),
             ("tau_applied", "N.m", "saturated actuator torque applied over the last step"),
             ("road_z_used", "m", "road height under the wheel at the output time"),
+            ("arm_angle_meas", "rad", "MEASURED arm angle (encoder quantisation, plant.realism); the controller "
+             "reads this"),
+            ("acc_body_meas", "m/s2", "MEASURED body acceleration (bias, noise, grade term); the controller reads "
+             "this"),
         ):
             self.add_real(name, "output", unit, text, depends_on=[])
         self.model = None
@@ -96,8 +112,9 @@ class QuarterCar(TrailarmSlave):
         road = make_road_from(self, make_road, ROAD_KINDS)
         self._external = str(self.road_kind).strip().lower() == "external"
         start = None if self.start_angle == params.arm.a0 else float(self.start_angle)
+        realism = read_realism(self, Realism, QUARTER_CAR_REALISM, fmi_limit)
         self.model = QuarterCarModel(params, road=road,
-                                     n_sub=int(self.n_sub), start_angle=start)
+                                     n_sub=int(self.n_sub), start_angle=start, realism=realism)
         self._envelope = Envelope(lambda text: self.log(escape_log(text), Fmi2Status.warning),
                                   float(self.env_acc_max), float(self.env_disp_max), float(self.env_stop_time),
                                   ("acc_body",), ("body_z",), ("arm_angle",), params.arm.a_stop_lo,
@@ -118,6 +135,8 @@ class QuarterCar(TrailarmSlave):
         d["suspension_deflection"] = m.suspension_deflection
         d["tau_applied"] = m.tau_applied
         d["road_z_used"] = m.road_z_used
+        d["arm_angle_meas"] = m.arm_angle_meas
+        d["acc_body_meas"] = m.acc_body_meas
 
     def advance(self, t: float, h: float) -> None:
         d = self.__dict__
@@ -135,10 +154,12 @@ class QuarterCar(TrailarmSlave):
         self._envelope.check(t + h, self.__dict__)
 
     def model_state(self):
-        return self.model.get_state(), self.model.tau_applied, self.model.road_z_used, self.model._road_zdot_used
+        m = self.model
+        return m.get_state(), m.tau_applied, m.road_z_used, m._road_zdot_used, m.realism_state()
 
     def set_model_state(self, state) -> None:
-        x, tau, zr, zrd = state
+        x, tau, zr, zrd, realism = state
         self.model.tau_applied, self.model.road_z_used, self.model._road_zdot_used = tau, zr, zrd
         self.model.set_state(x)
+        self.model.set_realism_state(realism)
         self._publish()
