@@ -140,7 +140,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     kwargs = {"params": _parse_params(args.param)} if args.param else {}
     return report(out_dir=_check_out_dir(Path(args.out)), cases=args.case, actuators=args.actuator,
                   plots=not args.no_plots,
-                  heldout=False if args.no_heldout else None, **kwargs)
+                  heldout=False if args.no_heldout else None,
+                  swap=False if args.no_swap else None, **kwargs)
 
 
 def _add_package_flags(p: argparse.ArgumentParser) -> None:
@@ -206,6 +207,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--param", action="append", default=[], metavar="COMP.NAME=VALUE",
                    help="override a parameter in every run (repeatable), e.g. --param vehicle.road_h=0.05")
+    p.add_argument("--no-swap", action="store_true", help="skip the swap (issue 14: the same cases on the Exudyn "
+                   "plant, out/swap.json; it runs with the full report when exudyn is installed)")
     p.add_argument("--no-heldout", action="store_true", help="skip the held-out evaluation (issue 10; it runs with "
                    "the full report: representative subset of studies/sets/heldout.toml, every baseline)")
     p.set_defaults(func=cmd_report)

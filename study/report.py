@@ -262,14 +262,18 @@ def write_report(report: dict, out_dir: Path) -> Path:
 
 def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] | None = None,
            plots: bool = True, workers: int | None = None, params: dict[str, object] | None = None,
-           heldout: bool | None = None) -> int:
+           heldout: bool | None = None, swap: bool | None = None) -> int:
     """``trailarm report``: run the cases, print the tables, write the JSON, CSVs and plots.
 
     ``params``: user overrides (``component.variable`` -> value) applied to every run after the case's own.
     ``heldout``: add the held-out evaluation (issue 10); default: with the full report (no case/actuator selection).
+    ``swap``: add the swap (issue 14: the same cases, passive vs ALQ, on the Exudyn plant beside ours,
+    ``swap.json``); default: with the full report and no user overrides (it skips with a note without exudyn).
     """
     if heldout is None:
         heldout = cases is None and actuators is None
+    if swap is None:
+        swap = cases is None and actuators is None and not params
     cases = cases or list(CASES)
     actuators = actuators or list(ACTUATORS)
     for name in cases:
@@ -301,6 +305,15 @@ def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] |
         from trailarm.study.evaluation import report_hook
 
         report_hook(rep, out_dir, plots=plots, workers=workers)
+        rep["wall_time_s"] = _time.perf_counter() - t0
+    if swap:
+        # issue 14: the controller tuned on our plant, unchanged, on the Exudyn plant (study/swap.py)
+        from trailarm.study.swap import swap_report
+
+        print("the swap: weighted-RMS reduction of ALQ over passive, our plant / the Exudyn plant")
+        print(swap_report(out_dir / "swap.json", cases, actuators, workers=workers))
+        print()
+        rep["swap"] = "swap.json" if (out_dir / "swap.json").is_file() else None
         rep["wall_time_s"] = _time.perf_counter() - t0
     path = write_report(rep, out_dir)
     print(f"wrote {_relative(str(path))} and {len(results)} run CSVs in {_relative(str(out_dir / 'runs'))}")
