@@ -31,6 +31,7 @@ the suspension working space used (largest range of the active corners' deflecti
 from __future__ import annotations
 
 import math
+import os
 import time as _time
 import tomllib
 from concurrent.futures import ProcessPoolExecutor
@@ -42,11 +43,12 @@ from typing import Any
 
 import numpy as np
 from trailarm.study.cases import ACTUATORS, SIGNALS
-from trailarm.study.paths import REPO
+from trailarm.study.paths import BUILD, REPO
 
 SETS_DIR = REPO / "studies" / "sets"
 TUNING_SET = SETS_DIR / "tuning.toml"
 HELDOUT_SET = SETS_DIR / "heldout.toml"
+VEHICLE_SSP = BUILD / "ssp" / "vehicle.ssp"  # the system every baseline is a parameter set of
 CORNERS = ("FL", "FR", "ML", "MR")
 #: the measured acceleration each channel reads (plant-spec §3.5, paper Fig. 8)
 CHANNEL_ACC = {"FL": "acc_meas_driver", "FR": "acc_meas_driver", "ML": "acc_meas_hull_mid",
@@ -367,6 +369,85 @@ def run_jobs(jobs, workers: int | None = None, progress: bool = False) -> list[d
     return results
 
 
+def engine_request(scenario: Scenario, baseline: str, actuator: str, ssp: Path, ssp_sha: str) -> dict[str, Any]:
+    """The sweep-runner request (study/sweep_runner.py) of one (scenario, baseline, actuator) on ``ssp``: the
+    :func:`ssp_parameters`, the scenario's stop time, the :data:`RECORD` columns as ``vehicle.<name>``, and the
+    Jacobi coupling algorithm for ``coupling = "jacobi"`` scenarios (else the SSD's, Gauss-Seidel)."""
+    req: dict[str, Any] = {
+        "run_id": f"{scenario.name}-{baseline}-{actuator}", "ssp_path": str(ssp), "ssp_sha": ssp_sha,
+        "params": ssp_parameters(scenario, baseline, actuator), "stop_time": scenario.stop_time, "metrics": [],
+        "record": [f"vehicle.{n}" for n in RECORD], "timeout": None}
+    if scenario.coupling == "jacobi":
+        req["algorithm"] = "jacobi"
+    return req
+
+
+def engine_result(scenario: Scenario, baseline: str, actuator: str, result: dict[str, Any]) -> dict:
+    """:func:`run_one`'s dict from a sweep-engine result: :func:`run_metrics` on the recorded series, or the error
+    (a failed, timed-out, crashed or lost run is an error entry, never a lost evaluation)."""
+    metrics, err = None, None
+    status = result.get("status", "lost")
+    if status != "completed":
+        err = f"{status}: {result.get('error') or 'no error text'}"
+    else:
+        try:
+            data = result["series"]["data"]
+            cols = {n: np.asarray(data[f"vehicle.{n}"], dtype=np.float64) for n in RECORD}
+            metrics = run_metrics(cols, h=float(result["step_size"]))
+        except (KeyError, TypeError, ArithmeticError, ValueError) as exc:
+            metrics, err = None, f"metrics: {type(exc).__name__}: {exc}"
+    wall = result.get("wall_time")
+    return {"scenario": scenario.name, "baseline": baseline, "actuator": actuator, "metrics": metrics,
+            "error": err, "wall_s": float(wall) if wall is not None else math.nan, "worker": result.get("worker", "")}
+
+
+def run_jobs_engine(jobs, workers: int | None = None, progress: bool = False, ssp: Path | None = None,
+                    engine=None) -> list[dict]:
+    """Run :func:`jobs_for` jobs as SSP runs of ``ssp`` (default build/ssp/vehicle.ssp) through the sweep engine
+    (:meth:`trailarm.study.sweep.Engine.map`: a Dask LocalCluster of ``workers`` one-thread workers unless an
+    ``engine`` is given); same result dicts, in job order, as :func:`run_jobs` (the in-process reference)."""
+    from trailarm.study.sweep import Engine, file_sha256
+
+    ssp = Path(ssp) if ssp is not None else VEHICLE_SSP
+    if not ssp.is_file():
+        raise FileNotFoundError(f"{ssp} is missing: run `trailarm build` (make fmus) first")
+    for j in jobs:
+        if j[3] or j[4]:
+            raise ValueError("run_jobs_engine: controller/plant overrides are an in-process tuning feature; "
+                             "use run_jobs for them")
+    sha = file_sha256(ssp)
+    requests = [engine_request(s, b, a, ssp, sha) for s, b, a, *_ in jobs]
+    results: list[dict | None] = [None] * len(jobs)
+    bar = None
+    if progress:
+        import sys
+
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), desc="held-out runs", unit="run", file=sys.stderr, leave=False)
+
+    def on_result(i: int, result: dict) -> None:
+        s, b, a, *_ = jobs[i]
+        results[i] = engine_result(s, b, a, result)
+        if bar is not None:
+            bar.update(1)
+
+    try:
+        if engine is not None:
+            engine.map(requests, on_result)
+        elif requests:
+            with Engine(workers=max(1, min(workers or 2, len(requests), os.cpu_count() or 1))) as own:
+                own.map(requests, on_result)
+    finally:
+        if bar is not None:
+            bar.close()
+    for i, r in enumerate(results):  # Engine.map reports every job; a gap would be a bug, still not a lost run
+        if r is None:
+            s, b, a, *_ = jobs[i]
+            results[i] = engine_result(s, b, a, {"status": "lost", "error": "no result from the sweep engine"})
+    return results
+
+
 # ------------------------------------------------------------------------------------------------ summaries
 def _lookup(results: list[dict]) -> dict:
     idx = {}
@@ -512,8 +593,12 @@ def plot_heldout(heldout: dict, actuators, out_dir: Path, baselines=BASELINES) -
 
 def evaluate(set_path: Path = HELDOUT_SET, names: list[str] | None = None, representative: bool = True,
              baselines=BASELINES, workers: int | None = None, progress: bool = False,
-             actuators: list[str] | None = None) -> dict:
-    """Run (the representative subset of) a scenario set with every baseline; returns the report block."""
+             actuators: list[str] | None = None, inprocess: bool = False, engine=None) -> dict:
+    """Run (the representative subset of) a scenario set with every baseline; returns the report block.
+
+    The runs are SSP runs of build/ssp/vehicle.ssp through the sweep engine (:func:`run_jobs_engine`; ``engine``:
+    an open :class:`trailarm.study.sweep.Engine` to use); ``inprocess=True`` runs the in-process reference loop
+    (:func:`run_jobs`, same bits) instead."""
     sset = load_set(set_path)
     acts = tuple(actuators) if actuators else sset.actuators
     if names:
@@ -523,7 +608,11 @@ def evaluate(set_path: Path = HELDOUT_SET, names: list[str] | None = None, repre
     else:
         scenarios = list(sset.scenarios)
     t0 = _time.perf_counter()
-    results = run_jobs(jobs_for(scenarios, baselines, acts), workers=workers, progress=progress)
+    jobs = jobs_for(scenarios, baselines, acts)
+    if inprocess:
+        results = run_jobs(jobs, workers=workers, progress=progress)
+    else:
+        results = run_jobs_engine(jobs, workers=workers, progress=progress, engine=engine)
     heldout = assemble_heldout(results, scenarios, acts, baselines)
     return {"set": sset.name, "file": str(sset.path.relative_to(REPO)) if sset.path.is_relative_to(REPO)
             else str(sset.path), "scenarios": [s.name for s in scenarios],
@@ -532,6 +621,7 @@ def evaluate(set_path: Path = HELDOUT_SET, names: list[str] | None = None, repre
             "summary": summarise(heldout, acts, baselines), "actuators": list(acts),
             "failures": [{k: r[k] for k in ("scenario", "baseline", "actuator", "error")} for r in results
                          if r["error"]],
+            "runner": "in-process reference loop" if inprocess else "sweep engine (Dask), build/ssp/vehicle.ssp",
             "wall_time_s": _time.perf_counter() - t0}
 
 
@@ -541,7 +631,8 @@ def report_hook(rep: dict, out_dir: Path, plots: bool = True, workers: int | Non
     rep["sets"] = {"tuning": str(TUNING_SET.relative_to(REPO)), "heldout": str(HELDOUT_SET.relative_to(REPO))}
     rep["heldout"] = block["heldout"]
     rep["heldout_summary"] = block["summary"]
-    rep["heldout_meta"] = {k: block[k] for k in ("set", "file", "scenarios", "subset", "failures", "wall_time_s")}
+    rep["heldout_meta"] = {k: block[k] for k in ("set", "file", "scenarios", "subset", "failures", "runner",
+                                                  "wall_time_s")}
     print(format_summary(block["summary"], f"held-out set ({block['subset']} subset, {len(block['scenarios'])} "
                                            f"scenarios of {block['file']})"))
     print()

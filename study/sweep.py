@@ -82,10 +82,14 @@ def _canonical(value: Any) -> Any:
     return value
 
 
-def run_key(ssp_sha: str, params: dict[str, Any], stop_time: float, revision: str, measured: Any = None) -> str:
-    """The content hash that identifies a run (hex SHA-256)."""
+def run_key(ssp_sha: str, params: dict[str, Any], stop_time: float, revision: str, measured: Any = None,
+            algorithm: str | None = None) -> str:
+    """The content hash that identifies a run (hex SHA-256). ``algorithm``: a coupling algorithm that overrides
+    the SSD's (part of the key only when given, so the keys of runs without one are unchanged)."""
     doc = {"ssp": ssp_sha, "params": sorted((k, _canonical(v)) for k, v in params.items()),
            "stop_time": float(stop_time).hex(), "revision": revision, "measured": measured}
+    if algorithm is not None:
+        doc["algorithm"] = algorithm
     return hashlib.sha256(json.dumps(doc, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 

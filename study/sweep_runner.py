@@ -269,7 +269,9 @@ def _execute(request: dict[str, Any], systems: dict, archives: dict, started=lam
         names = None
         if record is not None:
             names = list(dict.fromkeys([m[1] for m in metrics] + list(record)))
-        master = Master(system, params=request["params"], observers=[Recorder(names)], archives=archives)
+        # optional coupling algorithm ("gauss-seidel" / "jacobi"); absent or None: the SSD's (Master validates it)
+        master = Master(system, algorithm=request.get("algorithm"), params=request["params"],
+                        observers=[Recorder(names)], archives=archives)
         with master:
             results = master.run(request["stop_time"])
     except (SspError, CosimError, ValueError) as exc:
