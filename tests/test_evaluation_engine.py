@@ -1,0 +1,61 @@
+"""The held-out evaluation through the sweep engine (issues 10 and 11): SSP runs of build/ssp/vehicle.ssp on a Dask
+LocalCluster give the same metrics, bit for bit, as the in-process reference loop (``run_one``), for a Jacobi-coupling
+scenario (the runner's ``algorithm``) and realism scenarios (actuator lag, accelerometer noise); a run that fails
+becomes an error entry on both paths. Short runs (1.2 s of simulated time), two workers."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+from trailarm.study.evaluation import (
+    HELDOUT_SET,
+    engine_result,
+    jobs_for,
+    load_set,
+    run_jobs_engine,
+    run_one,
+)
+
+from tests.isolated import BUILD_SSP
+
+SCENARIOS = ("jacobi_bump_h040_v50", "lag_030_bump_h040_v50", "noise_002_iso_C_v45_s6")
+BASELINES = ("passive", "alq_anchored")
+STOP = 1.2
+
+
+def test_engine_metrics_equal_the_in_process_reference_bitwise():
+    ssp = BUILD_SSP / "vehicle.ssp"
+    if not ssp.is_file():
+        pytest.skip("build/ssp/vehicle.ssp missing: run make fmus")
+    sset = load_set(HELDOUT_SET)
+    scenarios = [replace(sset.get(n), stop_time=STOP) for n in SCENARIOS]
+    assert scenarios[0].coupling == "jacobi" and scenarios[1].realism and scenarios[2].realism
+    # too short for the 1 s MTVV window: the metrics fail on both paths, and the failure is an entry, not a loss
+    short = replace(sset.get("bump_h040_v50"), name="too_short", stop_time=0.5)
+    jobs = jobs_for(scenarios, BASELINES, ("limited_5kNm",)) + jobs_for([short], ("passive",), ("limited_5kNm",))
+    got = run_jobs_engine(jobs, workers=2)
+    assert len(got) == len(jobs)
+    for job, g in zip(jobs, got, strict=True):
+        ref = run_one(*job)
+        assert (g["scenario"], g["baseline"], g["actuator"]) == (ref["scenario"], ref["baseline"], ref["actuator"])
+        if job[0].name == "too_short":
+            assert ref["metrics"] is None and g["metrics"] is None
+            assert "too short" in ref["error"] and "too short" in g["error"], (ref["error"], g["error"])
+            continue
+        assert ref["error"] is None and g["error"] is None, g["error"]
+        assert g["metrics"] == ref["metrics"], (job[0].name, job[1])  # exact float equality, every metric
+    by = {(g["scenario"], g["baseline"]): g["metrics"] for g in got if g["metrics"]}
+    # the Jacobi run is a different run (one step of delay), not the Gauss-Seidel one relabelled
+    gs = run_one(replace(scenarios[0], coupling="gauss-seidel"), "alq_anchored", "limited_5kNm")["metrics"]
+    assert gs["actuator"] != by[(SCENARIOS[0], "alq_anchored")]["actuator"]
+    assert by[(SCENARIOS[1], "alq_anchored")]["actuator"]["max_abs_tau"] > 1.0  # the controller acts
+
+
+def test_a_failed_engine_run_is_an_error_entry():
+    s = load_set(HELDOUT_SET).get("bump_h040_v50")
+    for status in ("failed", "timeout", "crashed", "lost"):
+        r = engine_result(s, "alq", "ideal", {"status": status, "error": "boom", "wall_time": 1.0})
+        assert r["metrics"] is None and r["error"] == f"{status}: boom"
+    r = engine_result(s, "alq", "ideal", {"status": "completed", "series": {"data": {}}, "step_size": 1e-3})
+    assert r["metrics"] is None and r["error"].startswith("metrics: KeyError")
