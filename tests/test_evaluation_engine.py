@@ -59,3 +59,19 @@ def test_a_failed_engine_run_is_an_error_entry():
         assert r["metrics"] is None and r["error"] == f"{status}: boom"
     r = engine_result(s, "alq", "ideal", {"status": "completed", "series": {"data": {}}, "step_size": 1e-3})
     assert r["metrics"] is None and r["error"].startswith("metrics: KeyError")
+
+
+def test_run_key_has_the_algorithm_only_when_given():
+    import hashlib
+    import json
+
+    from trailarm.study.sweep import run_key
+
+    args = ("ab" * 32, {"vehicle.road_speed": 5.0}, 1.0, "rev")
+    # the key document of the sweeps journaled before the algorithm existed: their keys stay valid
+    old = {"ssp": "ab" * 32, "params": [["vehicle.road_speed", {"float": (5.0).hex()}]], "stop_time": (1.0).hex(),
+           "revision": "rev", "measured": None}
+    expected = hashlib.sha256(json.dumps(old, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+    assert run_key(*args) == run_key(*args, algorithm=None) == expected
+    assert run_key(*args, algorithm="jacobi") != run_key(*args)
+    assert run_key(*args, algorithm="jacobi") != run_key(*args, algorithm="gauss-seidel")
