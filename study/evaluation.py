@@ -217,25 +217,38 @@ def baseline_setup(baseline: str, overrides: dict | None = None) -> tuple[dict[s
     return ctrl, plant
 
 
-def ssp_parameters(scenario: Scenario, baseline: str, actuator: str) -> dict[str, Any]:
-    """Master parameter overrides that run (scenario, baseline, actuator) through build/ssp/vehicle.ssp."""
-    ctrl, plant = baseline_setup(baseline)
-    tau = ACTUATORS[actuator]
+def scenario_parameters(scenario: Scenario) -> dict[str, Any]:
+    """The vehicle overrides of a scenario alone: its road and its realism parameters."""
     r = scenario.road
-    params: dict[str, Any] = {"vehicle.road_kind": r["kind"], "vehicle.road_speed": scenario.speed,
-                              "vehicle.tau_max": tau}
+    params: dict[str, Any] = {"vehicle.road_kind": r["kind"], "vehicle.road_speed": scenario.speed}
     if r["kind"] == "iso8608":
         params.update({"vehicle.road_class": r["road_class"], "vehicle.road_seed": int(r.get("seed", 0)),
                        "vehicle.road_lateral": r.get("lateral", "identical")})
     elif r["kind"] != "flat":
         params.update({"vehicle.road_h": float(r["h"]), "vehicle.road_mode": r.get("mode", "space")})
-    for k, v in {**scenario.realism, **plant}.items():
+    for k, v in scenario.realism.items():
+        params[f"vehicle.{k}"] = v
+    return params
+
+
+def baseline_parameters(baseline: str, actuator: str) -> dict[str, Any]:
+    """The overrides of a (baseline, actuator) alone: torque limits, the baseline's plant and controller settings
+    (a baseline's plant setting wins over a scenario's realism value of the same name)."""
+    ctrl, plant = baseline_setup(baseline)
+    tau = ACTUATORS[actuator]
+    params: dict[str, Any] = {"vehicle.tau_max": tau}
+    for k, v in plant.items():
         params[f"vehicle.{k}"] = v
     for c in CORNERS:
         params[f"ctrl_{c}.tau_max"] = tau
         for k, v in ctrl.items():
             params[f"ctrl_{c}.{k}"] = v
     return params
+
+
+def ssp_parameters(scenario: Scenario, baseline: str, actuator: str) -> dict[str, Any]:
+    """Master parameter overrides that run (scenario, baseline, actuator) through build/ssp/vehicle.ssp."""
+    return {**scenario_parameters(scenario), **baseline_parameters(baseline, actuator)}
 
 
 # ------------------------------------------------------------------------------------------------ runs

@@ -389,13 +389,13 @@ def prepare(spec_or_path: Spec | str | Path) -> tuple[Spec, list[Run], str, list
     sha = file_sha256(spec.system)
     rev = code_revision()
     measured = {"metrics": [[m.name, m.output, m.weighting, m.k] for m in spec.metrics], "record": spec.record}
-    keys = [run_key(sha, r.params, spec.stop_time, rev, measured) for r in runs]
+    keys = [run_key(sha, r.params, r.stop_time or spec.stop_time, rev, measured, r.algorithm) for r in runs]
     return spec, runs, sha, keys
 
 
 def _job(spec: Spec, run: Run, sha: str, key: str) -> dict[str, Any]:
     return {"run_id": key[:16], "key": key, "ssp_path": str(spec.system), "ssp_sha": sha, "params": run.params,
-            "stop_time": spec.stop_time, "timeout": spec.timeout,
+            "stop_time": run.stop_time or spec.stop_time, "algorithm": run.algorithm, "timeout": spec.timeout,
             "metrics": [(m.name, m.output, m.weighting, m.k) for m in spec.metrics],
             "record": "all" if spec.record is True else (spec.record or False)}
 

@@ -38,7 +38,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-TOP_KEYS = ("system", "stop_time", "params", "grid", "random", "metrics", "pair", "record", "timeout", "description")
+TOP_KEYS = ("system", "stop_time", "params", "grid", "random", "metrics", "pair", "record", "timeout", "description",
+            "case")
+CASE_KEYS = ("name", "axis", "params", "stop_time", "algorithm")
+ALGORITHMS = ("gauss-seidel", "jacobi")
 DISTRIBUTIONS = ("uniform", "normal", "choice", "integers")
 
 
@@ -73,7 +76,19 @@ class Spec:
     record: bool | list[str] = False
     timeout: float | None = None
     description: str = ""
+    cases: dict[str, list[Case]] = field(default_factory=dict)  # axis -> its named cases, in file order
     raw: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Case:
+    """A named case of a ``[[case]]`` axis: parameter overrides, and optionally its own stop time and coupling."""
+
+    name: str
+    axis: str
+    params: dict[str, Any]
+    stop_time: float | None = None
+    algorithm: str | None = None
 
 
 @dataclass
@@ -86,6 +101,8 @@ class Run:
     group: tuple | None = None  # pairing: the values of every varied key except the pair key
     pair_value: Any = None  # pairing: this run's value of the pair key
     pair_columns: tuple[str, ...] = ()  # pairing: the pair key's expanded names
+    stop_time: float | None = None  # a case's own stop time (None: the spec's)
+    algorithm: str | None = None  # a case's coupling algorithm (None: the SSD's)
 
 
 def _where(spec_path: Path | None, key: str) -> str:
@@ -256,6 +273,45 @@ def parse_spec(data: dict[str, Any], path: Path | None = None, base: Path | None
             raise SpecError(f"{_where(path, 'pair')}: grid {pair!r} needs at least two values to compare")
         spec.pair = pair
 
+    cases = data.get("case", [])
+    if not isinstance(cases, list) or not all(isinstance(c, dict) for c in cases):
+        raise SpecError(f"{_where(path, 'case')} must be an array of tables: [[case]] name = \"...\", "
+                        f"params = {{ ... }}, optional axis, stop_time, algorithm")
+    for i, raw in enumerate(cases):
+        where = _where(path, f"case[{i}]")
+        bad = [k for k in raw if k not in CASE_KEYS]
+        if bad:
+            raise SpecError(f"{where}: unknown key {bad[0]!r}; the keys of a case are {', '.join(CASE_KEYS)}")
+        name, axis = raw.get("name"), raw.get("axis", "case")
+        if not isinstance(name, str) or not name:
+            raise SpecError(f"{where}.name is missing: every case needs a name (its value in the results' "
+                            f"\"case.<axis>\" column)")
+        if not isinstance(axis, str) or not axis.isidentifier():
+            raise SpecError(f"{where}.axis must be a plain word (got {axis!r})")
+        where = _where(path, f"case {name!r}")
+        if any(c.name == name for c in spec.cases.get(axis, [])):
+            raise SpecError(f"{where} appears twice in axis {axis!r}")
+        cparams = raw.get("params", {})
+        if not isinstance(cparams, dict):
+            raise SpecError(f"{where}.params must be a table of \"component.variable\" = value")
+        checked = {}
+        for key, value in cparams.items():
+            _name(key, f"{where}.params")
+            if key in spec.params or key in spec.grid or key in spec.random:
+                raise SpecError(f"{where}.params.{key!r} is also set in [params], [grid] or [random]; set it one "
+                                f"way only")
+            checked[key] = _scalar(value, f"{where}.params.{key!r}")
+        stop = _number(raw["stop_time"], f"{where}.stop_time", positive=True) if "stop_time" in raw else None
+        algorithm = raw.get("algorithm")
+        if algorithm is not None and algorithm not in ALGORITHMS:
+            raise SpecError(f"{where}.algorithm must be one of {', '.join(ALGORITHMS)} (got {algorithm!r})")
+        spec.cases.setdefault(axis, []).append(Case(name, axis, checked, stop, algorithm))
+    for attr in ("stop_time", "algorithm"):
+        setters = [a for a, cs in spec.cases.items() if any(getattr(c, attr) is not None for c in cs)]
+        if len(setters) > 1:
+            raise SpecError(f"{path or 'spec'}: case: {attr} is set by cases of the axes {', '.join(setters)}; only "
+                            f"one axis may set it")
+
     record = data.get("record", False)
     if isinstance(record, bool):
         spec.record = record
@@ -308,7 +364,16 @@ def check_against(spec: Spec, system) -> None:
     where = str(spec.path or "spec")
     keys = [("params", k) for k in spec.params] + [("grid", k) for k in spec.grid]
     keys += [("random", k) for k in spec.random]
+    keys += [(f"case {c.name!r}", (c, k)) for cs in spec.cases.values() for c in cs for k in c.params]
     for table, key in keys:
+        if isinstance(key, tuple):  # a case parameter
+            case, key = key
+            for name in expand_key(key, system) or [key]:
+                try:
+                    Master(system, params={name: case.params[key]})
+                except SspError as exc:
+                    raise SpecError(f"{where}: {table}: params.{key!r}: {exc}") from None
+            continue
         expanded = expand_key(key, system)
         if not expanded:
             raise SpecError(f"{where}: {table}.{key!r}: the glob matches no component that has that variable "
@@ -396,17 +461,33 @@ def expand(spec: Spec, system) -> list[Run]:
     runs: list[Run] = []
     samples = draws(spec)
     pair_columns = tuple(expand_key(spec.pair, system)) if spec.pair else ()
-    for combo in itertools.product(*(spec.grid[k] for k in grid_keys)):
-        chosen = dict(zip(grid_keys, combo, strict=True))
-        for sample in samples:
-            values = {**chosen, **sample}
-            varied: dict[str, Any] = {}
-            for key, value in values.items():
+    axes = list(spec.cases.values())
+    for cases in itertools.product(*axes):  # [[case]] axes (zip within an axis, crossed between axes) first
+        case_params: dict[str, Any] = {}
+        for case in cases:  # a parameter several axes set: the later axis (file order) wins
+            for key, value in case.params.items():
                 for name in expand_key(key, system):
-                    varied[name] = value
-            group = pair_value = None
-            if spec.pair is not None:
-                pair_value = values[spec.pair]
-                group = tuple((k, repr(v)) for k, v in values.items() if k != spec.pair)
-            runs.append(Run(len(runs), {**fixed, **varied}, varied, group, pair_value, pair_columns))
+                    case_params[name] = value
+        stop = next((c.stop_time for c in cases if c.stop_time is not None), None)
+        algorithm = next((c.algorithm for c in cases if c.algorithm is not None), None)
+        names = {f"case.{c.axis}": c.name for c in cases}
+        for combo in itertools.product(*(spec.grid[k] for k in grid_keys)):
+            chosen = dict(zip(grid_keys, combo, strict=True))
+            for sample in samples:
+                values = {**chosen, **sample}
+                varied: dict[str, Any] = dict(names)
+                for key, value in values.items():
+                    for name in expand_key(key, system):
+                        varied[name] = value
+                group = pair_value = None
+                if spec.pair is not None:
+                    pair_value = values[spec.pair]
+                    group = tuple(names.items()) + tuple((k, repr(v)) for k, v in values.items() if k != spec.pair)
+                runs.append(Run(len(runs), {**fixed, **case_params, **varied_params(varied)}, varied, group,
+                                pair_value, pair_columns, stop, algorithm))
     return runs
+
+
+def varied_params(varied: dict[str, Any]) -> dict[str, Any]:
+    """The parameter overrides among a run's varied columns (without the ``case.<axis>`` name columns)."""
+    return {k: v for k, v in varied.items() if not k.startswith("case.")}
