@@ -75,3 +75,44 @@ def test_run_key_has_the_algorithm_only_when_given():
     assert run_key(*args) == run_key(*args, algorithm=None) == expected
     assert run_key(*args, algorithm="jacobi") != run_key(*args)
     assert run_key(*args, algorithm="jacobi") != run_key(*args, algorithm="gauss-seidel")
+
+
+def test_heldout_sweep_spec_runs_the_evaluation_jobs(tmp_path):
+    """studies/heldout.toml's generator, on 2 scenarios x 2 baseline cases (4 runs, 1.2 s): `trailarm sweep` gives
+    the ride metrics of the in-process reference bit for bit (the Jacobi case through the spec's ``algorithm``)."""
+    import subprocess
+    import sys
+
+    import pyarrow.parquet as pq
+    from trailarm.study.sweep import run_sweep
+    from trailarm.study.sweep_spec import load_spec
+
+    from tests.isolated import REPO
+
+    ssp = BUILD_SSP / "vehicle.ssp"
+    if not ssp.is_file():
+        pytest.skip("build/ssp/vehicle.ssp missing: run make fmus")
+    spec = tmp_path / "heldout_check.toml"
+    names = SCENARIOS[:2]
+    proc = subprocess.run([sys.executable, str(REPO / "tools" / "make_heldout_spec.py"), "--only", *names,
+                           "--baselines", "passive", "alq_anchored/limited_5kNm", "--stop-time", str(STOP),
+                           "--out", str(spec)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    # the full study file is the same generator's output for the whole set: it parses, 111 x 10 cases
+    full = load_spec(REPO / "studies" / "heldout.toml")
+    assert len(full.cases["scenario"]) == len(load_set(HELDOUT_SET).scenarios) and len(full.cases["baseline"]) == 10
+    out = tmp_path / "sweep"
+    doc = run_sweep(spec, out, workers=2, progress=False, log=lambda m: None)
+    assert doc["counts"] == {"completed": 4}
+    rows = pq.read_table(out / "results.parquet").to_pylist()
+    sset = load_set(HELDOUT_SET)
+    for row in rows:
+        scenario = replace(sset.get(row["case.scenario"]), stop_time=STOP)
+        baseline, _, actuator = row["case.baseline"].partition("/")
+        ref = run_one(scenario, baseline, actuator or "limited_5kNm")["metrics"]
+        for sig in ("heave", "pitch", "driver", "crew"):
+            for key in ("weighted_rms", "peak_weighted", "peak", "vdv"):
+                assert row[f"{sig}.{key}"] == ref[sig][key], (row["case.scenario"], row["case.baseline"], sig, key)
+    # a second run skips every finished run (the per-case stop time and algorithm are part of the keys)
+    again = run_sweep(spec, out, workers=1, progress=False, log=lambda m: None)
+    assert again["to_run"] == 0 and again["skipped"] == 4
