@@ -116,3 +116,22 @@ def test_heldout_sweep_spec_runs_the_evaluation_jobs(tmp_path):
     # a second run skips every finished run (the per-case stop time and algorithm are part of the keys)
     again = run_sweep(spec, out, workers=1, progress=False, log=lambda m: None)
     assert again["to_run"] == 0 and again["skipped"] == 4
+
+
+@pytest.mark.parametrize("body, match", [
+    ('[[case]]\nparams = { "vehicle.road_h" = 0.04 }\n', r"case\[0\]\.name is missing"),
+    ('[[case]]\nname = "a"\nstop = 1.0\n', r"unknown key 'stop'"),
+    ('[[case]]\nname = "a"\nalgorithm = "jacoby"\n', r"case 'a'\.algorithm must be one of gauss-seidel, jacobi"),
+    ('[[case]]\nname = "a"\n[[case]]\nname = "a"\n', r"case 'a' appears twice"),
+    ('[params]\n"vehicle.road_h" = 0.04\n[[case]]\nname = "a"\nparams = { "vehicle.road_h" = 0.02 }\n',
+     r"params\.'vehicle\.road_h' is also set in \[params\]"),
+    ('[[case]]\nname = "a"\naxis = "x"\nstop_time = 1.0\n[[case]]\nname = "b"\naxis = "y"\nstop_time = 2.0\n',
+     r"stop_time is set by cases of the axes x, y"),
+])
+def test_bad_case_tables_name_the_problem(body, match):
+    import tomllib
+
+    from trailarm.study.sweep_spec import SpecError, parse_spec
+
+    with pytest.raises(SpecError, match=match):
+        parse_spec(tomllib.loads('system = "x.ssp"\nstop_time = 1.0\n' + body))
