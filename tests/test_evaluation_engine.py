@@ -98,7 +98,15 @@ def test_heldout_sweep_spec_runs_the_evaluation_jobs(tmp_path):
                            "--baselines", "passive", "alq_anchored/limited_5kNm", "--stop-time", str(STOP),
                            "--out", str(spec)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    # the full study file is the same generator's output for the whole set: it parses, 111 x 10 cases
+    # the committed study file is the generator's current output for the whole set (not stale), 111 x 10 cases
+    regen = tmp_path / "heldout_full.toml"
+    proc = subprocess.run([sys.executable, str(REPO / "tools" / "make_heldout_spec.py"), "--out", str(regen)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    committed = (REPO / "studies" / "heldout.toml").read_text().splitlines()
+    fresh = regen.read_text().splitlines()
+    assert [x for x in committed if not x.startswith("system =")] == \
+        [x for x in fresh if not x.startswith("system =")], "studies/heldout.toml is stale: run the tool"
     full = load_spec(REPO / "studies" / "heldout.toml")
     assert len(full.cases["scenario"]) == len(load_set(HELDOUT_SET).scenarios) and len(full.cases["baseline"]) == 10
     out = tmp_path / "sweep"
