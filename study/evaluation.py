@@ -20,7 +20,10 @@ Each baseline is a parameter set of the same ``build/ssp/vehicle.ssp`` (controll
 realism parameters): :func:`ssp_parameters` gives the master overrides, and tests/test_evaluation.py checks that
 the SSP run of every baseline equals the in-process loop used here bit for bit.  The in-process loop
 (:func:`simulate`) is the SSP's Gauss-Seidel order (sample -> compute -> actuate); ``coupling = "jacobi"`` holds
-every torque command one more step (exactly what a Jacobi master does, study/inprocess.py).
+every torque command one more step (exactly what a Jacobi master does, study/inprocess.py).  :func:`evaluate`
+(``trailarm report``) runs the same jobs as SSP runs through the sweep engine (:func:`run_jobs_engine`, Jacobi
+scenarios with the master's ``jacobi`` algorithm; tests/test_evaluation_engine.py: same metrics, bit for bit); the
+tuning tools keep the in-process loop (:func:`run_jobs`).
 
 Metrics per run: the ride signals of the report (heave/pitch/driver/crew, ISO 2631 weighted RMS and peaks), the
 actuators (RMS of the total power sum_c tau_c adot_c [W], energy drawn int sum_c |tau_c adot_c| dt [J], max |tau|),
