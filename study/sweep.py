@@ -82,10 +82,14 @@ def _canonical(value: Any) -> Any:
     return value
 
 
-def run_key(ssp_sha: str, params: dict[str, Any], stop_time: float, revision: str, measured: Any = None) -> str:
-    """The content hash that identifies a run (hex SHA-256)."""
+def run_key(ssp_sha: str, params: dict[str, Any], stop_time: float, revision: str, measured: Any = None,
+            algorithm: str | None = None) -> str:
+    """The content hash that identifies a run (hex SHA-256). ``algorithm``: a coupling algorithm that overrides
+    the SSD's (part of the key only when given, so the keys of runs without one are unchanged)."""
     doc = {"ssp": ssp_sha, "params": sorted((k, _canonical(v)) for k, v in params.items()),
            "stop_time": float(stop_time).hex(), "revision": revision, "measured": measured}
+    if algorithm is not None:
+        doc["algorithm"] = algorithm
     return hashlib.sha256(json.dumps(doc, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
@@ -385,13 +389,13 @@ def prepare(spec_or_path: Spec | str | Path) -> tuple[Spec, list[Run], str, list
     sha = file_sha256(spec.system)
     rev = code_revision()
     measured = {"metrics": [[m.name, m.output, m.weighting, m.k] for m in spec.metrics], "record": spec.record}
-    keys = [run_key(sha, r.params, spec.stop_time, rev, measured) for r in runs]
+    keys = [run_key(sha, r.params, r.stop_time or spec.stop_time, rev, measured, r.algorithm) for r in runs]
     return spec, runs, sha, keys
 
 
 def _job(spec: Spec, run: Run, sha: str, key: str) -> dict[str, Any]:
     return {"run_id": key[:16], "key": key, "ssp_path": str(spec.system), "ssp_sha": sha, "params": run.params,
-            "stop_time": spec.stop_time, "timeout": spec.timeout,
+            "stop_time": run.stop_time or spec.stop_time, "algorithm": run.algorithm, "timeout": spec.timeout,
             "metrics": [(m.name, m.output, m.weighting, m.k) for m in spec.metrics],
             "record": "all" if spec.record is True else (spec.record or False)}
 
