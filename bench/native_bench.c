@@ -46,7 +46,7 @@ int main(int argc, char **argv)
         if (alq_channel_init(&ch, &par, msg, sizeof(msg)) != ALQ_OK) return fprintf(stderr, "%s\n", msg), 1;
         alq_channel_reset(&ch, in[0], NAN, msg, sizeof(msg));
         clock_gettime(CLOCK_MONOTONIC, &t0);
-        for (k = 0; k < n; ++k) alq_channel_step(&ch, in[3 * k], in[3 * k + 1], NAN, NAN, msg, sizeof(msg));
+        for (k = 0; k < n; ++k) alq_channel_step(&ch, in[3 * k], in[3 * k + 1], NAN, NAN, 0.0, 0.0, msg, sizeof(msg));
         clock_gettime(CLOCK_MONOTONIC, &t1);
         us[p] = ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) / (double)n / 1e3;
         tau = ch.tau_cmd;

@@ -37,6 +37,18 @@ int alq_channel_init(AlqChannel *c, const AlqParams *p, char *msg, size_t len)
     c->u_op = p->tau0;
     c->tau_lim = p->mode == ALQ_MODE_PASSIVE ? 0.0 : p->tau_max;
     c->switching = p->mode == ALQ_MODE_ALQ;
+    c->skyhook = p->mode == ALQ_MODE_SKYHOOK;
+    c->anchored = p->reference_form == ALQ_REF_ANCHORED;
+    if (c->anchored)
+        alq_anchored_init(&c->aref, p->r_min, p->r_max, p->r_init, p->velocity_gain, p->velocity_cutoff,
+                          p->anchor_cutoff, p->dt, p->hf_cutoff);
+    c->governor = c->anchored && c->switching && isfinite(p->tau_max);
+    if (c->anchored && p->theta0[2] == 0.0) {
+        if (msg && len) snprintf(msg, len, "AlqParams.theta0: a0 must be non-zero for reference_form 'anchored' "
+                                 "(the anchor needs the static compliance b0/a0)");
+        return ALQ_ERR_PARAMS;
+    }
+    c->compliance = p->theta0[2] != 0.0 ? p->theta0[0] / p->theta0[2] : 0.0; /* th0_si[m] / th0_si[-1] */
     alq_projection_bounds(c->theta0, p->box_frac, p->b0_min_frac, lower, upper);
     if (alq_estimator_init(&c->est, c->theta0, p->filter_pole, p->dt, p->gamma, p->alpha_n, lower, upper, p->foh,
                            p->sigma0, p->sigma_m0, p->dead_zone) != 0 ||
@@ -88,6 +100,7 @@ int alq_channel_reset(AlqChannel *c, double arm_angle, double reference, char *m
     v[2] = c->theta0[2];
     alq_observer_reset(&c->bank, v, y0, r0);
     alq_reference_reset(&c->ref, 0.0);
+    if (c->anchored) alq_anchored_reset(&c->aref, y0);
     c->w = (p->tau0 / c->u_scale) / p->q1;
     c->y_prev = y0;
     c->r_prev = r0;
@@ -100,11 +113,68 @@ int alq_channel_reset(AlqChannel *c, double arm_angle, double reference, char *m
     return ALQ_OK;
 }
 
+/* _govern of channel.py: move r so that the unsaturated command stays within +-headroom tau_max (the command is
+ * affine in r on each interpolation segment; slope from a second evaluation at r + delta). Updates *r, *u_bar,
+ * *tau_r and, when r moves, the active observer. */
+static void govern(AlqChannel *c, double *r, double *u_bar, double *tau_r)
+{
+    const double hl = c->params.headroom * c->tau_lim, us = c->u_scale, w_term = c->q1 * c->w;
+    const double *k = c->lq.k;
+    double delta, x2[3], tau2, slope, target, r_new, x_new[3], u_new;
+    if (-hl <= *tau_r && *tau_r <= hl) return;
+    delta = *r + 1e-3 <= c->params.r_max ? 1e-3 : -1e-3;
+    alq_observer_interpolate(&c->bank, *r + delta, x2);
+    tau2 = (-(0.0 + k[0] * x2[0] + k[1] * x2[1] + k[2] * x2[2]) + w_term) * us;
+    slope = (tau2 - *tau_r) / delta;
+    if (!(fabs(slope) > 1e-9 * (fabs(*tau_r) + 1.0))) return;
+    target = *tau_r > 0.0 ? hl : -hl;
+    r_new = clip_ref(c, *r + (target - *tau_r) / slope);
+    alq_observer_interpolate(&c->bank, r_new, x_new);
+    c->bank.x_hat[0] = x_new[0];
+    c->bank.x_hat[1] = x_new[1];
+    c->bank.x_hat[2] = x_new[2];
+    u_new = -(0.0 + k[0] * x_new[0] + k[1] * x_new[1] + k[2] * x_new[2]);
+    *r = r_new;
+    *u_bar = u_new;
+    *tau_r = (u_new + w_term) * us;
+}
+
+/* _skyhook_step of channel.py: tau = -c v_body L_a cos a + the strut's passive damping torque (cancellation). */
+static int skyhook_step(AlqChannel *c, double y, double v_body, double arm_rate, char *msg, size_t len)
+{
+    const AlqParams *p = &c->params;
+    double tau, lever, lim;
+    if (!isfinite(v_body)) {
+        if (msg && len) snprintf(msg, len, "AlqChannel: body_velocity must be finite (got %.17g)", v_body);
+        return ALQ_ERR_INPUT;
+    }
+    if (!isfinite(arm_rate)) {
+        if (msg && len) snprintf(msg, len, "AlqChannel: arm_rate must be finite (got %.17g)", arm_rate);
+        return ALQ_ERR_INPUT;
+    }
+    tau = -p->skyhook_c * v_body * p->arm_length * cos(y);
+    lever = p->strut_lever;
+    if (lever != 0.0) {
+        const double ldot = lever * arm_rate;
+        const double c2 = ldot > 0.0 ? p->strut_c2_reb : p->strut_c2_bump;
+        tau += (p->strut_c1 + c2 * fabs(ldot)) * ldot * lever;
+    }
+    lim = c->tau_lim;
+    c->tau_unsat = tau;
+    tau = tau > lim ? lim : (tau < -lim ? -lim : tau);
+    c->step_index += 1;
+    c->y_prev = y;
+    c->tau_prev = tau;
+    c->tau_cmd = tau;
+    return ALQ_OK;
+}
+
 int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, double tau_applied, double reference,
-                     char *msg, size_t len)
+                     double body_velocity, double arm_rate, char *msg, size_t len)
 {
     const double y = arm_angle, acc = acc_vertical, q1 = c->q1, us = c->u_scale;
     double u_prev = c->tau_prev, u_bar_prev, y_dev, r, eps, u_bar, tau_unsat, lim, tau;
+    int switched;
     const double *theta;
     if (!isfinite(y)) {
         if (msg && len) snprintf(msg, len, "AlqChannel: arm_angle must be finite (got %.17g)", y);
@@ -123,6 +193,7 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
         return ALQ_ERR_INPUT;
     }
     if (tau_applied == tau_applied) u_prev = tau_applied;
+    if (c->skyhook) return skyhook_step(c, y, body_velocity, arm_rate, msg, len);
     /* 1. finish [t_{k-1}, t_k) with the applied torque (steps 10-11 of the previous sample) */
     u_bar_prev = u_prev / us - q1 * c->w;
     alq_observer_propagate(&c->bank, u_bar_prev, c->y_prev, c->r_prev, c->b_hat, c->k_o);
@@ -132,6 +203,7 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
     alq_estimator_propagate_y(&c->est, y_dev);
     /* 2. reference (step 1) */
     r = alq_reference_update(&c->ref, acc);
+    if (c->anchored) r = clip_ref(c, alq_anchored_update(&c->aref, y - u_prev * c->compliance, acc, NULL));
     if (reference == reference) r = clip_ref(c, reference);
     /* 3. adaptive law and certainty-equivalence vectors (steps 2-5) */
     eps = alq_estimator_adapt(&c->est, y_dev);
@@ -145,10 +217,15 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
         alq_lq_scheduler_update(&c->lq, a, c->b_hat);
     }
     /* 5. reference switching (step 7) */
-    if (c->switching && fabs(r - c->r_prev) > c->params.ref_change_tol) alq_observer_switch_reference(&c->bank, r);
+    switched = 0;
+    if (c->switching && fabs(r - c->r_prev) > c->params.ref_change_tol) {
+        alq_observer_switch_reference(&c->bank, r);
+        switched = 1;
+    }
     /* 6. control law and saturation (step 8) */
     u_bar = -(0.0 + c->lq.k[0] * c->bank.x_hat[0] + c->lq.k[1] * c->bank.x_hat[1] + c->lq.k[2] * c->bank.x_hat[2]);
     tau_unsat = (u_bar + q1 * c->w) * us;
+    if (c->governor && switched && reference != reference) govern(c, &r, &u_bar, &tau_unsat);
     lim = c->tau_lim;
     tau = tau_unsat > lim ? lim : (tau_unsat < -lim ? -lim : tau_unsat);
     c->y_prev = y;

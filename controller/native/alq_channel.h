@@ -17,10 +17,12 @@ typedef struct AlqChannel {
     AlqParams params;
     /* constants */
     double u_scale, theta0[3], a_star[3], q1, dt, y_op, u_op, tau_lim;
-    int switching;
+    int switching, skyhook, anchored, governor;
+    double compliance; /* static compliance b0/a0 of theta0 [rad/(N m)] (anchored form) */
     AlqEstimator est;
     AlqObserverBank bank;
     AlqReference ref;
+    AlqAnchoredReference aref; /* used if anchored */
     AlqLqScheduler lq;
     double lq_initial_k[3], lq_initial_p[9];
     /* state */
@@ -38,11 +40,12 @@ int alq_channel_init(AlqChannel *c, const AlqParams *p, char *msg, size_t len);
  * infinite reference) with a message. */
 int alq_channel_reset(AlqChannel *c, double arm_angle, double reference, char *msg, size_t len);
 
-/* step(arm_angle, acc_vertical, tau_applied, reference): tau_applied NaN = the channel's own saturated command;
- * reference NaN = eq (4). On ALQ_ERR_INPUT (NaN/inf arm angle or acceleration, inf tau_applied or reference) the
- * channel is unchanged and msg names the input. */
+/* step(arm_angle, acc_vertical, tau_applied, reference, body_velocity, arm_rate): tau_applied NaN = the channel's
+ * own saturated command; reference NaN = the channel's reference (eq (4) or anchored); body_velocity and arm_rate
+ * are read in mode skyhook only. On ALQ_ERR_INPUT (NaN/inf arm angle or acceleration, inf tau_applied or reference,
+ * in mode skyhook NaN/inf body_velocity or arm_rate) the channel is unchanged and msg names the input. */
 int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, double tau_applied, double reference,
-                     char *msg, size_t len);
+                     double body_velocity, double arm_rate, char *msg, size_t len);
 
 /* Read-outs in SI units, like AlqChannel.theta_hat / lq_gain. */
 void alq_channel_theta_hat(const AlqChannel *c, double out[3]);

@@ -38,6 +38,17 @@ void alq_params_default(AlqParams *p)
     p->foh = 1;
     p->torque_scale = 0.0;
     p->ref_change_tol = 0.0;
+    p->reference_form = ALQ_REF_EQ4;
+    p->velocity_gain = 1.0;
+    p->velocity_cutoff = 0.1;
+    p->anchor_cutoff = 0.1;
+    p->headroom = 0.9;
+    p->skyhook_c = 0.0;
+    p->arm_length = 0.5;
+    p->strut_lever = 0.0;
+    p->strut_c1 = 0.0;
+    p->strut_c2_bump = 0.0;
+    p->strut_c2_reb = 0.0;
 }
 
 double alq_params_torque_scale(const AlqParams *p)
@@ -68,8 +79,22 @@ int alq_params_check(const AlqParams *p, char *msg, size_t len)
 {
     double ts;
     int i;
-    if (p->mode < ALQ_MODE_ALQ || p->mode > ALQ_MODE_PASSIVE)
-        FAIL("AlqParams.mode must be one of ('alq', 'ordinary_alq', 'passive')");
+    /* same order as AlqParams.__post_init__ (the first refused field is the one named) */
+    if (p->reference_form != ALQ_REF_EQ4 && p->reference_form != ALQ_REF_ANCHORED)
+        FAIL("AlqParams.reference_form must be one of ('eq4', 'anchored')");
+    NONNEGATIVE("velocity_gain", p->velocity_gain, "");
+    POSITIVE("velocity_cutoff", p->velocity_cutoff, " Hz");
+    POSITIVE_OR_INF("anchor_cutoff", p->anchor_cutoff, " Hz", "use inf for the unfiltered arm angle");
+    POSITIVE("headroom", p->headroom, "");
+    if (p->headroom > 1.0) FAIL("AlqParams.headroom must be in (0, 1] (got %.17g)", p->headroom);
+    NONNEGATIVE("skyhook_c", p->skyhook_c, "");
+    NONNEGATIVE("strut_c1", p->strut_c1, "");
+    NONNEGATIVE("strut_c2_bump", p->strut_c2_bump, "");
+    NONNEGATIVE("strut_c2_reb", p->strut_c2_reb, "");
+    POSITIVE("arm_length", p->arm_length, " m");
+    FINITE("strut_lever", p->strut_lever);
+    if (p->mode < ALQ_MODE_ALQ || p->mode > ALQ_MODE_SKYHOOK)
+        FAIL("AlqParams.mode must be one of ('alq', 'ordinary_alq', 'passive', 'skyhook')");
     if (p->gain_update != ALQ_GAIN_ARE && p->gain_update != ALQ_GAIN_NEWTON)
         FAIL("AlqParams.gain_update must be one of ('are', 'newton')");
     if (p->gain_update_steps < 1) FAIL("AlqParams.gain_update_steps must be >= 1 (got %d)", p->gain_update_steps);

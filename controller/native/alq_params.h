@@ -7,7 +7,8 @@
 
 #include <stddef.h>
 
-enum { ALQ_MODE_ALQ = 0, ALQ_MODE_ORDINARY = 1, ALQ_MODE_PASSIVE = 2 };
+enum { ALQ_MODE_ALQ = 0, ALQ_MODE_ORDINARY = 1, ALQ_MODE_PASSIVE = 2, ALQ_MODE_SKYHOOK = 3 };
+enum { ALQ_REF_EQ4 = 0, ALQ_REF_ANCHORED = 1 };
 enum { ALQ_GAIN_ARE = 0, ALQ_GAIN_NEWTON = 1 };
 
 typedef struct AlqParams {
@@ -39,6 +40,17 @@ typedef struct AlqParams {
     int foh;                 /* first-order hold of y in the estimator filters */
     double torque_scale;     /* torque normalisation [N m]; 0 = |a0/b0| of theta0 (Python: None) */
     double ref_change_tol;   /* observer reset threshold [rad] */
+    int reference_form;      /* ALQ_REF_* */
+    double velocity_gain;    /* anchored reference: K_v [rad/(m/s)] */
+    double velocity_cutoff;  /* anchored reference: high-pass corner of the velocity estimate [Hz] */
+    double anchor_cutoff;    /* anchored reference: low-pass corner of the anchor [Hz] (inf = unfiltered) */
+    double headroom;         /* reference governor: |unsaturated torque| <= headroom tau_max, in (0, 1] */
+    double skyhook_c;        /* mode skyhook: sky-hook damping rate [N s/m] */
+    double arm_length;       /* mode skyhook: L_a [m] */
+    double strut_lever;      /* mode skyhook: strut lever dl/da [m/rad] (0 = no damping cancellation) */
+    double strut_c1;         /* mode skyhook: strut bleed damping [N s/m] */
+    double strut_c2_bump;    /* mode skyhook: strut orifice damping, compression [N s2/m2] */
+    double strut_c2_reb;     /* mode skyhook: strut orifice damping, extension [N s2/m2] */
 } AlqParams;
 
 /* The defaults of AlqParams() (theta0 = DEFAULT_THETA0). */

@@ -37,6 +37,9 @@ static const int VAR_TYPES[ALQ_FMU_NVARS] = {
 #undef X
 };
 enum { C_parameter, C_input, C_output };
+/* the String variables are value references 0 .. 2 (Data.str is indexed by value reference) */
+typedef char alq_string_vrs_check[(VR_mode == 0 && VR_reference_form == 1 && VR_gain_update == 2 &&
+                                   VR_r_min == 3) ? 1 : -1];
 static const int VAR_CAUS[ALQ_FMU_NVARS] = {
 #define X(vr, name, type, causality) C_##causality,
     ALQ_FMU_VARIABLES(X)
@@ -49,7 +52,7 @@ typedef struct Data {
     int built;             /* channel built from the current parameters */
     double real[ALQ_FMU_NVARS];
     int integer[ALQ_FMU_NVARS]; /* Integer and Boolean values */
-    char str[2][STR_LEN];  /* mode, gain_update */
+    char str[3][STR_LEN];  /* mode, reference_form, gain_update (indexed by value reference) */
     double t0;
     long long n_steps;     /* 1 ms samples since exitInitializationMode */
     AlqChannel ch;
@@ -100,8 +103,9 @@ static void set_defaults(Data *d)
     AlqParams p;
     alq_params_default(&p);
     memset(d, 0, sizeof(*d));
-    strcpy(d->str[0], "alq");
-    strcpy(d->str[1], "are");
+    strcpy(d->str[VR_mode], "alq");
+    strcpy(d->str[VR_reference_form], "eq4");
+    strcpy(d->str[VR_gain_update], "are");
     d->real[VR_r_min] = p.r_min;
     d->real[VR_r_max] = p.r_max;
     d->real[VR_r_init] = p.r_init;
@@ -123,9 +127,19 @@ static void set_defaults(Data *d)
     d->real[VR_dead_zone] = p.dead_zone;
     d->real[VR_stability_margin] = p.stability_margin;
     d->real[VR_ref_change_tol] = p.ref_change_tol;
+    d->real[VR_velocity_gain] = p.velocity_gain;
+    d->real[VR_velocity_cutoff] = p.velocity_cutoff;
+    d->real[VR_headroom] = p.headroom;
+    d->real[VR_skyhook_c] = p.skyhook_c;
+    d->real[VR_arm_length] = p.arm_length;
+    d->real[VR_strut_lever] = p.strut_lever;
+    d->real[VR_strut_c1] = p.strut_c1;
+    d->real[VR_strut_c2_bump] = p.strut_c2_bump;
+    d->real[VR_strut_c2_reb] = p.strut_c2_reb;
     d->real[VR_theta0_b0] = p.theta0[0];
     d->real[VR_theta0_a1] = p.theta0[1];
     d->real[VR_theta0_a0] = p.theta0[2];
+    d->real[VR_anchor_cutoff] = p.anchor_cutoff;
     d->real[VR_torque_scale] = 0.0;
     d->real[VR_tau_max] = ALQ_FMU_UNLIMITED;
     d->integer[VR_gain_update_steps] = p.gain_update_steps;
@@ -134,6 +148,8 @@ static void set_defaults(Data *d)
     d->real[VR_arm_angle] = p.r_init;
     d->real[VR_acc_vertical] = 0.0;
     d->real[VR_tau_applied] = 0.0;
+    d->real[VR_body_velocity] = 0.0;
+    d->real[VR_arm_rate] = 0.0;
 }
 
 /* The AlqParams of the current parameter values (AlqController.py _params); -1 with a message if a string is
@@ -141,17 +157,27 @@ static void set_defaults(Data *d)
 static int read_params(const Data *d, AlqParams *p, char *msg, size_t len)
 {
     alq_params_default(p);
-    if (strcmp(d->str[0], "alq") == 0) p->mode = ALQ_MODE_ALQ;
-    else if (strcmp(d->str[0], "ordinary_alq") == 0) p->mode = ALQ_MODE_ORDINARY;
-    else if (strcmp(d->str[0], "passive") == 0) p->mode = ALQ_MODE_PASSIVE;
+    const char *mode = d->str[VR_mode], *form = d->str[VR_reference_form], *gain = d->str[VR_gain_update];
+    /* checked in the order of AlqParams.__post_init__ (reference_form first) */
+    if (strcmp(form, "eq4") == 0) p->reference_form = ALQ_REF_EQ4;
+    else if (strcmp(form, "anchored") == 0) p->reference_form = ALQ_REF_ANCHORED;
     else {
-        snprintf(msg, len, "AlqParams.mode must be one of ('alq', 'ordinary_alq', 'passive') (got '%s')", d->str[0]);
+        snprintf(msg, len, "AlqParams.reference_form must be one of ('eq4', 'anchored') (got '%s')", form);
         return -1;
     }
-    if (strcmp(d->str[1], "are") == 0) p->gain_update = ALQ_GAIN_ARE;
-    else if (strcmp(d->str[1], "newton") == 0) p->gain_update = ALQ_GAIN_NEWTON;
+    if (strcmp(mode, "alq") == 0) p->mode = ALQ_MODE_ALQ;
+    else if (strcmp(mode, "ordinary_alq") == 0) p->mode = ALQ_MODE_ORDINARY;
+    else if (strcmp(mode, "passive") == 0) p->mode = ALQ_MODE_PASSIVE;
+    else if (strcmp(mode, "skyhook") == 0) p->mode = ALQ_MODE_SKYHOOK;
     else {
-        snprintf(msg, len, "AlqParams.gain_update must be one of ('are', 'newton') (got '%s')", d->str[1]);
+        snprintf(msg, len, "AlqParams.mode must be one of ('alq', 'ordinary_alq', 'passive', 'skyhook') (got '%s')",
+                 mode);
+        return -1;
+    }
+    if (strcmp(gain, "are") == 0) p->gain_update = ALQ_GAIN_ARE;
+    else if (strcmp(gain, "newton") == 0) p->gain_update = ALQ_GAIN_NEWTON;
+    else {
+        snprintf(msg, len, "AlqParams.gain_update must be one of ('are', 'newton') (got '%s')", gain);
         return -1;
     }
     p->r_min = d->real[VR_r_min];
@@ -175,6 +201,16 @@ static int read_params(const Data *d, AlqParams *p, char *msg, size_t len)
     p->dead_zone = d->real[VR_dead_zone];
     p->stability_margin = d->real[VR_stability_margin];
     p->ref_change_tol = d->real[VR_ref_change_tol];
+    p->velocity_gain = d->real[VR_velocity_gain];
+    p->velocity_cutoff = d->real[VR_velocity_cutoff];
+    p->headroom = d->real[VR_headroom];
+    p->skyhook_c = d->real[VR_skyhook_c];
+    p->arm_length = d->real[VR_arm_length];
+    p->strut_lever = d->real[VR_strut_lever];
+    p->strut_c1 = d->real[VR_strut_c1];
+    p->strut_c2_bump = d->real[VR_strut_c2_bump];
+    p->strut_c2_reb = d->real[VR_strut_c2_reb];
+    p->anchor_cutoff = d->real[VR_anchor_cutoff] >= ALQ_FMU_UNLIMITED ? INFINITY : d->real[VR_anchor_cutoff];
     p->theta0[0] = d->real[VR_theta0_b0];
     p->theta0[1] = d->real[VR_theta0_a1];
     p->theta0[2] = d->real[VR_theta0_a0];
@@ -513,8 +549,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     for (i = 0; i < k; ++i) {
         char msg[MSG_LEN];
         double ta = d->integer[VR_use_measured_torque] ? d->real[VR_tau_applied] : NAN;
-        if (alq_channel_step(&d->ch, d->real[VR_arm_angle], d->real[VR_acc_vertical], ta, NAN, msg, sizeof(msg)) !=
-            ALQ_OK) {
+        if (alq_channel_step(&d->ch, d->real[VR_arm_angle], d->real[VR_acc_vertical], ta, NAN,
+                             d->real[VR_body_velocity], d->real[VR_arm_rate], msg, sizeof(msg)) != ALQ_OK) {
             LOG_ERROR(in, "AlqControllerNative '%s': step at t = %.17g s failed: %s", in->name,
                       d->t0 + (double)d->n_steps * ALQ_FMU_DT, msg);
             d->mode = M_ERROR;

@@ -32,7 +32,8 @@ static void *lib_sym(Lib l, const char *n) { return dlsym(l, n); }
 
 #define MAX_STEPS 200000
 #define MAX_INSTANCES 64
-enum { VR_TAU_MAX = 27, VR_USE_MEASURED = 30, VR_ARM = 31, VR_ACC = 32, VR_TAU_APPLIED = 33, VR_TAU_CMD = 34 };
+/* value references of modelDescription.xml (tests/test_native_fmu.py checks them against it) */
+enum { VR_TAU_MAX = 38, VR_USE_MEASURED = 41, VR_ARM = 42, VR_ACC = 43, VR_TAU_APPLIED = 44, VR_TAU_CMD = 47 };
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                    fmi2String message, ...)
