@@ -11,6 +11,8 @@ import numpy as np
 
 from tests.isolated import project_fmu
 
+#: inputs of the FMU, in the order NativeController.step takes them
+INPUTS = ("arm_angle", "acc_vertical", "tau_applied", "body_velocity", "arm_rate")
 #: outputs compared back to back (every output of the FMU)
 OUTPUTS = ("tau_cmd", "reference", "theta_hat_b0", "theta_hat_a1", "theta_hat_a0", "lq_gain_1", "lq_gain_2",
            "lq_gain_3", "estimation_error")
@@ -35,7 +37,7 @@ class NativeController:
         self.slave.enterInitializationMode()
         for key, value in (values or {}).items():
             self.set(key, value)
-        self._in = [self.vr["arm_angle"], self.vr["acc_vertical"], self.vr["tau_applied"]]
+        self._in = [self.vr[n] for n in INPUTS]
         self._out = [self.vr[n] for n in OUTPUTS]
         self.t = 0.0
         self.n = 0
@@ -52,8 +54,8 @@ class NativeController:
         self.slave.setReal([self.vr["arm_angle"]], [float(arm_angle)])
         self.slave.exitInitializationMode()
 
-    def step(self, y: float, acc: float, tau: float) -> list[float]:
-        self.slave.setReal(self._in, [y, acc, tau])
+    def step(self, y: float, acc: float, tau: float, body_velocity: float = 0.0, arm_rate: float = 0.0) -> list[float]:
+        self.slave.setReal(self._in, [y, acc, tau, body_velocity, arm_rate])
         self.slave.doStep(self.n * 1e-3, 1e-3)
         self.n += 1
         return self.slave.getReal(self._out)
@@ -70,24 +72,30 @@ def python_outputs(ch) -> list[float]:
     return [ch.tau_cmd, ch.reference, *map(float, ch.theta_hat), *map(float, ch.lq_gain), ch.estimation_error]
 
 
-def replay(values: dict[str, Any], y: np.ndarray, acc: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def replay(values: dict[str, Any], y: np.ndarray, acc: np.ndarray, tau: np.ndarray, vel: np.ndarray | None = None,
+           rate: np.ndarray | None = None, instrument=None) -> tuple[np.ndarray, np.ndarray]:
     """(native, python) outputs, shape (len(y), len(OUTPUTS)), for the controller inputs y, acc, tau (tau is used
-    only if ``use_measured_torque``)."""
+    only if ``use_measured_torque``) and body velocity / arm rate (default 0; read in mode skyhook only).
+    ``instrument(channel)`` is called with the Python channel before the run (tests count what it does)."""
     from trailarm.controller.channel import AlqChannel
     from trailarm.study.inprocess import alq_params
 
     measured = bool(values.get("use_measured_torque", False))
     ch = AlqChannel(alq_params(values))
     ch.reset(float(y[0]))
+    if instrument is not None:
+        instrument(ch)
+    vel = np.zeros(len(y)) if vel is None else vel
+    rate = np.zeros(len(y)) if rate is None else rate
     nat = NativeController(values)
     nat.initialize(float(y[0]))
     n = len(y)
     a, b = np.empty((n, len(OUTPUTS))), np.empty((n, len(OUTPUTS)))
     try:
         for k in range(n):
-            yk, ak, tk = float(y[k]), float(acc[k]), float(tau[k])
-            a[k] = nat.step(yk, ak, tk)
-            ch.step(yk, ak, tk if measured else math.nan)
+            yk, ak, tk, vk, wk = float(y[k]), float(acc[k]), float(tau[k]), float(vel[k]), float(rate[k])
+            a[k] = nat.step(yk, ak, tk, vk, wk)
+            ch.step(yk, ak, tk if measured else math.nan, body_velocity=vk, arm_rate=wk)
             b[k] = python_outputs(ch)
     finally:
         nat.free()

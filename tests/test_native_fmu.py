@@ -51,13 +51,19 @@ def _guid(extracted: Path) -> str:
     return read_model_description(str(extracted / "modelDescription.xml")).guid
 
 
-def _assert_back_to_back(values, y, acc, tau, label):
-    nat, py = replay(values, y, acc, tau)
+#: mode skyhook never updates the LQ gain: its lq_gain outputs stay the initial Riccati solution, which differs in the
+#: last bits (numpy's eigen-solver in Python, Bass + Kleinman in C); they are held to TOL, not to bit-identity
+SKYHOOK_CONSTANT = tuple(j for j, n in enumerate(OUTPUTS) if n.startswith("lq_gain_"))
+
+
+def _assert_back_to_back(values, y, acc, tau, label, vel=None, rate=None, instrument=None):
+    nat, py = replay(values, y, acc, tau, vel, rate, instrument)
     errors = relative_errors(nat, py)
     worst = max(errors, key=errors.get)
     assert errors[worst] <= TOL, f"{label}: {worst} differs by {errors[worst]:.3g} of its peak ({errors})"
     # bit for bit once the initial gain has been replaced by the first LQ updates (measured: from step <= 1028)
-    differing = np.nonzero(np.any(nat != py, axis=1))[0]
+    exact = [j for j in range(len(OUTPUTS)) if not (values.get("mode") == "skyhook" and j in SKYHOOK_CONSTANT)]
+    differing = np.nonzero(np.any(nat[:, exact] != py[:, exact], axis=1))[0]
     assert len(differing) == 0 or differing[-1] < len(y) // 2, \
         f"{label}: native and Python outputs still differ at step {differing[-1]} of {len(y)}"
     return nat, py
@@ -99,6 +105,72 @@ def test_back_to_back_quarter_car_paper_case(case_name):
     np.testing.assert_array_equal(py[:, 0], out["tau_cmd"][1:])  # the replay is the closed loop's own channel
 
 
+def _governor_counter(moved: list):
+    """Instrument a Python channel: append 1 to ``moved`` whenever its reference governor moves the reference."""
+    def instrument(ch):
+        original = ch._govern
+
+        def counting(r, u_bar, tau_r, k):
+            out = original(r, u_bar, tau_r, k)
+            if out[0] != r:
+                moved.append(1)
+            return out
+        ch._govern = counting
+    return instrument
+
+
+@pytest.mark.parametrize("case_name", ["bump_25", "ramp_25", "sine_25", "sine_70"])
+def test_back_to_back_vehicle_paper_case_anchored(case_name):
+    """The anchored, saturation-aware ALQ (study/evaluation.py ANCHORED, the tuned set) with the 5 kN m actuator on
+    the paper roads: the governor acts in the closed loop (counted on the replayed Python channel)."""
+    from trailarm.plant.roads import make_road
+    from trailarm.plant.vehicle_params import VehicleParams
+    from trailarm.study.cases import CASES
+    from trailarm.study.evaluation import ANCHORED
+    from trailarm.study.inprocess import CHANNEL_ACC, CORNERS, run_vehicle, vehicle_channel_values
+
+    case = CASES[case_name]
+    road = make_road(case.road_kind, h=0.04, mode="space", speed=case.speed)
+    record = [f"a_{c}" for c in CORNERS] + [f"tau_app_{c}" for c in CORNERS] + ["acc_driver", "acc_hull_mid"]
+    values = {c: vehicle_channel_values(c, {**ANCHORED, "tau_max": 5000.0}) for c in CORNERS}
+    out = run_vehicle(road=road, stop_time=case.stop_time, speed=case.speed, record=record, channel_values=values,
+                      vehicle_params=VehicleParams(tau_max=5000.0))
+    seen, moved = set(), []
+    for c in CORNERS:
+        y, acc, tau = out[f"a_{c}"][:-1], out[CHANNEL_ACC[c]][:-1], out[f"tau_app_{c}"][:-1]
+        key = (y.tobytes(), acc.tobytes(), tau.tobytes())
+        if key in seen:
+            continue
+        seen.add(key)
+        nat, _ = _assert_back_to_back(values[c], y, acc, tau, f"{case_name} {c} anchored",
+                                      instrument=_governor_counter(moved))
+        assert np.max(np.abs(nat[:, 0])) > 100.0
+    if case_name == "bump_25":  # measured: 78 governed samples (FL); the other roads stay below 0.9 tau_max
+        assert len(moved) > 20, "the governor never acted: the test does not cover it"
+
+
+@pytest.mark.parametrize("case_name", ["bump_25", "ramp_25", "sine_25", "sine_70"])
+def test_back_to_back_quarter_car_paper_case_anchored(case_name):
+    """quarter_car.ssp's channel with the anchored reference and a 2 kN m limit (governor) on the paper roads."""
+    from trailarm.study.cases import CASES
+    from trailarm.study.evaluation import ANCHORED
+    from trailarm.study.inprocess import quarter_car_values, run_quarter_car
+
+    case = CASES[case_name]
+    overrides = {"plant.road_kind": case.road_kind, "plant.road_speed": case.speed, "plant.road_mode": "space",
+                 "controller.tau_max": 2000.0, "controller.use_measured_torque": True,
+                 **{f"controller.{k}": v for k, v in ANCHORED.items()}}
+    out = run_quarter_car(stop_time=case.stop_time, overrides=overrides)
+    _, ctrl = quarter_car_values(overrides)
+    moved: list = []
+    nat, py = _assert_back_to_back(ctrl, out["arm_angle"][:-1], out["acc_body"][:-1], out["tau_applied"][:-1],
+                                   f"{case_name} anchored", instrument=_governor_counter(moved))
+    np.testing.assert_array_equal(py[:, 0], out["tau_cmd"][1:])  # the replay is the closed loop's own channel
+    np.testing.assert_array_equal(py[:, 1], out["reference"][1:])
+    if case_name != "sine_25":  # measured governed samples: bump 327, ramp 215, sine_70 68, sine_25 0 (max 1.2 kN m)
+        assert len(moved) > 20, len(moved)
+
+
 RANDOM_SETS = {
     "saturated_measured_torque": dict(tau_max=40.0, use_measured_torque=True),
     "ordinary_newton_leakage": dict(mode="ordinary_alq", gain_update="newton", sigma0=2.0, sigma_m0=0.05,
@@ -106,24 +178,67 @@ RANDOM_SETS = {
     "zoh_scaled_offset": dict(foh=False, torque_scale=500.0, tau0=120.0, ref_change_tol=1e-4, hf_cutoff=1e30,
                               k_ref=0.8),
     "passive": dict(mode="passive", tau_max=1e30),
+    # issue 10: the anchored reference with the governor acting (saturation, measured torque), the unfiltered anchor
+    # (anchor_cutoff = 1e30 = inf) without governor, and the skyhook mode with strut-damping cancellation
+    "anchored_governor_measured": dict(reference_form="anchored", velocity_gain=8.0, velocity_cutoff=0.3,
+                                       headroom=0.8, tau_max=40.0, use_measured_torque=True),
+    "anchored_unfiltered_ordinary_newton": dict(reference_form="anchored", anchor_cutoff=1e30, mode="ordinary_alq",
+                                                gain_update="newton", velocity_gain=3.0, hf_cutoff=1e30,
+                                                use_measured_torque=True),
+    "anchored_zoh_scaled_offset": dict(reference_form="anchored", foh=False, torque_scale=500.0, tau0=120.0,
+                                       ref_change_tol=1e-4, velocity_gain=5.0, anchor_cutoff=0.5, tau_max=300.0,
+                                       headroom=1.0),
+    "skyhook_cancellation_saturated": dict(mode="skyhook", skyhook_c=1.5e4, arm_length=0.48, strut_lever=0.21,
+                                           strut_c1=3.0e3, strut_c2_bump=2.0e4, strut_c2_reb=6.0e4, tau_max=2500.0,
+                                           use_measured_torque=True),
 }
+
+
+#: fixed seed per set (the inputs of a set do not change when sets are added)
+RANDOM_SEEDS = {"ordinary_newton_leakage": 11, "passive": 12, "saturated_measured_torque": 13, "zoh_scaled_offset": 14,
+                "anchored_governor_measured": 15, "anchored_unfiltered_ordinary_newton": 16,
+                "anchored_zoh_scaled_offset": 17, "skyhook_cancellation_saturated": 18}
+#: sets whose reference governor must act (anchored form, mode alq, finite tau_max)
+GOVERNED = ("anchored_governor_measured", "anchored_zoh_scaled_offset")
+#: the issue-10 sets start at rest (0.3 s) and fade the random inputs in over 0.3 s, like a vehicle that starts
+#: standing. Why: the only intended C/Python difference, the initial Riccati solution (last bits), is replaced by
+#: identical LQ updates within ~30 samples; a governor that acts from sample 0 on inputs that are inconsistent with
+#: the observers (governed command = difference of terms ~1e4 times larger) amplifies those last bits to up to
+#: 1.6e-10 of the torque peak over the first ~120 samples (measured), after which the outputs are identical again.
+AT_REST_START = ("anchored_governor_measured", "anchored_unfiltered_ordinary_newton", "anchored_zoh_scaled_offset",
+                 "skyhook_cancellation_saturated")
 
 
 @pytest.mark.parametrize("name", sorted(RANDOM_SETS))
 def test_back_to_back_random_inputs(name):
     """Random arm angle and acceleration (piecewise constant with jumps, so the reference switches and crosses
-    r_mid), random measured torque; 4 s per parameter set."""
-    rng = np.random.default_rng(sorted(RANDOM_SETS).index(name) + 11)
+    r_mid), random measured torque, random body velocity and arm rate (skyhook); 4 s per parameter set."""
+    rng = np.random.default_rng(RANDOM_SEEDS[name])
     n = 4000
-    y = 0.45 + 0.06 * np.sin(np.arange(n) * 0.004) + np.cumsum(rng.normal(0.0, 4e-4, n))
-    acc = np.repeat(rng.normal(0.0, 2.5, n // 50), 50) + rng.normal(0.0, 0.3, n)
-    tau = rng.normal(0.0, 30.0, n)
+    env = np.clip((np.arange(n) - 300) / 300.0, 0.0, 1.0) if name in AT_REST_START else np.ones(n)
+    y = 0.45 + env * (0.06 * np.sin(np.arange(n) * 0.004) + np.cumsum(rng.normal(0.0, 4e-4, n)))
+    acc = env * (np.repeat(rng.normal(0.0, 2.5, n // 50), 50) + rng.normal(0.0, 0.3, n))
+    tau = env * rng.normal(0.0, 30.0, n)
+    vel = env * (np.repeat(rng.normal(0.0, 0.4, n // 40), 40) + rng.normal(0.0, 0.02, n))
+    rate = env * (np.repeat(rng.normal(0.0, 1.5, n // 25), 25) + rng.normal(0.0, 0.05, n))
     values = dict(RANDOM_SETS[name])
-    nat, py = _assert_back_to_back(values, y, acc, tau, name)
-    ref = py[:, 1]
+    moved: list = []
+    nat, py = _assert_back_to_back(values, y, acc, tau, name, vel, rate, _governor_counter(moved))
+    ref, tau_cmd = py[:, 1], py[:, 0]
+    if values.get("mode") == "skyhook":  # no reference, estimator or gain update: the torque law alone
+        assert np.all(ref == 0.45) and np.all(py[:, 8] == 0.0)
+        assert np.sum(np.abs(tau_cmd) == values["tau_max"]) > 100
+        assert np.sum(rate > 0) > 1000 and np.sum(rate < 0) > 1000  # both orifice coefficients used
+        return
     assert ref.min() < 0.475 < ref.max()  # the reference crossed r_mid: both interpolation branches used
-    if "tau_max" in values and values["tau_max"] < 1e3:
-        assert np.sum(np.abs(py[:, 0]) == values["tau_max"]) > 100  # saturated for a good part of the run
+    if name in GOVERNED:  # the governor moved the reference on many samples and holds the torque at the headroom
+        hl = values["headroom"] * values["tau_max"]
+        assert len(moved) > 500, len(moved)
+        assert np.sum(np.abs(np.abs(tau_cmd) - hl) <= 1e-9 * hl) > 500
+    else:
+        assert not moved
+        if "tau_max" in values and values["tau_max"] < 1e3:
+            assert np.sum(np.abs(tau_cmd) == values["tau_max"]) > 100  # saturated for a good part of the run
     if values.get("mode") == "passive":
         assert np.all(nat[:, 0] == 0.0)
 
@@ -232,7 +347,7 @@ def test_state_steps_nan_and_parameter_refusal():
     for _ in range(5):
         fine = nat.step(*inputs[400])
     s.setFMUstate(state)
-    s.setReal(nat._in, list(inputs[400]))
+    s.setReal(nat._in, [*inputs[400], 0.0, 0.0])
     assert do(s.component, c_double(0.4), c_double(0.005), 1) == 0
     assert nat.outputs() == fine
     # refusals: fmi2Error with a message naming the thing
