@@ -9,12 +9,14 @@ computed. Packages are written atomically (temporary file, then rename).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 from lxml import etree
 from trailarm.study.paths import SSP_SOURCES
 
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 
 
 def corner_quarter_car(wheel_load: float):
@@ -38,8 +40,27 @@ def channel_model(qc_params) -> dict[str, float]:
     return {"theta0_b0": float(theta[0]), "theta0_a1": float(theta[1]), "theta0_a0": float(theta[2])}
 
 
-#: SSP systems that share another system's parameter sets (``ssp/<that>/resources``) and computed values
-SHARED_RESOURCES = {"vehicle_native": "vehicle"}
+@dataclass(frozen=True)
+class DerivedSystem:
+    """An SSP system built from another system's ``SystemStructure.ssd`` with some FMUs swapped (one source).
+
+    Everything else -- connectors, connections, parameter bindings, the default experiment, the parameter sets
+    ``ssp/<base>/resources`` and the computed values -- is the base system's, so the two cannot drift apart.
+    """
+
+    base: str
+    fmus: dict[str, str]  # FMU file name in the base system -> FMU file name in the derived system
+    name: str  # SSD / system name
+    description: str  # system description
+
+
+#: SSP systems derived from another one (``build/ssp/<key>.ssp``); they have no folder under ``ssp/``
+DERIVED_SYSTEMS: dict[str, DerivedSystem] = {
+    "vehicle_native": DerivedSystem(
+        base="vehicle", fmus={"AlqController.fmu": "AlqControllerNative.fmu"}, name="VehicleAlqNative",
+        description="9-DOF 6x6 vehicle (vehicle) and four native adaptive LQ channels (ctrl_FL, ctrl_FR, ctrl_ML, "
+                    "ctrl_MR)"),
+}
 
 
 def computed_parameters() -> dict[str, dict[str, dict[str, float]]]:
@@ -74,22 +95,59 @@ def merge_ssv(source: Path, extra: dict[str, float], note: str) -> bytes:
     return etree.tostring(tree, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
+def derived_ssd(name: str) -> bytes:
+    """The ``SystemStructure.ssd`` of the derived system ``name`` (:data:`DERIVED_SYSTEMS`): the base system's SSD
+    with the FMU sources swapped and the system renamed, nothing else changed."""
+    d = DERIVED_SYSTEMS[name]
+    tree = etree.parse(str(SSP_SOURCES / d.base / "SystemStructure.ssd"))
+    root = tree.getroot()
+    swapped = 0
+    for comp in root.iter(f"{{{SSD_NS}}}Component"):
+        src = comp.get("source", "")
+        fmu = src.rsplit("/", 1)[-1]
+        if fmu in d.fmus:
+            comp.set("source", src[: len(src) - len(fmu)] + d.fmus[fmu])
+            swapped += 1
+    if not swapped:
+        raise ValueError(f"SSP {name}: ssp/{d.base}/SystemStructure.ssd has no component with source "
+                         f"{sorted(d.fmus)}; update study/project.py DERIVED_SYSTEMS")
+    root.set("name", d.name)
+    system = root.find(f"{{{SSD_NS}}}System")
+    system.set("name", d.name)
+    system.set("description", d.description)
+    swaps = ", ".join(f"{a} -> {b}" for a, b in d.fmus.items())
+    note = (f" {d.description}. Derived by `trailarm build` (study/project.py DERIVED_SYSTEMS) from "
+            f"ssp/{d.base}/SystemStructure.ssd with {swaps}; everything else (connections, parameter sets "
+            f"ssp/{d.base}/resources, default experiment) is that system's. Edit the base system, not this file. ")
+    for node in list(root.itersiblings(preceding=True)):
+        if node.tag is etree.Comment:
+            node.text = note
+            break
+    else:
+        root.addprevious(etree.Comment(note))
+    return etree.tostring(tree, xml_declaration=True, encoding="UTF-8").replace(b"--><ssd:", b"-->\n<ssd:") + b"\n"
+
+
 def build_ssp(name: str, fmu_dir: Path, out_dir: Path) -> Path:
-    """Pack ``ssp/<name>/`` with its FMUs and computed parameters into ``out_dir/<name>.ssp``."""
+    """Pack ``ssp/<name>/`` (or the derived system ``name``) with its FMUs and computed parameters into
+    ``out_dir/<name>.ssp``."""
     from trailarm.cosim.ssp import load_system, write_ssp
 
-    src = SSP_SOURCES / name
-    ssd = (src / "SystemStructure.ssd").read_bytes()
+    if name in DERIVED_SYSTEMS:
+        ssd = derived_ssd(name)
+        shared = DERIVED_SYSTEMS[name].base
+    else:
+        ssd = (SSP_SOURCES / name / "SystemStructure.ssd").read_bytes()
+        shared = name
     root = etree.fromstring(ssd)
     resources: dict[str, Path | bytes] = {}
-    for comp in root.iter("{http://ssp-standard.org/SSP1/SystemStructureDescription}Component"):
+    for comp in root.iter(f"{{{SSD_NS}}}Component"):
         source = comp.get("source")
         fmu = fmu_dir / Path(source).name
         if not fmu.is_file():
             raise FileNotFoundError(f"SSP {name}: component {comp.get('name')!r} needs {fmu}; build the FMUs first "
                                     f"(trailarm build)")
         resources[source] = fmu
-    shared = SHARED_RESOURCES.get(name, name)
     computed = computed_parameters().get(shared, {})
     for ssv in sorted((SSP_SOURCES / shared / "resources").glob("*.ssv")):
         arc = f"resources/{ssv.name}"
@@ -112,9 +170,10 @@ def build_all(build_dir: Path, fmus_only: bool = False, names: list[str] | None 
     build_project_fmus(build_dir / "fmus", names, log=log)
     if fmus_only:
         return
-    for src in sorted(p for p in SSP_SOURCES.iterdir() if (p / "SystemStructure.ssd").is_file()):
-        path = build_ssp(src.name, build_dir / "fmus", build_dir / "ssp")
+    names = sorted(p.name for p in SSP_SOURCES.iterdir() if (p / "SystemStructure.ssd").is_file())
+    for name in [*names, *DERIVED_SYSTEMS]:
+        path = build_ssp(name, build_dir / "fmus", build_dir / "ssp")
         log(f"packed and validated {path}")
 
 
-__all__ = ["build_all", "build_ssp", "channel_model", "computed_parameters", "corner_quarter_car", "merge_ssv"]
+__all__ = ["DERIVED_SYSTEMS", "DerivedSystem", "build_all", "build_ssp", "channel_model", "derived_ssd", "computed_parameters", "corner_quarter_car", "merge_ssv"]

@@ -1,4 +1,8 @@
-"""build/ssp/vehicle_native.ssp: the vehicle with four native controller FMUs (ssp/vehicle_native).
+"""build/ssp/vehicle_native.ssp: the vehicle with four native controller FMUs (derived from ssp/vehicle by
+study/project.py DERIVED_SYSTEMS).
+
+* it is vehicle.ssp with the controller FMUs swapped and nothing else (connections, connectors, parameters, units,
+  experiment);
 
 * libcosim (an independent C++ master) runs it and agrees with our Jacobi run;
 * it is the vehicle.ssp closed loop (Python controllers) to 1e-12 of each signal's peak (the initial LQ gains differ in
@@ -35,6 +39,23 @@ def test_vehicle_native_packs_the_native_controller(built):
     assert all("AlqControllerNative" in str(kinds[f"ctrl_{c}"]) for c in ("FL", "FR", "ML", "MR")), kinds
 
 
+def test_vehicle_native_is_vehicle_with_the_controllers_swapped(built):
+    from trailarm.cosim.ssp import load_system
+
+    a, b = load_system(built["vehicle"]), load_system(built["vehicle_native"])
+    assert list(a.components) == list(b.components)
+    for name, ca in a.components.items():
+        cb = b.components[name]
+        want = ca.source.replace("AlqController.fmu", "AlqControllerNative.fmu")
+        assert cb.source == want and ca.connectors == cb.connectors, name
+        assert ("AlqControllerNative" in cb.source) == name.startswith("ctrl_"), name
+    assert a.connections == b.connections and len(a.connections) == 4 * 6  # arm, acc, torque, velocity, rate, cmd
+    assert a.parameters == b.parameters and a.units == b.units
+    assert (a.start_time, a.stop_time, a.step_size, a.algorithm, a.order) == \
+        (b.start_time, b.stop_time, b.step_size, b.algorithm, b.order)
+    assert b.name == "VehicleAlqNative"
+
+
 def test_libcosim_runs_vehicle_native_like_our_jacobi(built):
     from trailarm.cosim.master import Master
     from trailarm.cosim.recorder import Recorder
@@ -64,3 +85,31 @@ def test_vehicle_native_closed_loop_equals_the_python_controllers(built):
     for n in NAMES:
         a, b = runs["vehicle_native"][n], runs["vehicle"][n]
         assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b)), n  # measured: <= 3e-14
+
+
+@pytest.mark.parametrize("baseline", ["skyhook", "alq_anchored"])
+def test_vehicle_native_issue10_baselines_equal_the_in_process_python_loop(built, baseline):
+    """The skyhook mode (body_velocity / arm_rate wired from vel_body_* / adot_*) and the anchored ALQ through
+    vehicle_native.ssp, on a held-out scenario with an accelerometer bias (measured outputs a_meas_* / acc_meas_*) and
+    the 5 kN m actuator, against the in-process Python closed loop (study/evaluation.simulate). Skyhook involves no
+    LQ gain: bit for bit; the anchored ALQ to 1e-12 of each signal's peak (initial Riccati solution, see above)."""
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.recorder import Recorder
+    from trailarm.study.evaluation import HELDOUT_SET, load_set, simulate, ssp_parameters
+
+    stop = 0.5
+    scenario = load_set(HELDOUT_SET).get("bias_p050_bump_h040_v50")
+    names = ["vehicle.acc_driver", "vehicle.tau_app_FL", "vehicle.tau_app_MR", "vehicle.heave"]
+    with Master(built["vehicle_native"], params=ssp_parameters(scenario, baseline, "limited_5kNm"),
+                observers=[Recorder(names)]) as master:
+        res = master.run(stop)
+    assert res.status == "completed", res.error
+    ref = simulate(scenario, baseline, "limited_5kNm", stop_time=stop)
+    for n in names:
+        a, b = np.asarray(res[n]), ref[n.split(".", 1)[1]]
+        assert a.shape == b.shape, n
+        if baseline == "skyhook":
+            np.testing.assert_array_equal(a, b, err_msg=n)
+        else:
+            assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b)), n
+    assert np.max(np.abs(ref["tau_app_FL"])) > 100.0  # the controller acts
