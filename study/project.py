@@ -176,4 +176,5 @@ def build_all(build_dir: Path, fmus_only: bool = False, names: list[str] | None 
         log(f"packed and validated {path}")
 
 
-__all__ = ["DERIVED_SYSTEMS", "DerivedSystem", "build_all", "build_ssp", "channel_model", "derived_ssd", "computed_parameters", "corner_quarter_car", "merge_ssv"]
+__all__ = ["DERIVED_SYSTEMS", "DerivedSystem", "build_all", "build_ssp", "channel_model", "computed_parameters",
+           "corner_quarter_car", "derived_ssd", "merge_ssv"]
