@@ -371,6 +371,26 @@ def test_state_steps_nan_and_parameter_refusal():
     bad.slave.freeInstance()
 
 
+@pytest.mark.parametrize("bad", [{"reference_form": "eq5"}, {"mode": "sky_hook"}, {"headroom": 1.5},
+                                 {"anchor_cutoff": -1.0}, {"velocity_cutoff": 0.0}, {"arm_length": 0.0},
+                                 {"strut_c2_reb": -2.0}, {"velocity_gain": -1.0}])
+def test_issue10_parameter_refusals_name_the_field_like_python(bad):
+    """An invalid issue-10 parameter fails exitInitializationMode with the message of AlqParams' ValueError (up to
+    the formatting of the offending number)."""
+    from trailarm.study.inprocess import alq_params
+
+    with pytest.raises(ValueError) as err:
+        alq_params(bad)
+    want = str(err.value).split(" (got")[0].split(" (use")[0]
+    msgs: list = []
+    nat = NativeController(bad, logger=_capturing_logger(msgs))
+    try:
+        assert nat.slave.dll.fmi2ExitInitializationMode(nat.slave.component) == 3
+    finally:
+        nat.slave.freeInstance()
+    assert any(want in m for _, m in msgs), (want, msgs)
+
+
 def test_many_instances_in_one_process_are_independent():
     """20 instances alive at once, different parameters, stepped interleaved: each equals a lone Python channel."""
     from trailarm.controller.channel import AlqChannel
@@ -418,6 +438,16 @@ def _read_hex(path: Path) -> np.ndarray:
 
 
 def test_c_host_runs_and_frees_20_instances(extracted, tmp_path):
+    import re
+
+    from fmpy import read_model_description
+
+    vrs = {v.name: v.valueReference for v in read_model_description(str(extracted / "modelDescription.xml"))
+           .modelVariables}
+    host_vrs = dict(re.findall(r"VR_(\w+) = (\d+)", HOST_SRC.read_text()))
+    names = {"TAU_MAX": "tau_max", "USE_MEASURED": "use_measured_torque", "ARM": "arm_angle", "ACC": "acc_vertical",
+             "TAU_APPLIED": "tau_applied", "TAU_CMD": "tau_cmd"}
+    assert {names[k]: int(v) for k, v in host_vrs.items()} == {n: vrs[n] for n in names.values()}
     host = _host(tmp_path, "cc", "fmu_host", ["-D_POSIX_C_SOURCE=200809L", "-ldl"])
     _inputs_csv(tmp_path / "in.csv")
     lib = extracted / "binaries" / "linux64" / "AlqControllerNative.so"
