@@ -43,12 +43,12 @@ int alq_channel_init(AlqChannel *c, const AlqParams *p, char *msg, size_t len)
         alq_anchored_init(&c->aref, p->r_min, p->r_max, p->r_init, p->velocity_gain, p->velocity_cutoff,
                           p->anchor_cutoff, p->dt, p->hf_cutoff);
     c->governor = c->anchored && c->switching && isfinite(p->tau_max);
-    if (c->anchored && p->theta0[2] == 0.0) {
-        if (msg && len) snprintf(msg, len, "AlqParams.theta0: a0 must be non-zero for reference_form 'anchored' "
-                                 "(the anchor needs the static compliance b0/a0)");
+    if (p->theta0[2] == 0.0) { /* Python: ZeroDivisionError in AlqChannel.__init__ for every form (both FMUs refuse) */
+        if (msg && len) snprintf(msg, len, "AlqParams.theta0: a0 must be non-zero (the channel needs the static "
+                                 "compliance b0/a0; got a0 = 0 with an explicit torque_scale)");
         return ALQ_ERR_PARAMS;
     }
-    c->compliance = p->theta0[2] != 0.0 ? p->theta0[0] / p->theta0[2] : 0.0; /* th0_si[m] / th0_si[-1] */
+    c->compliance = p->theta0[0] / p->theta0[2]; /* th0_si[m] / th0_si[-1] */
     alq_projection_bounds(c->theta0, p->box_frac, p->b0_min_frac, lower, upper);
     if (alq_estimator_init(&c->est, c->theta0, p->filter_pole, p->dt, p->gamma, p->alpha_n, lower, upper, p->foh,
                            p->sigma0, p->sigma_m0, p->dead_zone) != 0 ||
