@@ -10,7 +10,10 @@ to TOL of its peak, and bit for bit over the second half of every sequence: the 
 operations in the same order, and so is the matrix exponential behind Phi and Gamma (controller/linalg.expm in plain
 floats). Only the initial Riccati solution (numpy's eigen-solver in Python, Bass + Kleinman in C) differs in the last
 bits; the first LQ updates (every 10 samples, Kleinman from the last gain) replace it by the same bits in both, and
-the outputs become identical within the first second (measured: from step 1 .. 1028)."""
+the outputs become identical within the first second (measured: from step 1 .. 1038). Two exceptions keep the
+last-bit difference of the initial solution (and are held to TOL only): mode skyhook's lq_gain outputs (no LQ update
+ever runs) and the fixed model gamma = 0 (the vehicle SSP's default since issue 10: every update starts from the same
+theta0, each implementation stays on its own floating-point fixed point of the Kleinman iteration)."""
 
 from __future__ import annotations
 
@@ -61,7 +64,12 @@ def _assert_back_to_back(values, y, acc, tau, label, vel=None, rate=None, instru
     errors = relative_errors(nat, py)
     worst = max(errors, key=errors.get)
     assert errors[worst] <= TOL, f"{label}: {worst} differs by {errors[worst]:.3g} of its peak ({errors})"
-    # bit for bit once the initial gain has been replaced by the first LQ updates (measured: from step <= 1028)
+    if float(values.get("gamma", 1e3)) == 0.0:
+        # fixed model (the vehicle SSP's default since issue 10): every LQ update starts from the same theta0, so each
+        # implementation settles on its own floating-point fixed point of the Kleinman iteration from its own initial
+        # Riccati solution; the gains keep a last-bit difference (measured <= 1.4e-15 of the peak), never bit-identity
+        return nat, py
+    # bit for bit once the initial gain has been replaced by the first LQ updates (measured: from step <= 1038)
     exact = [j for j in range(len(OUTPUTS)) if not (values.get("mode") == "skyhook" and j in SKYHOOK_CONSTANT)]
     differing = np.nonzero(np.any(nat[:, exact] != py[:, exact], axis=1))[0]
     assert len(differing) == 0 or differing[-1] < len(y) // 2, \
@@ -121,8 +129,8 @@ def _governor_counter(moved: list):
 
 @pytest.mark.parametrize("case_name", ["bump_25", "ramp_25", "sine_25", "sine_70"])
 def test_back_to_back_vehicle_paper_case_anchored(case_name):
-    """The anchored, saturation-aware ALQ (study/evaluation.py ANCHORED, the tuned set) with the 5 kN m actuator on
-    the paper roads: the governor acts in the closed loop (counted on the replayed Python channel)."""
+    """The anchored, saturation-aware ALQ (study/evaluation.py ANCHORED, the tuned set) with adaptation and the 5 kN m
+    actuator on the paper roads: the governor acts in the closed loop (counted on the replayed Python channel)."""
     from trailarm.plant.roads import make_road
     from trailarm.plant.vehicle_params import VehicleParams
     from trailarm.study.cases import CASES
@@ -132,7 +140,9 @@ def test_back_to_back_vehicle_paper_case_anchored(case_name):
     case = CASES[case_name]
     road = make_road(case.road_kind, h=0.04, mode="space", speed=case.speed)
     record = [f"a_{c}" for c in CORNERS] + [f"tau_app_{c}" for c in CORNERS] + ["acc_driver", "acc_hull_mid"]
-    values = {c: vehicle_channel_values(c, {**ANCHORED, "tau_max": 5000.0}) for c in CORNERS}
+    # with adaptation (gamma 1e3, the evaluation's alq baseline), so that the vehicle cases also exercise the estimator
+    # (the vehicle SSP's default is the fixed model, gamma = 0; the eq. 4 cases above run it as shipped)
+    values = {c: vehicle_channel_values(c, {**ANCHORED, "tau_max": 5000.0, "gamma": 1.0e3}) for c in CORNERS}
     out = run_vehicle(road=road, stop_time=case.stop_time, speed=case.speed, record=record, channel_values=values,
                       vehicle_params=VehicleParams(tau_max=5000.0))
     seen, moved = set(), []
