@@ -438,3 +438,69 @@ def kleinman3(
         (b0 * p02 + b1 * p12 + b2 * p22) / r,
     )
     return k_new, p
+
+
+def _bass_gain3(a: Mat3 | list, b: tuple[float, float, float] | list) -> tuple[float, float, float] | None:
+    """Bass's stabilising gain of a controllable single-input 3-state ``(A, b)`` in plain floats.
+
+    With ``β > max |eig(A)|`` the Lyapunov equation ``(A + βI) Z + Z (A + βI)ᵀ = 2 b bᵀ`` has ``Z ≻ 0`` and
+    ``k = bᵀ Z⁻¹`` makes ``A − b k`` Hurwitz. Same operations in the same order as ``bass_gain3`` of the C port
+    (``controller/native/alq_linalg.c``), so both give the same bits. ``None`` if ``Z`` is singular.
+    """
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+    b0, b1, b2 = b
+    beta = 1.0
+    for v in (a00, a01, a02, a10, a11, a12, a20, a21, a22):  # >= 1 + max |eig| (entrywise norm bounds it)
+        beta += abs(v)
+    mt = ((a00 + beta, a10 + 0.0, a20 + 0.0), (a01 + 0.0, a11 + beta, a21 + 0.0), (a02 + 0.0, a12 + 0.0, a22 + beta))
+    w = ((-2.0 * b0 * b0, -2.0 * b0 * b1, -2.0 * b0 * b2), (-2.0 * b1 * b0, -2.0 * b1 * b1, -2.0 * b1 * b2),
+         (-2.0 * b2 * b0, -2.0 * b2 * b1, -2.0 * b2 * b2))
+    z = lyap3(mt, w)
+    if z is None:
+        return None
+    (z0, z1, z2), (z3, z4, z5), (z6, z7, z8) = z
+    inv = (z4 * z8 - z5 * z7, z2 * z7 - z1 * z8, z1 * z5 - z2 * z4,
+           z5 * z6 - z3 * z8, z0 * z8 - z2 * z6, z2 * z3 - z0 * z5,
+           z3 * z7 - z4 * z6, z1 * z6 - z0 * z7, z0 * z4 - z1 * z3)
+    det = z0 * inv[0] + z1 * inv[3] + z2 * inv[6]
+    if not abs(det) > 0.0 or not math.isfinite(det):
+        return None
+    return tuple((b0 * inv[j] + b1 * inv[3 + j] + b2 * inv[6 + j]) / det for j in range(3))
+
+
+def care3(a: Mat3 | list, b: tuple[float, float, float] | list, r: float) -> Mat3 | None:
+    """CARE ``AᵀP + PA − PbbᵀP/r + e1e1ᵀ = 0`` of a single-input 3-state system in plain floats.
+
+    Kleinman iterations (:func:`kleinman3`) from Bass's stabilising gain until the gain has converged to rounding
+    (``‖ΔK‖² ≤ 1e-28 ‖K‖²``), then one polishing step; at most 100 iterations. The same operations in the same order
+    as ``alq_care3`` of the C port, so the initial LQ design of the Python channel and of the native FMU are the same
+    bits (the numpy Hamiltonian solver :func:`care` agrees to rounding, not to the last bit). ``None`` if the
+    iteration fails (singular Lyapunov system, ``A − b k`` of the Bass gain not Hurwitz, non-finite, no
+    convergence).
+    """
+    k = _bass_gain3(a, b)
+    if k is None:
+        return None
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+    b0, b1, b2 = b
+    k0, k1, k2 = k
+    ac = ((a00 - b0 * k0, a01 - b0 * k1, a02 - b0 * k2), (a10 - b1 * k0, a11 - b1 * k1, a12 - b1 * k2),
+          (a20 - b2 * k0, a21 - b2 * k1, a22 - b2 * k2))
+    if not hurwitz3(ac, 0.0):
+        return None
+    for _ in range(100):
+        step = kleinman3(a, b, 1.0, r, k)
+        if step is None:
+            return None
+        k_new, _p = step
+        d0 = k_new[0] - k[0]
+        d1 = k_new[1] - k[1]
+        d2 = k_new[2] - k[2]
+        kk = k_new[0] * k_new[0] + k_new[1] * k_new[1] + k_new[2] * k_new[2]
+        k = k_new
+        if not math.isfinite(kk):
+            return None
+        if d0 * d0 + d1 * d1 + d2 * d2 <= 1e-28 * kk:  # converged to rounding: one polishing step
+            step = kleinman3(a, b, 1.0, r, k)
+            return None if step is None else step[1]
+    return None

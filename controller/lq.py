@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .linalg import care, hurwitz3, kleinman3, kleinman_step, pd3
+from .linalg import care, care3, hurwitz3, kleinman3, kleinman_step, pd3
 
 __all__ = [
     "poly_power",
@@ -278,6 +278,27 @@ def safe_lq3(
     return k_prev, p_prev, False, res.reason, "care"
 
 
+def _initial_lq3(a, b, lam: float, gain_bound: float, margin: float) -> tuple[tuple, tuple] | None:
+    """Initial LQ design of a 3-state error system in plain floats (``alq_safe_lq_care`` of the C port): ``P`` from
+    :func:`care3`, ``k = bᵀP/λ``, guards finite, ``P ≻ 0``, ``‖k‖ ≤ gain_bound``, Hurwitz with ``margin``. ``(k, P)`` or
+    ``None`` (solver failed or a guard refused)."""
+    p = care3(a, b, lam)
+    if p is None:
+        return None
+    b0, b1, b2 = b
+    (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = p
+    k = ((b0 * p00 + b1 * p10 + b2 * p20) / lam, (b0 * p01 + b1 * p11 + b2 * p21) / lam,
+         (b0 * p02 + b1 * p12 + b2 * p22) / lam)
+    ps = 0.0
+    for v in (p00, p01, p02, p10, p11, p12, p20, p21, p22):
+        ps += v
+    if not math.isfinite(k[0] + k[1] + k[2] + ps) or not pd3(p):
+        return None
+    if math.sqrt(k[0] * k[0] + k[1] * k[1] + k[2] * k[2]) > gain_bound or not hurwitz3(_closed_loop3(a, b, k), margin):
+        return None
+    return k, p
+
+
 def _closed_loop3(a, b, k):
     k0, k1, k2 = k
     b0, b1, b2 = b
@@ -348,8 +369,22 @@ class LqGainScheduler:
         return np.array(self.p_rows, dtype=float).reshape(len(self.k_list), len(self.k_list))
 
     def initialise(self, a: np.ndarray, b: np.ndarray) -> None:
-        """Solve the CARE for the initial model; raise ``ValueError`` if the initial design is not acceptable."""
+        """Solve the CARE for the initial model; raise ``ValueError`` if the initial design is not acceptable.
+
+        For a 3-state error system the scalar :func:`controller.linalg.care3` (the C port's algorithm, same bits) with
+        the guards of :func:`safe_lq3`; the numpy :func:`safe_lq` if it fails or a guard refuses its result (so a
+        refusal always comes from the full solve).
+        """
         n = a.shape[0]
+        if n == 3:
+            res3 = _initial_lq3(a.tolist(), b.tolist(), self.lam, self.gain_bound, self.margin)
+            if res3 is not None:
+                self.k_list, self.p_rows = res3
+                self.last_reason = "ok"
+                self.last_path = "scalar"
+                self.accepted = 0
+                self.rejected = 0
+                return
         res = safe_lq(a, b, self.lam, np.zeros(n), np.zeros((n, n)), "are", self.gain_bound, self.margin)
         if not res.accepted:
             raise ValueError(
