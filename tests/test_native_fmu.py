@@ -3,17 +3,13 @@ interface identity with AlqController.fmu, FMI behaviour, portability (no Python
 win64 under Wine).
 
 Back-to-back inputs (docs/controller-fmu.md, "Keeping C and Python in step"): the controller inputs of the Python
-in-process closed loops (study/inprocess.py) on every paper road case for the quarter car and the vehicle, and
-random sequences that exercise saturation, measured torque, reference switching across the observer grid, the
-other modes and the optional estimator features. Both implementations get the same inputs; every output must agree
-to TOL of its peak, and bit for bit over the second half of every sequence: the per-step arithmetic is the same
-operations in the same order, and so is the matrix exponential behind Phi and Gamma (controller/linalg.expm in plain
-floats). Only the initial Riccati solution (numpy's eigen-solver in Python, Bass + Kleinman in C) differs in the last
-bits; the first LQ updates (every 10 samples, Kleinman from the last gain) replace it by the same bits in both, and
-the outputs become identical within the first second (measured: from step 1 .. 1038). Two exceptions keep the
-last-bit difference of the initial solution (and are held to TOL only): mode skyhook's lq_gain outputs (no LQ update
-ever runs) and the fixed model gamma = 0 (the vehicle SSP's default since issue 10: every update starts from the same
-theta0, each implementation stays on its own floating-point fixed point of the Kleinman iteration)."""
+in-process closed loops (study/inprocess.py) on every paper road case for the quarter car and the vehicle (eq. 4 and
+the anchored reference with its governor), and random sequences that exercise saturation, measured torque, reference
+switching across the observer grid, the governor, the skyhook mode, the other modes and the optional estimator
+features. Both implementations get the same inputs; every output must agree to TOL of its peak (a readable
+message) and bit for bit over the whole sequence: the per-step arithmetic is the same operations in the same order,
+and so are the matrix exponential behind Phi and Gamma (controller/linalg.expm) and the initial LQ design
+(controller/linalg.care3: Bass gain + Kleinman iterations), both in plain floats on the Python side."""
 
 from __future__ import annotations
 
@@ -54,26 +50,15 @@ def _guid(extracted: Path) -> str:
     return read_model_description(str(extracted / "modelDescription.xml")).guid
 
 
-#: mode skyhook never updates the LQ gain: its lq_gain outputs stay the initial Riccati solution, which differs in the
-#: last bits (numpy's eigen-solver in Python, Bass + Kleinman in C); they are held to TOL, not to bit-identity
-SKYHOOK_CONSTANT = tuple(j for j, n in enumerate(OUTPUTS) if n.startswith("lq_gain_"))
-
-
 def _assert_back_to_back(values, y, acc, tau, label, vel=None, rate=None, instrument=None):
     nat, py = replay(values, y, acc, tau, vel, rate, instrument)
     errors = relative_errors(nat, py)
     worst = max(errors, key=errors.get)
     assert errors[worst] <= TOL, f"{label}: {worst} differs by {errors[worst]:.3g} of its peak ({errors})"
-    if float(values.get("gamma", 1e3)) == 0.0:
-        # fixed model (the vehicle SSP's default since issue 10): every LQ update starts from the same theta0, so each
-        # implementation settles on its own floating-point fixed point of the Kleinman iteration from its own initial
-        # Riccati solution; the gains keep a last-bit difference (measured <= 1.4e-15 of the peak), never bit-identity
-        return nat, py
-    # bit for bit once the initial gain has been replaced by the first LQ updates (measured: from step <= 1038)
-    exact = [j for j in range(len(OUTPUTS)) if not (values.get("mode") == "skyhook" and j in SKYHOOK_CONSTANT)]
-    differing = np.nonzero(np.any(nat[:, exact] != py[:, exact], axis=1))[0]
-    assert len(differing) == 0 or differing[-1] < len(y) // 2, \
-        f"{label}: native and Python outputs still differ at step {differing[-1]} of {len(y)}"
+    # bit for bit from the first sample (same operations in the same order, the initial LQ design included)
+    differing = np.nonzero(np.any(nat != py, axis=1))[0]
+    assert len(differing) == 0, \
+        f"{label}: native and Python outputs differ at {len(differing)} steps, first {differing[0]} of {len(y)}"
     return nat, py
 
 
@@ -210,13 +195,6 @@ RANDOM_SEEDS = {"ordinary_newton_leakage": 11, "passive": 12, "saturated_measure
                 "anchored_zoh_scaled_offset": 17, "skyhook_cancellation_saturated": 18}
 #: sets whose reference governor must act (anchored form, mode alq, finite tau_max)
 GOVERNED = ("anchored_governor_measured", "anchored_zoh_scaled_offset")
-#: the issue-10 sets start at rest (0.3 s) and fade the random inputs in over 0.3 s, like a vehicle that starts
-#: standing. Why: the only intended C/Python difference, the initial Riccati solution (last bits), is replaced by
-#: identical LQ updates within ~30 samples; a governor that acts from sample 0 on inputs that are inconsistent with
-#: the observers (governed command = difference of terms ~1e4 times larger) amplifies those last bits to up to
-#: 1.6e-10 of the torque peak over the first ~120 samples (measured), after which the outputs are identical again.
-AT_REST_START = ("anchored_governor_measured", "anchored_unfiltered_ordinary_newton", "anchored_zoh_scaled_offset",
-                 "skyhook_cancellation_saturated")
 
 
 @pytest.mark.parametrize("name", sorted(RANDOM_SETS))
@@ -225,12 +203,11 @@ def test_back_to_back_random_inputs(name):
     r_mid), random measured torque, random body velocity and arm rate (skyhook); 4 s per parameter set."""
     rng = np.random.default_rng(RANDOM_SEEDS[name])
     n = 4000
-    env = np.clip((np.arange(n) - 300) / 300.0, 0.0, 1.0) if name in AT_REST_START else np.ones(n)
-    y = 0.45 + env * (0.06 * np.sin(np.arange(n) * 0.004) + np.cumsum(rng.normal(0.0, 4e-4, n)))
-    acc = env * (np.repeat(rng.normal(0.0, 2.5, n // 50), 50) + rng.normal(0.0, 0.3, n))
-    tau = env * rng.normal(0.0, 30.0, n)
-    vel = env * (np.repeat(rng.normal(0.0, 0.4, n // 40), 40) + rng.normal(0.0, 0.02, n))
-    rate = env * (np.repeat(rng.normal(0.0, 1.5, n // 25), 25) + rng.normal(0.0, 0.05, n))
+    y = 0.45 + 0.06 * np.sin(np.arange(n) * 0.004) + np.cumsum(rng.normal(0.0, 4e-4, n))
+    acc = np.repeat(rng.normal(0.0, 2.5, n // 50), 50) + rng.normal(0.0, 0.3, n)
+    tau = rng.normal(0.0, 30.0, n)
+    vel = np.repeat(rng.normal(0.0, 0.4, n // 40), 40) + rng.normal(0.0, 0.02, n)
+    rate = np.repeat(rng.normal(0.0, 1.5, n // 25), 25) + rng.normal(0.0, 0.05, n)
     values = dict(RANDOM_SETS[name])
     moved: list = []
     nat, py = _assert_back_to_back(values, y, acc, tau, name, vel, rate, _governor_counter(moved))

@@ -5,8 +5,8 @@ study/project.py DERIVED_SYSTEMS).
   experiment);
 
 * libcosim (an independent C++ master) runs it and agrees with our Jacobi run;
-* it is the vehicle.ssp closed loop (Python controllers) to 1e-12 of each signal's peak (the initial LQ gains differ in
-  the last bits, tests/test_native_fmu.py, and the plant keeps those differences).
+* it is the vehicle.ssp closed loop (Python controllers) bit for bit (tests/test_native_fmu.py: the two controllers
+  compute the same bits), also for the issue-10 baselines (skyhook, anchored ALQ) against the in-process loop.
 """
 
 from __future__ import annotations
@@ -84,15 +84,15 @@ def test_vehicle_native_closed_loop_equals_the_python_controllers(built):
             runs[name] = master.run(2.0)
     for n in NAMES:
         a, b = runs["vehicle_native"][n], runs["vehicle"][n]
-        assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b)), n  # measured: <= 3e-14
+        assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b)), n
+        np.testing.assert_array_equal(a, b, err_msg=n)
 
 
 @pytest.mark.parametrize("baseline", ["skyhook", "alq_anchored"])
 def test_vehicle_native_issue10_baselines_equal_the_in_process_python_loop(built, baseline):
     """The skyhook mode (body_velocity / arm_rate wired from vel_body_* / adot_*) and the anchored ALQ through
     vehicle_native.ssp, on a held-out scenario with an accelerometer bias (measured outputs a_meas_* / acc_meas_*) and
-    the 5 kN m actuator, against the in-process Python closed loop (study/evaluation.simulate). Skyhook involves no
-    LQ gain: bit for bit; the anchored ALQ to 1e-12 of each signal's peak (initial Riccati solution, see above)."""
+    the 5 kN m actuator, against the in-process Python closed loop (study/evaluation.simulate): bit for bit."""
     from trailarm.cosim.master import Master
     from trailarm.cosim.recorder import Recorder
     from trailarm.study.evaluation import HELDOUT_SET, load_set, simulate, ssp_parameters
@@ -108,8 +108,6 @@ def test_vehicle_native_issue10_baselines_equal_the_in_process_python_loop(built
     for n in names:
         a, b = np.asarray(res[n]), ref[n.split(".", 1)[1]]
         assert a.shape == b.shape, n
-        if baseline == "skyhook":
-            np.testing.assert_array_equal(a, b, err_msg=n)
-        else:
-            assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b)), n
+        assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b)), n
+        np.testing.assert_array_equal(a, b, err_msg=n)
     assert np.max(np.abs(ref["tau_app_FL"])) > 100.0  # the controller acts
