@@ -26,7 +26,7 @@ import pytest
 from tests.isolated import REPO, project_fmu
 from tests.native_support import OUTPUTS, NativeController, python_outputs, relative_errors, replay
 
-#: issue 12: <= 1e-12 of each signal's peak (measured: <= 8e-15, and bit for bit after the first gain updates)
+#: issue 12: <= 1e-12 of each signal's peak (measured: 0, bit for bit on every sequence; the tests also require that)
 TOL = 1e-12
 HOST_SRC = REPO / "tests" / "c_host" / "fmu_host.c"
 
