@@ -455,7 +455,12 @@ def _wine() -> str | None:
 
 @pytest.mark.wine
 def test_win64_dll_under_wine_matches_linux(extracted, tmp_path):
-    """The MinGW-built DLL, driven by the same C host cross-built with MinGW, under Wine: same bits as linux64."""
+    """The MinGW-built DLL, driven by the same C host cross-built with MinGW, under Wine, against linux64.
+
+    With the host's 50 N m limit the command is saturated on every sample (20 instances; same bits). Unsaturated
+    (tau_max = 1e30, the command carries every operation of the control law) the two agree to 1e-12 of the peak but
+    not bit for bit: MinGW-w64's tanh/exp (under Wine) differ from glibc's by 1 ulp on part of the arguments
+    (measured: 392 of 3000 samples differ, by <= 8e-16 of the peak)."""
     from trailarm.fmus.native_build import MINGW
 
     wine = _wine()
@@ -469,13 +474,20 @@ def test_win64_dll_under_wine_matches_linux(extracted, tmp_path):
     shutil.copy2(dll, tmp_path / dll.name)
     env = dict(os.environ, WINEDEBUG="-all", WINEPREFIX=str(Path(os.environ.get("TRAILARM_WINEPREFIX", tmp_path /
                                                                                  "wineprefix"))))
-    proc = subprocess.run([wine, str(host_exe), dll.name, _guid(extracted), "in.csv", "out_win.csv", "20"],
-                          capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
     host = _host(tmp_path, "cc", "fmu_host", ["-D_POSIX_C_SOURCE=200809L", "-ldl"])
-    subprocess.run([str(host), str(extracted / "binaries" / "linux64" / "AlqControllerNative.so"), _guid(extracted),
-                    str(tmp_path / "in.csv"), str(tmp_path / "out_linux.csv"), "1"], check=True, capture_output=True)
-    np.testing.assert_array_equal(_read_hex(tmp_path / "out_win.csv"), _read_hex(tmp_path / "out_linux.csv"))
+    for tau_max, instances in (("50", "20"), ("1e30", "1")):
+        proc = subprocess.run([wine, str(host_exe), dll.name, _guid(extracted), "in.csv", "out_win.csv", instances,
+                               tau_max], capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        subprocess.run([str(host), str(extracted / "binaries" / "linux64" / "AlqControllerNative.so"),
+                        _guid(extracted), str(tmp_path / "in.csv"), str(tmp_path / "out_linux.csv"), "1", tau_max],
+                       check=True, capture_output=True)
+        win, lin = _read_hex(tmp_path / "out_win.csv"), _read_hex(tmp_path / "out_linux.csv")
+        if tau_max == "50":
+            np.testing.assert_array_equal(win, lin)
+        else:
+            assert np.max(np.abs(lin)) > 100.0 and len(np.unique(lin)) == len(lin)  # ideal actuator: never clipped
+            assert np.max(np.abs(win - lin)) <= TOL * np.max(np.abs(lin))
 
 
 def test_outputs_are_every_fmu_output(native):

@@ -54,7 +54,7 @@ int main(int argc, char **argv)
     static double in[MAX_STEPS][3], out[MAX_STEPS];
     const fmi2ValueReference vr_in[3] = {VR_ARM, VR_ACC, VR_TAU_APPLIED}, vr_tau_max = VR_TAU_MAX,
                              vr_meas = VR_USE_MEASURED, vr_arm = VR_ARM, vr_out = VR_TAU_CMD;
-    const fmi2Real tau_max = 50.0;
+    fmi2Real tau_max = 50.0;
     const fmi2Boolean yes = fmi2True;
     fmi2Component comps[MAX_INSTANCES];
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
@@ -71,8 +71,9 @@ int main(int argc, char **argv)
     int n = 0, instances = 1, i, k;
     FILE *f;
     Lib lib;
-    if (argc < 5) return die("usage: fmu_host <library> <guid> <inputs.csv> <outputs.csv> [instances]");
+    if (argc < 5) return die("usage: fmu_host <library> <guid> <inputs.csv> <outputs.csv> [instances] [tau_max]");
     if (argc > 5) instances = atoi(argv[5]);
+    if (argc > 6) tau_max = atof(argv[6]);
     f = fopen(argv[3], "r");
     if (!f) return die("cannot open the input file");
     while (n < MAX_STEPS && fscanf(f, "%lf,%lf,%lf", &in[n][0], &in[n][1], &in[n][2]) == 3) ++n;
