@@ -74,6 +74,10 @@ OUTPUT_NAMES: tuple[str, ...] = tuple(
     + [f"defl_{c}" for c in CORNERS] + [f"tyre_{c}" for c in CORNERS] + [f"contact_{c}" for c in CORNERS]
     + [f"p_{c}" for c in ARM_CORNERS] + [f"stroke_{c}" for c in ARM_CORNERS] + [f"tau_app_{c}" for c in ARM_CORNERS]
     + [f"power_{c}" for c in ARM_CORNERS] + [f"road_{c}" for c in CORNERS] + ["driver_z", "crew_z"]
+    # the controllers' inputs of vehicle.ssp (issue 10): true hull velocity above each active wheel (skyhook), and
+    # the measured signals, which equal the true ones here (this model has no sensor or actuator realism)
+    + [f"vel_body_{c}" for c in ARM_CORNERS] + [f"a_meas_{c}" for c in ARM_CORNERS]
+    + ["acc_meas_driver", "acc_meas_hull_mid"]
 )
 #: Output name -> unit.
 OUTPUT_UNITS: dict[str, str] = {name: _VEHICLE_UNITS[name] for name in OUTPUT_NAMES}
@@ -837,6 +841,13 @@ class ExudynVehicle:
             out[f"road_{c}"] = rear_res[j][1]
         out["driver_z"] = dz - dz0
         out["crew_z"] = cz - cz0
+        for i, c in enumerate(ARM_CORNERS):  # hull point above the wheel: axle x, wheel-centre y (y left)
+            above = [p.x_axles[i // 2], p.half_track if i % 2 == 0 else -p.half_track, 0.0]
+            out[f"vel_body_{c}"] = float(mbs.GetObjectOutputBody(self._b_hull, OVT.Velocity, localPosition=above)[2])
+        for c in ARM_CORNERS:
+            out[f"a_meas_{c}"] = out[f"a_{c}"]
+        out["acc_meas_driver"] = out["acc_driver"]
+        out["acc_meas_hull_mid"] = out["acc_hull_mid"]
         self._outputs = out
 
     @property

@@ -45,3 +45,19 @@ SIGNALS: dict[str, tuple[str, str, float]] = {
     "driver": ("acc_driver", "Wk", 1.0),
     "crew": ("acc_crew", "Wk", 1.0),
 }
+
+
+def run_parameters(case: Case, actuator: str, mode: str) -> dict[str, object]:
+    """Master parameter overrides of one run (component.variable -> value)."""
+    tau = ACTUATORS[actuator]
+    params: dict[str, object] = {
+        "vehicle.road_kind": case.road_kind,
+        "vehicle.road_mode": "space",
+        "vehicle.road_speed": case.speed,
+        "vehicle.road_h": 0.04,
+        "vehicle.tau_max": tau,
+    }
+    for c in CORNERS:
+        params[f"ctrl_{c}.mode"] = mode
+        params[f"ctrl_{c}.tau_max"] = tau
+    return params

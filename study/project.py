@@ -60,14 +60,12 @@ DERIVED_SYSTEMS: dict[str, DerivedSystem] = {
         base="vehicle", fmus={"AlqController.fmu": "AlqControllerNative.fmu"}, name="VehicleAlqNative",
         description="9-DOF 6x6 vehicle (vehicle) and four native adaptive LQ channels (ctrl_FL, ctrl_FR, ctrl_ML, "
                     "ctrl_MR)"),
+    # the swap (issue 14): the same system with the plant rebuilt in Exudyn; its theta0 come from OUR plant
+    "vehicle_exudyn": DerivedSystem(
+        base="vehicle", fmus={"Vehicle.fmu": "VehicleExudyn.fmu"}, name="VehicleExudynAlq",
+        description="the 6x6 vehicle rebuilt in the Exudyn multibody engine (vehicle, VehicleExudyn.fmu) and four "
+                    "adaptive LQ channels (ctrl_FL, ctrl_FR, ctrl_ML, ctrl_MR) as tuned on our plant"),
 }
-
-
-#: SSP systems with an SSD of their own that are packed with another system's parameter sets and computed values
-#: (``ssp/<that>/resources``), instead of keeping copies that could drift apart: the swap (issue 14) is vehicle.ssp
-#: with the plant FMU replaced and its wiring kept on the true outputs (the Exudyn plant has no sensor models); its
-#: theta0 come from OUR plant's linearisation
-SHARED_RESOURCES: dict[str, str] = {"vehicle_exudyn": "vehicle"}
 
 
 def computed_parameters() -> dict[str, dict[str, dict[str, float]]]:
@@ -145,7 +143,7 @@ def build_ssp(name: str, fmu_dir: Path, out_dir: Path) -> Path:
         shared = DERIVED_SYSTEMS[name].base
     else:
         ssd = (SSP_SOURCES / name / "SystemStructure.ssd").read_bytes()
-        shared = SHARED_RESOURCES.get(name, name)
+        shared = name
     root = etree.fromstring(ssd)
     resources: dict[str, Path | bytes] = {}
     for comp in root.iter(f"{{{SSD_NS}}}Component"):
@@ -183,6 +181,6 @@ def build_all(build_dir: Path, fmus_only: bool = False, names: list[str] | None 
         log(f"packed and validated {path}")
 
 
-__all__ = ["DERIVED_SYSTEMS", "SHARED_RESOURCES", "DerivedSystem", "build_all", "build_ssp", "channel_model",
+__all__ = ["DERIVED_SYSTEMS", "DerivedSystem", "build_all", "build_ssp", "channel_model",
            "computed_parameters",
            "corner_quarter_car", "derived_ssd", "merge_ssv"]

@@ -24,7 +24,7 @@ import time as _time
 from pathlib import Path
 
 import numpy as np
-from trailarm.study.cases import ACTUATORS, CASES, CORNERS, SIGNALS, V25, V70, Case  # noqa: F401
+from trailarm.study.cases import ACTUATORS, CASES, CORNERS, SIGNALS, V25, V70, Case, run_parameters  # noqa: F401
 from trailarm.study.paths import BUILD, REPO
 
 VEHICLE_SSP = BUILD / "ssp" / "vehicle.ssp"
@@ -45,22 +45,6 @@ VEHICLE_COLUMNS = (
 #: recorded controller outputs -> column name prefix (column = prefix_<corner>)
 CONTROLLER_COLUMNS = {"reference": "ref", "tau_cmd": "tau_cmd", "theta_hat_b0": "theta_b0",
                       "theta_hat_a1": "theta_a1", "theta_hat_a0": "theta_a0"}
-
-
-def run_parameters(case: Case, actuator: str, mode: str) -> dict[str, object]:
-    """Master parameter overrides of one run (component.variable -> value)."""
-    tau = ACTUATORS[actuator]
-    params: dict[str, object] = {
-        "vehicle.road_kind": case.road_kind,
-        "vehicle.road_mode": "space",
-        "vehicle.road_speed": case.speed,
-        "vehicle.road_h": 0.04,
-        "vehicle.tau_max": tau,
-    }
-    for c in CORNERS:
-        params[f"ctrl_{c}.mode"] = mode
-        params[f"ctrl_{c}.tau_max"] = tau
-    return params
 
 
 def run_case(case_name: str, actuator: str, mode: str, out_dir: str, ssp: str = str(VEHICLE_SSP),

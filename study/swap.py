@@ -3,7 +3,7 @@
 ``build/ssp/vehicle_exudyn.ssp`` is ``build/ssp/vehicle.ssp`` with the plant FMU replaced by ``VehicleExudyn.fmu``
 and nothing else changed (the same four AlqController channels, parameter sets, connections, step).  Every case is
 run passive and with ALQ, with the ideal and the 5 kN.m actuator, through our master on both SSPs, with the report's
-run parameters (:func:`trailarm.study.report.run_parameters`: roads in space mode, h = 0.04 m) and ride metrics
+run parameters (:func:`trailarm.study.cases.run_parameters`: roads in space mode, h = 0.04 m) and ride metrics
 (ISO 2631-1 weighted RMS over the whole run).
 
 Scenario sets: the paper's four road cases (``study.cases.CASES``) -- the cases the controller was *tuned* on (on our
@@ -70,7 +70,7 @@ def run_one(plant: str, swap_case: SwapCase, actuator: str, mode: str) -> dict:
     import numpy as np
     from trailarm.cosim.master import Master
     from trailarm.cosim.recorder import Recorder
-    from trailarm.study.report import run_parameters
+    from trailarm.study.cases import run_parameters
     from trailarm.study.ride import ride_metrics
 
     ssp = PLANTS[plant]

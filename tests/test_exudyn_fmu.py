@@ -120,6 +120,10 @@ def test_bad_parameters_and_engine_failure_give_clear_errors(fmu, tmp_path):
 
 
 def test_swap_ssp_differs_from_vehicle_ssp_in_the_plant_only():
+    """vehicle_exudyn.ssp is derived from ssp/vehicle by the build (study/project.py DERIVED_SYSTEMS): the same
+    components, connectors, connections, parameter sets and experiment; only the plant FMU differs."""
+    from trailarm.cosim.ssp import load_system
+
     project_fmu("VehicleExudyn")
     a, b = BUILD_SSP / "vehicle.ssp", BUILD_SSP / "vehicle_exudyn.ssp"
     if not (a.is_file() and b.is_file()):
@@ -130,14 +134,15 @@ def test_swap_ssp_differs_from_vehicle_ssp_in_the_plant_only():
         for name in na & nb:
             if name.endswith(".ssv"):
                 assert za.read(name) == zb.read(name), name  # identical controller and plant parameter sets
-        import re
-
-        def strip(x: bytes) -> str:
-            s = x.decode()
-            s = re.sub(r"<!--.*?-->", "", s, count=1, flags=re.S)
-            return s.replace("resources/VehicleExudyn.fmu", "resources/Vehicle.fmu")
-
-        assert strip(za.read("SystemStructure.ssd")) == strip(zb.read("SystemStructure.ssd"))
+    sa, sb = load_system(a), load_system(b)
+    assert list(sa.components) == list(sb.components)
+    for name, ca in sa.components.items():
+        cb = sb.components[name]
+        assert cb.source == ca.source.replace("Vehicle.fmu", "VehicleExudyn.fmu") and ca.connectors == cb.connectors
+        assert ("VehicleExudyn" in cb.source) == (name == "vehicle"), name
+    assert sa.connections == sb.connections and sa.parameters == sb.parameters and sa.units == sb.units
+    assert (sa.start_time, sa.stop_time, sa.step_size, sa.algorithm, sa.order) == \
+        (sb.start_time, sb.stop_time, sb.step_size, sb.algorithm, sb.order)
 
 
 def test_swap_closed_loop_short_run_through_our_master(tmp_path):

@@ -76,6 +76,8 @@ _DESCRIPTIONS = {
     "tau_app": "applied (saturated) actuator torque {c}",
     "power": "actuator power tau_app * adot {c}",
     "road": "road height under wheel {c}",
+    "vel_body": "hull vertical velocity above the wheel centre {c} (the engine's hull point velocity; skyhook input)",
+    "a_meas": "measured arm angle {c}: equals the true one (this plant has no sensor models); the controllers read it",
 }
 _NAMED = {
     "acc_driver": "driver seat vertical acceleration z'' - x_d theta'' (roll omitted, paper Fig. 8), kinematic",
@@ -90,6 +92,10 @@ _NAMED = {
     "roll": "hull roll angle from the static state (+ = right side down, left side up)",
     "driver_z": "driver seat vertical displacement",
     "crew_z": "crew seat vertical displacement",
+    "acc_meas_driver": "measured driver-seat acceleration: equals acc_driver (no sensor models); front controllers "
+                       "read it",
+    "acc_meas_hull_mid": "measured hull acceleration above the middle axle: equals acc_hull_mid (no sensor models); "
+                         "middle controllers read it",
 }
 
 
