@@ -7,11 +7,10 @@ run parameters (:func:`trailarm.study.cases.run_parameters`: roads in space mode
 (ISO 2631-1 weighted RMS over the whole run).
 
 Scenario sets: the paper's four road cases (``study.cases.CASES``) -- the cases the controller was *tuned* on (on our
-plant) -- and, when available, the held-out set of the evaluation issue.  Hook for the held-out set: pass
-``extra_cases={name: SwapCase(...)}`` to :func:`swap_results`, or provide a module ``trailarm.study.heldout``
-with ``HELD_OUT: dict[str, SwapCase | Case]`` (picked up by :func:`held_out_cases`); each entry is a
-``study.cases.Case`` plus optional extra master parameters (e.g. ``{"vehicle.road_seed": 3}``) and is labelled
-"held-out" in the table.
+plant) -- and the road scenarios of the evaluation's representative held-out subset (:func:`held_out_cases`:
+``studies/sets/heldout.toml``; the scenarios with plant, sensor or actuator realism and the Jacobi one are left out,
+VehicleExudyn has no realism parameters), labelled "held-out" in the table. More cases: ``extra_cases={name:
+SwapCase(...)}`` for :func:`swap_results`.
 
 Entry points: :func:`swap_report` (run, write ``out/swap.json``, return the markdown tables -- what ``trailarm
 report`` can call), :func:`swap_results` (run and collect), :func:`format_swap_table`,
@@ -51,17 +50,24 @@ class SwapCase:
     scenario_set: str = "held-out"
 
 
-def held_out_cases() -> dict[str, SwapCase]:
-    """The evaluation issue's held-out set, if its module ``trailarm.study.heldout`` provides ``HELD_OUT``."""
-    import importlib
+def held_out_cases(representative: bool = True) -> dict[str, SwapCase]:
+    """The evaluation's held-out scenarios (``studies/sets/heldout.toml``; its representative subset by default) that
+    the Exudyn plant can run: road scenarios under Gauss-Seidel coupling. Scenarios with plant, sensor or actuator
+    realism are left out (VehicleExudyn has no realism parameters), as is the Jacobi one (the swap runs the SSD's
+    algorithm)."""
+    import math
 
-    try:
-        heldout = importlib.import_module("trailarm.study.heldout")
-    except ModuleNotFoundError:
-        return {}
+    from trailarm.study.evaluation import HELDOUT_SET, load_set, scenario_parameters
+
+    held = load_set(HELDOUT_SET)
+    names = held.representative if representative else [s.name for s in held.scenarios]
     out = {}
-    for name, item in getattr(heldout, "HELD_OUT", {}).items():
-        out[name] = item if isinstance(item, SwapCase) else SwapCase(item)
+    for name in names:
+        s = held.get(name)
+        if s.realism or s.coupling != "gauss-seidel":
+            continue
+        case = Case(name, s.road["kind"], s.speed, s.stop_time, f"held-out {name}", (math.nan, math.nan))
+        out[name] = SwapCase(case, scenario_parameters(s), scenario_set="held-out")
     return out
 
 
