@@ -520,6 +520,29 @@ def test_the_readme_fmpy_examples_name_shipped_inputs_and_outputs():
         assert all((REPO / f).is_file() for f in inputs), line
 
 
+# ---------------------------------------------------------------------------------------------- sweep (R35)
+@row("R35")
+def test_sweep_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path):
+    out = tmp_path / "out"
+    proc = cli_proc("sweep", tmp_path / "missing.toml", "--out", out)  # no such spec
+    assert proc.returncode == 2, proc.stderr
+    assert_says(proc.stderr, "missing.toml")
+    spec = tmp_path / "bad.toml"
+    spec.write_text(f'system = "{QC_SSP}"\nstop_time = 0.01\nstop_tmie = 1\n')  # unknown key
+    proc = cli_proc("sweep", spec, "--out", out)
+    assert proc.returncode == 2, proc.stderr
+    assert_says(proc.stderr, "stop_tmie")
+    spec.write_text('system = "nowhere.ssp"\nstop_time = 0.01\n')  # a system that does not exist
+    proc = cli_proc("sweep", spec, "--out", out)
+    assert proc.returncode == 2, proc.stderr
+    assert_says(proc.stderr, "nowhere.ssp")
+    spec.write_text(f'system = "{QC_SSP}"\nstop_time = 0.01\n')
+    proc = cli_proc("sweep", spec, "--out", out, "--workers", "0")  # impossible worker count
+    assert proc.returncode == 2, proc.stderr
+    assert_says(proc.stderr, "--workers")
+    assert not out.exists()  # nothing written for a sweep that cannot run
+
+
 # ---------------------------------------------------------------------------------------------- the table
 def test_every_table_row_has_a_test():
     ids = set(re.findall(r"^\| (R\d\d) \|", DOC.read_text(), flags=re.M))
