@@ -449,7 +449,8 @@ def test_info_lists_every_parameter_with_value_unit_origin_and_package_paths(cap
     rc, out, _ = cli("info", QC_SSP, "--param", "plant.tau_max=5000", capsys=capsys)
     assert rc == 0
     assert "plant: resources/QuarterCar.fmu [QuarterCar]" in out
-    assert "/tmp" not in out
+    # no path into the (removed) extraction folder: the input's own path may lie under the temp dir (a CI clone)
+    assert "cosim_ssp_" not in out and "cosim_QuarterCar_" not in out and "/resources/QuarterCar.fmu" not in out
     assert re.search(r"plant\.tau_max = 5000\.0 N\.m\s+\(override\)", out)
     assert re.search(r"plant\.M_q = [0-9.]+ kg\s+\(FMU default\)", out)
     assert re.search(r"controller\.mode = 'alq'\s+\(resources/controller\.ssv\)", out)
