@@ -37,6 +37,18 @@ TYRE = {
     "c_t": ("N.s/m", "tyre radial damping (no tension: the tyre can lift off)"),
 }
 ROAD_KINDS = ("bump", "ramp", "sine", "iso8608", "flat", "external")
+
+
+#: the 6x6 vehicle faces (Vehicle.fmu, VehicleExudyn.fmu): tuple fields of VehicleParams, exposed one FMI variable
+#: per entry, and the road kinds (no external road: the six wheels need their own delayed profiles)
+VEHICLE_TRIPLES = {
+    "x_axles": (("x_axle_front", "x_axle_middle", "x_axle_rear"), "wheel-centre x of the axle from the hull CG "
+                "(x forward)"),
+    "driver_seat": (("driver_seat_x", "driver_seat_y", "driver_seat_z"),
+                    "driver seat reference point in the hull frame"),
+    "crew_seat": (("crew_seat_x", "crew_seat_y", "crew_seat_z"), "crew seat reference point in the hull frame"),
+}
+VEHICLE_ROAD_KINDS = ("bump", "ramp", "sine", "iso8608", "flat")
 SIDES = {"both": (True, True), "left": (True, False), "right": (False, True)}
 
 

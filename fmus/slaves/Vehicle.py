@@ -25,6 +25,8 @@ from Vehicle_impl.plant_vars import (
     ARM,
     STRUT,
     TYRE,
+    VEHICLE_ROAD_KINDS,
+    VEHICLE_TRIPLES,
     add_realism_parameters,
     add_road_parameters,
     make_road_from,
@@ -48,14 +50,6 @@ REAR = {
     "s_hi": ("m", "rear rebound stop travel"),
     "k_rstop": ("N/m", "rear stop stiffness"),
 }
-TRIPLES = {  # tuple fields of VehicleParams, exposed one FMI variable per entry
-    "x_axles": (("x_axle_front", "x_axle_middle", "x_axle_rear"), "wheel-centre x of the axle from the hull CG "
-                "(x forward)"),
-    "driver_seat": (("driver_seat_x", "driver_seat_y", "driver_seat_z"),
-                    "driver seat reference point in the hull frame"),
-    "crew_seat": (("crew_seat_x", "crew_seat_y", "crew_seat_z"), "crew seat reference point in the hull frame"),
-}
-ROAD_KINDS = ("bump", "ramp", "sine", "iso8608", "flat")
 
 _DESCRIPTIONS = {
     "a": "arm angle {c} (absolute, + = rebound / wheel down)",
@@ -110,7 +104,7 @@ class Vehicle(TrailarmSlave):
         install_exit_guard(kwargs.get("resources"), "Vehicle")  # pythonfmu 0.7.0 exit-path fix (exit_guard.py)
         vp = VehicleParams()
         self.add_parameter_table(vp, HULL)
-        for field_name, (names, text) in TRIPLES.items():
+        for field_name, (names, text) in VEHICLE_TRIPLES.items():
             for name, value, axis in zip(names, getattr(vp, field_name), "xyz", strict=True):
                 label = text if field_name == "x_axles" else f"{text}, {axis}"
                 self.add_real(name, "parameter", "m", label, start=float(value))
@@ -121,7 +115,7 @@ class Vehicle(TrailarmSlave):
         self.add_real("tau_max", "parameter", "N.m", f"actuator torque limit +-tau_max of the four arms; {UNLIMITED:g} "
                       "= ideal actuator (the paper's simulations)", start=UNLIMITED)
         self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1)
-        add_road_parameters(self, "bump", ROAD_KINDS, V_REF)
+        add_road_parameters(self, "bump", VEHICLE_ROAD_KINDS, V_REF)
         add_envelope_parameters(self)
         add_realism_parameters(self, REALISM_UNITS, REALISM_DESCRIPTIONS, REALISM_UNITS, UNLIMITED)
         for c in ARM_CORNERS:
@@ -135,7 +129,7 @@ class Vehicle(TrailarmSlave):
 
     def _params(self) -> VehicleParams:
         hull = self.read_parameter_table(HULL)
-        triples = {f: tuple(float(getattr(self, n)) for n in names) for f, (names, _) in TRIPLES.items()}
+        triples = {f: tuple(float(getattr(self, n)) for n in names) for f, (names, _) in VEHICLE_TRIPLES.items()}
         tau_max = fmi_limit(self.tau_max)
         return VehicleParams(arm=ArmParams(**self.read_parameter_table(ARM)),
                              strut=StrutParams(**self.read_parameter_table(STRUT)),
@@ -144,7 +138,7 @@ class Vehicle(TrailarmSlave):
                              tau_max=tau_max, **hull, **triples)
 
     def build_model(self) -> None:
-        road = make_road_from(self, make_road, ROAD_KINDS)
+        road = make_road_from(self, make_road, VEHICLE_ROAD_KINDS)
         params = self._params()
         realism = read_realism(self, Realism, REALISM_UNITS, fmi_limit)
         self.model = VehicleModel(params, road=road, n_sub=int(self.n_sub), speed=float(self.road_speed),

@@ -27,7 +27,15 @@ from VehicleExudyn_impl.plant.params import ArmParams, StrutParams, TyreParams
 from VehicleExudyn_impl.plant.roads import V_REF, make_road
 from VehicleExudyn_impl.plant.vehicle import ARM_CORNERS
 from VehicleExudyn_impl.plant.vehicle_params import RearCornerParams, VehicleParams
-from VehicleExudyn_impl.plant_vars import ARM, STRUT, TYRE, add_road_parameters, make_road_from
+from VehicleExudyn_impl.plant_vars import (
+    ARM,
+    STRUT,
+    TYRE,
+    VEHICLE_ROAD_KINDS,
+    VEHICLE_TRIPLES,
+    add_road_parameters,
+    make_road_from,
+)
 
 HULL = {
     "m_total": ("kg", "total vehicle mass (hull = m_total - unsprung masses)"),
@@ -56,14 +64,6 @@ REAR_GEOMETRY = {
     "rear_I_upright": ("I_upright", "kg.m2", "rear upright + wheel inertia about each axis"),
     "rear_spring_height": ("spring_height", "m", "rear coil-over length at rest (vertical)"),
 }
-TRIPLES = {
-    "x_axles": (("x_axle_front", "x_axle_middle", "x_axle_rear"), "wheel-centre x of the axle from the hull CG "
-                "(x forward)"),
-    "driver_seat": (("driver_seat_x", "driver_seat_y", "driver_seat_z"),
-                    "driver seat reference point in the hull frame"),
-    "crew_seat": (("crew_seat_x", "crew_seat_y", "crew_seat_z"), "crew seat reference point in the hull frame"),
-}
-ROAD_KINDS = ("bump", "ramp", "sine", "iso8608", "flat")
 
 _DESCRIPTIONS = {
     "a": "arm angle {c} (absolute, + = rebound / wheel down), from the engine's pivot and wheel-centre positions",
@@ -120,7 +120,7 @@ class VehicleExudyn(TrailarmSlave):
         vp = VehicleParams()
         rg = RearGeometry()
         self.add_parameter_table(vp, HULL)
-        for field_name, (names, text) in TRIPLES.items():
+        for field_name, (names, text) in VEHICLE_TRIPLES.items():
             for name, value, axis in zip(names, getattr(vp, field_name), "xyz", strict=True):
                 label = text if field_name == "x_axles" else f"{text}, {axis}"
                 self.add_real(name, "parameter", "m", label, start=float(value))
@@ -135,7 +135,7 @@ class VehicleExudyn(TrailarmSlave):
         self.add_integer("n_sub", "parameter", "generalized-alpha steps per 1 ms communication step", start=1)
         self.add_real("spectral_radius", "parameter", "1", "generalized-alpha spectral radius rho_inf (1 = no "
                       "numerical damping)", start=0.9)
-        add_road_parameters(self, "bump", ROAD_KINDS, V_REF)
+        add_road_parameters(self, "bump", VEHICLE_ROAD_KINDS, V_REF)
         add_envelope_parameters(self)
         for c in ARM_CORNERS:
             self.add_real(f"tau_{c}", "input", "N.m", f"actuator torque command {c}, + increases the arm angle")
@@ -147,7 +147,7 @@ class VehicleExudyn(TrailarmSlave):
 
     def _params(self) -> VehicleParams:
         hull = self.read_parameter_table(HULL)
-        triples = {f: tuple(float(getattr(self, n)) for n in names) for f, (names, _) in TRIPLES.items()}
+        triples = {f: tuple(float(getattr(self, n)) for n in names) for f, (names, _) in VEHICLE_TRIPLES.items()}
         return VehicleParams(arm=ArmParams(**self.read_parameter_table(ARM)),
                              strut=StrutParams(**self.read_parameter_table(STRUT)),
                              tyre=TyreParams(**self.read_parameter_table(TYRE)),
@@ -158,7 +158,7 @@ class VehicleExudyn(TrailarmSlave):
         n_sub = int(self.n_sub)
         if n_sub < 1:
             raise ValueError(f"n_sub must be an integer >= 1 (got {n_sub})")
-        road = make_road_from(self, make_road, ROAD_KINDS)
+        road = make_road_from(self, make_road, VEHICLE_ROAD_KINDS)
         rear = RearGeometry(**{fname: float(getattr(self, name)) for name, (fname, _, _) in REAR_GEOMETRY.items()})
         params = self._params()
         self.model = ExudynVehicle(params, road=road, speed=float(self.road_speed), rear=rear,
