@@ -156,6 +156,7 @@ def _save(arrays: dict[str, Any], path: str | None) -> None:
 def w_controller(args: dict) -> dict:
     """ALQ channel per-step cost in-process: the quarter car of quarter_car.ssp in closed loop, only ch.step timed."""
     import numpy as np
+
     from trailarm.controller.channel import AlqChannel
     from trailarm.plant.params import QuarterCarParams
     from trailarm.plant.quarter_car import QuarterCar
@@ -194,6 +195,7 @@ def w_controller_fmu(args: dict) -> dict:
     """The same inputs replayed through AlqController.fmu (raw FMPy function pointers, preallocated ctypes arrays;
     also FMPy's FMU2Slave list API), the command checked bit for bit against the in-process channel."""
     import numpy as np
+
     from trailarm.cosim.fmi import FmuArchive, Instance, ValueBlock, read_model
     from trailarm.cosim.ssp import load_system
 
@@ -270,6 +272,7 @@ def w_native_record(args: dict) -> dict:
     """Record the controller inputs of a closed-loop quarter-car run on the bump (in-process Python loop) as raw
     doubles for bench/native_bench.c, and the Python channel's final torque over them."""
     import numpy as np
+
     from trailarm.study.inprocess import run_quarter_car
 
     out = run_quarter_car(float(args["stop"]))
@@ -282,6 +285,7 @@ def w_native_record(args: dict) -> dict:
 def w_native_fmu(args: dict) -> dict:
     """AlqControllerNative.fmu through FMPy's raw function pointers on recorded inputs (like w_controller_fmu)."""
     import numpy as np
+
     from trailarm.cosim.fmi import FmuArchive, Instance, ValueBlock, read_model
 
     rows = np.fromfile(args["path"], dtype="<f8").reshape(-1, 3)[: int(args["steps"])]
@@ -360,6 +364,7 @@ def w_inprocess(args: dict) -> dict:
     """The same plant and controller objects the FMUs wrap, stepped in-process in the SSP's Gauss-Seidel order,
     recording the same signals every step."""
     import numpy as np
+
     from trailarm.controller.channel import AlqChannel
     from trailarm.study.inprocess import alq_params
 

@@ -24,7 +24,8 @@ def _build_tst_fmus() -> dict[str, Path]:
 
     scripts = sorted(FMU_SOURCES.glob("Tst*.py"))
     digest = hashlib.sha256()
-    for path in [*scripts, REPO / "fmus" / "layer.py", REPO / "fmus" / "build.py"]:
+    fmus_pkg = REPO / "fmus" / "trailarm" / "fmus"
+    for path in [*scripts, fmus_pkg / "layer.py", fmus_pkg / "build.py"]:
         digest.update(path.name.encode() + path.read_bytes())
     out = Path(tempfile.gettempdir()) / f"trailarm-tst-fmus-{os.getuid()}-{digest.hexdigest()[:16]}"
     fmus = {p.stem: out / f"{p.stem}.fmu" for p in scripts}
@@ -55,6 +56,7 @@ def make_ssp(tmp_path, tst_fmus):
     **system_fields)``
     """
     from fmpy.ssp.ssd import read_ssd
+
     from trailarm.cosim.fmi import read_model
     from trailarm.cosim.ssp import Component, Connection, Connector, System, write_ssp
 

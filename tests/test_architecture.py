@@ -18,14 +18,16 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-#: package -> source folder (the mapping of pyproject.toml)
+#: the folders that hold a portion of the ``trailarm`` namespace (pyproject.toml, dev-mode-dirs)
+PORTIONS = ("src", "plant", "controller", "fmus", "cosim", "study")
+#: package -> source folder: the directory tree is the import tree (``<portion>/trailarm/<package path>``)
 PACKAGES = {
     "trailarm": REPO / "src" / "trailarm",
-    "trailarm.plant": REPO / "plant",
-    "trailarm.controller": REPO / "controller",
-    "trailarm.fmus": REPO / "fmus",
-    "trailarm.cosim": REPO / "cosim",
-    "trailarm.study": REPO / "study",
+    "trailarm.plant": REPO / "plant" / "trailarm" / "plant",
+    "trailarm.controller": REPO / "controller" / "trailarm" / "controller",
+    "trailarm.fmus": REPO / "fmus" / "trailarm" / "fmus",
+    "trailarm.cosim": REPO / "cosim" / "trailarm" / "cosim",
+    "trailarm.study": REPO / "study" / "trailarm" / "study",
 }
 GENERIC = "trailarm.cosim"
 DOMAIN = ("trailarm.plant", "trailarm.controller", "trailarm.fmus", "trailarm.study")
@@ -169,8 +171,8 @@ def test_installed_distribution_has_one_top_level_package(tmp_path):
     # the .venv's own editable finder for trailarm is taken out, so only the extracted wheel can answer
     code = (
         "import sys, importlib\n"
+        f"sys.path[:] = [p for p in sys.path if p and p not in {[str(REPO / x) for x in PORTIONS]!r}]\n"
         f"sys.path.insert(0, {str(tmp_path / 'site')!r})\n"
-        "sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in type(f).__module__]\n"
         "for name in ('plant', 'controller', 'fmus', 'cosim', 'study'):\n"
         "    try:\n"
         "        importlib.import_module(name)\n"
@@ -180,9 +182,10 @@ def test_installed_distribution_has_one_top_level_package(tmp_path):
         "        raise SystemExit(f'import {name} worked')\n"
         "import trailarm, trailarm.cosim.master, trailarm.study.cli, trailarm.plant.vehicle\n"
         "import trailarm.study.paths as p\n"
-        "assert trailarm.__file__.startswith(sys.path[0]), trailarm.__file__\n"
+        "assert list(trailarm.__path__) == [sys.path[0] + '/trailarm'], trailarm.__path__\n"
+        "assert trailarm.plant.__file__.startswith(sys.path[0]), trailarm.plant.__file__\n"
         "assert (p.SSP_SOURCES / 'vehicle' / 'SystemStructure.ssd').is_file()\n"
-        "print('ok', trailarm.__file__)\n"
+        "print('ok', trailarm.plant.__file__)\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=outside, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr

@@ -6,6 +6,7 @@ import pickle
 import numpy as np
 import pytest
 from test_controller_toy import A0, B0, DT, toy_params, toy_zoh
+
 from trailarm.controller.channel import AlqChannel
 from trailarm.controller.params import DEFAULT_THETA0, AlqParams
 

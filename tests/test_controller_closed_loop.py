@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+
 from trailarm.controller.channel import AlqChannel
 from trailarm.controller.params import AlqParams
 from trailarm.plant.params import QuarterCarParams

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from trailarm.controller.design import (
     initial_model,
     initial_model_from_quarter_car,

@@ -11,6 +11,7 @@ import time
 import numpy as np
 import scipy.linalg
 from test_controller_toy import A1, B0, DT, THETA_TRUE, toy_params, toy_zoh
+
 from trailarm.controller.channel import AlqChannel
 from trailarm.controller.lq import build, poly_power, safe_lq, safe_lq3
 

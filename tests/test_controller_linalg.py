@@ -5,6 +5,7 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 import scipy.signal
+
 from trailarm.controller.linalg import care, care_residual, expm, foh, kleinman_step, lyap, max_real_eig, zoh
 
 

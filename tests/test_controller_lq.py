@@ -6,6 +6,7 @@ import control
 import numpy as np
 import pytest
 import scipy.linalg
+
 from trailarm.controller.lq import LqGainScheduler, build, e_system_vectors, poly_power, safe_lq
 
 

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg
+
 from trailarm.controller.lq import e_system_vectors, poly_power
 from trailarm.controller.observer import ObserverBank, steady_state_direction
 from trailarm.controller.reference import ReferenceCalculator

@@ -8,6 +8,7 @@ values.
 import time
 
 import numpy as np
+
 from trailarm.controller.channel import AlqChannel
 from trailarm.controller.params import AlqParams
 

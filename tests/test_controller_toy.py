@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg
+
 from trailarm.controller.channel import AlqChannel
 from trailarm.controller.model import GradientEstimator, projection_bounds
 from trailarm.controller.params import AlqParams

@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 import pytest
+
+from tests.isolated import BUILD_SSP, run_isolated
 from trailarm.study.evaluation import (
     BASELINES,
     HELDOUT_SET,
@@ -16,8 +18,6 @@ from trailarm.study.evaluation import (
     simulate,
     ssp_parameters,
 )
-
-from tests.isolated import BUILD_SSP, run_isolated
 
 
 @pytest.fixture(scope="module")

@@ -8,6 +8,8 @@ from __future__ import annotations
 from dataclasses import replace
 
 import pytest
+
+from tests.isolated import BUILD_SSP
 from trailarm.study.evaluation import (
     HELDOUT_SET,
     engine_result,
@@ -16,8 +18,6 @@ from trailarm.study.evaluation import (
     run_jobs_engine,
     run_one,
 )
-
-from tests.isolated import BUILD_SSP
 
 SCENARIOS = ("jacobi_bump_h040_v50", "lag_030_bump_h040_v50", "noise_002_iso_C_v45_s6")
 BASELINES = ("passive", "alq_anchored")
@@ -84,10 +84,10 @@ def test_heldout_sweep_spec_runs_the_evaluation_jobs(tmp_path):
     import sys
 
     import pyarrow.parquet as pq
-    from trailarm.study.sweep import run_sweep
-    from trailarm.study.sweep_spec import load_spec
 
     from tests.isolated import REPO
+    from trailarm.study.sweep import run_sweep
+    from trailarm.study.sweep_spec import load_spec
 
     ssp = BUILD_SSP / "vehicle.ssp"
     if not ssp.is_file():

@@ -7,9 +7,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from trailarm.fmus.build import FmuBuildError, build_fmu
 
 from tests.isolated import run_isolated
+from trailarm.fmus.build import FmuBuildError, build_fmu
 
 SRC = Path(__file__).parent / "layer_sources"
 

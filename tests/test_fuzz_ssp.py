@@ -18,6 +18,7 @@ from xml.sax.saxutils import quoteattr
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
 from trailarm.cosim.ssp import SspError, load_system
 
 FULL = 2000  # examples per marked run

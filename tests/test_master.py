@@ -16,12 +16,12 @@ import json
 
 import numpy as np
 import pytest
+
+from tests.isolated import run_libcosim
 from trailarm.cosim.fmi import CosimError
 from trailarm.cosim.master import Master, algebraic_loops, simulate
 from trailarm.cosim.recorder import ProgressBar, Recorder, Results, StepHook
 from trailarm.cosim.ssp import Connection, ParameterBinding, load_system, ssv_xml
-
-from tests.isolated import run_libcosim
 
 ALGOS = ("jacobi", "gauss-seidel")
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from trailarm.cosim.fmi import CosimError
 from trailarm.cosim.master import Master, simulate
 from trailarm.cosim.recorder import Recorder

@@ -6,6 +6,7 @@ import dataclasses
 import math
 
 import pytest
+
 from trailarm.plant.elements import StrutDesign
 from trailarm.plant.geometry import ArmGeometry, design_corner
 from trailarm.plant.params import ArmParams, QuarterCarParams, StrutParams, TyreParams

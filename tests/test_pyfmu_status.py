@@ -16,7 +16,7 @@ import pytest
 from tests.isolated import REPO
 
 C_HOST = REPO / "tests" / "c_host"
-ADAPTER = REPO / "fmus" / "pyfmu_status" / "pyfmu_status.c"
+ADAPTER = REPO / "fmus" / "trailarm" / "fmus" / "pyfmu_status" / "pyfmu_status.c"
 
 
 def _build(tmp: Path, cc: str, windows: bool) -> tuple[Path, Path]:
@@ -52,9 +52,8 @@ def test_adapter_maps_refusals_to_error_linux(tmp_path):
 
 @pytest.mark.wine
 def test_adapter_maps_refusals_to_error_win64_under_wine(tmp_path):
-    from trailarm.fmus.native_build import MINGW
-
     from tests.test_native_fmu import _wine
+    from trailarm.fmus.native_build import MINGW
 
     wine = _wine()
     if not shutil.which(MINGW) or wine is None:

@@ -18,6 +18,7 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import quad
+
 from trailarm.plant.quarter_car import QuarterCar
 from trailarm.plant.realism import Realism
 from trailarm.plant.roads import make_road

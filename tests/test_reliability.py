@@ -21,6 +21,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+
 from trailarm.cosim.archive import Limits
 from trailarm.cosim.ssp import SspError, load_system, ssv_xml
 from trailarm.study.cli import main

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 from scipy.signal import sosfilt, sosfreqz
+
 from trailarm.study.ride import (
     RIDE_METRIC_KEYS,
     WEIGHTINGS,

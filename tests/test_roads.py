@@ -8,6 +8,7 @@ import pickle
 import numpy as np
 import pytest
 from scipy.signal import welch
+
 from trailarm.plant.roads import (
     ISO8608_GD_N0,
     ROAD_KINDS,

@@ -7,6 +7,7 @@ import zipfile
 
 import pytest
 from fmpy.ssp.ssd import read_ssd
+
 from trailarm.cosim.ssp import (
     Component,
     Connection,

@@ -111,6 +111,7 @@ def test_grid_matches_simulate_bitwise_and_a_second_run_skips(tmp_path, vehicle_
 def test_a_worker_killed_mid_run_is_recovered(tmp_path, vehicle_ssp):
     import psutil
     from distributed import Client, LocalCluster
+
     from trailarm.study.sweep import LOCAL_SCHEDULER, run_sweep
 
     spec = _spec(tmp_path, f"""
@@ -278,6 +279,7 @@ def test_master_reuses_caller_owned_extractions():
 def test_a_crashed_runner_is_a_row_and_the_sweep_goes_on(tmp_path, vehicle_ssp):
     import psutil
     from distributed import Client, LocalCluster
+
     from trailarm.study.sweep import LOCAL_SCHEDULER, run_sweep
 
     spec = _spec(tmp_path, f"""

@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import fsolve
+
 from trailarm.plant.elements import gas_state
 from trailarm.plant.params import ArmParams, StrutParams
 from trailarm.plant.roads import BumpRoad, axle_delays

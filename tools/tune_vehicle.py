@@ -149,6 +149,7 @@ def simulate(spec: dict[str, Any]) -> dict[str, Any]:
     tail (last 2 s) torque and arm peak-to-peak, and the heave displacement range; ``{"error": ...}`` if it raised.
     """
     import numpy as np
+
     from trailarm.study.inprocess import CORNERS, run_vehicle, vehicle_channel_values
     from trailarm.study.ride import ride_metrics
 
@@ -295,6 +296,7 @@ def reference_figures(k_ref: float, lpf_cutoff: float, r_init: float = 0.45, r_m
     1 / (2 sqrt(D w_c)), the reference shift of a BIAS accelerometer offset (= k' BIAS) and the half-span.
     """
     import numpy as np
+
     from trailarm.plant.params import ArmParams
 
     arm = ArmParams()
@@ -521,6 +523,7 @@ def variations(runner: Runner, passive: dict[str, Any], chosen: dict[str, Any]) 
 def quarter_car(chosen: dict[str, Any]) -> list[dict[str, Any]]:
     """The chosen set and the AlqParams defaults on the nonlinear quarter car (body acceleration, Wk RMS)."""
     import numpy as np
+
     from trailarm.controller.channel import AlqChannel
     from trailarm.controller.params import AlqParams
     from trailarm.plant.params import QuarterCarParams

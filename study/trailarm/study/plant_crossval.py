@@ -100,6 +100,7 @@ TORQUE_CASES = {"-5 kN.m front": (-5000.0, -5000.0, 0.0, 0.0), "+3 kN.m all": (3
 def ours_static_with_torque(tau) -> dict:
     """Our plant's static equilibrium with constant torques: Newton (``scipy.optimize.fsolve``) on q_ddot(q) = 0."""
     from scipy.optimize import fsolve
+
     from trailarm.plant.vehicle import Vehicle
     from trailarm.plant.vehicle_params import VehicleParams
 

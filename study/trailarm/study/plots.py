@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+
 from trailarm.study.cases import CASES
 from trailarm.study.paths import REPO
 

@@ -45,6 +45,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from trailarm.study.cases import ACTUATORS, SIGNALS
 from trailarm.study.paths import BUILD, REPO
 

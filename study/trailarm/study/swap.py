@@ -74,6 +74,7 @@ def held_out_cases(representative: bool = True) -> dict[str, SwapCase]:
 def run_one(plant: str, swap_case: SwapCase, actuator: str, mode: str) -> dict:
     """One run through our master; ride metrics and a summary (picklable)."""
     import numpy as np
+
     from trailarm.cosim.master import Master
     from trailarm.cosim.recorder import Recorder
     from trailarm.study.cases import run_parameters

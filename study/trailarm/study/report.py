@@ -24,6 +24,7 @@ import time as _time
 from pathlib import Path
 
 import numpy as np
+
 from trailarm.study.cases import ACTUATORS, CASES, CORNERS, SIGNALS, V25, V70, Case, run_parameters  # noqa: F401
 from trailarm.study.paths import BUILD, REPO
 

@@ -54,10 +54,10 @@ def code_revision() -> str:
     code invalidates finished runs). ``unknown`` revision outside a checkout (an installed wheel: version only)."""
     if "rev" in _REV:
         return _REV["rev"]
-    import trailarm
+    import trailarm.version
 
-    here = Path(trailarm.__file__).resolve().parent
-    rev = f"{trailarm.__version__}+{trailarm.revision()}"
+    here = Path(trailarm.version.__file__).resolve().parent
+    rev = f"{trailarm.version.__version__}+{trailarm.version.revision()}"
     if rev.endswith("+dirty"):
         try:
             diff = subprocess.run(["git", "diff", "HEAD"], cwd=here, capture_output=True, timeout=20).stdout
@@ -144,6 +144,7 @@ class Engine:
         """Start every worker's runner process (interpreter, imports) before the first run; a worker that joins
         later starts its runner with its first run."""
         from distributed import wait
+
         from trailarm.study.sweep_runner import warm_task
 
         workers = list(self.client.scheduler_info().get("workers", {}))
@@ -182,6 +183,7 @@ class Engine:
         ``on_result(i, result)`` as each finishes, in completion order. A task Dask gives up on becomes a ``lost``
         result; nothing here raises for a single run."""
         from distributed import as_completed
+
         from trailarm.study.sweep_runner import run_task
 
         client = self.client
@@ -355,6 +357,7 @@ def write_results(out: Path, spec: Spec, runs: list[Run], keys: list[str], journ
 def _write_series(path: Path, series: dict[str, Any]) -> None:
     """A recorded run as the master's CSV format (``time``, then ``component.variable``; exact text)."""
     import numpy as np
+
     from trailarm.cosim.recorder import _row_format, _write_rows
 
     names = series["names"]

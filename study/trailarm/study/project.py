@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lxml import etree
+
 from trailarm.study.paths import SSP_SOURCES
 
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 from lxml import etree
+
 from trailarm.fmus.layer import UNLIMITED
 from trailarm.study.paths import SSP_SOURCES
 

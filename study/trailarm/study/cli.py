@@ -156,11 +156,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    import trailarm
+    from trailarm.version import __version__, revision
 
     parser = argparse.ArgumentParser(prog="trailarm", description=__doc__)
-    parser.add_argument("--version", action="version",
-                        version=f"trailarm {trailarm.__version__} (revision {trailarm.revision()})")
+    parser.add_argument("--version", action="version", version=f"trailarm {__version__} (revision {revision()})")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("build", help="build and validate the FMUs (build/fmus) and SSP packages (build/ssp)")

@@ -245,6 +245,7 @@ def run_task(job: dict[str, Any], ssp_bytes: bytes | None = None) -> dict[str, A
 def _execute(request: dict[str, Any], systems: dict, archives: dict, started=lambda: None) -> dict[str, Any]:
     """Run one request in this (runner) process: load (cached), run with a Recorder, compute the metrics."""
     import numpy as np
+
     from trailarm.cosim.fmi import CosimError
     from trailarm.cosim.master import Master
     from trailarm.cosim.recorder import Recorder
@@ -346,6 +347,7 @@ def main(argv: list[str]) -> None:
             if request.get("warm"):
                 import numpy  # noqa: F401
                 import scipy.signal  # noqa: F401
+
                 import trailarm.cosim.master  # noqa: F401
                 import trailarm.study.ride  # noqa: F401
 
