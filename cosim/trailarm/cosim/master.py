@@ -301,7 +301,8 @@ class Master:
                  params: dict[str, object] | None = None, observers: Iterable[Any] | None = None,
                  log: Callable[[str], None] | None = None, max_init_iterations: int = 100,
                  init_tolerance: float = 1e-12, keep_temp: bool = False,
-                 archives: dict[Path, FmuArchive] | None = None) -> None:
+                 archives: dict[Path, FmuArchive] | None = None,
+                 algorithm_options: dict[str, Any] | None = None) -> None:
         self._own_system = not isinstance(system, System)
         if self._own_system:
             system = load_system(system)
@@ -312,8 +313,14 @@ class Master:
         self.system = system
         self.log = log or (lambda message: None)
         self.algorithm = algorithm or system.algorithm or "gauss-seidel"
-        if self.algorithm not in ALGORITHMS:
-            raise SspError(f"algorithm {self.algorithm!r} is not one of {', '.join(ALGORITHMS)}")
+        # issue 20: the algorithms of .algorithms (iterative; multirate and extrapolation through the options)
+        from .algorithms import EXTRA_ALGORITHMS, select_loop
+
+        if self.algorithm not in ALGORITHMS and self.algorithm not in EXTRA_ALGORITHMS:
+            raise SspError(f"algorithm {self.algorithm!r} is not one of "
+                           f"{', '.join([*ALGORITHMS, *EXTRA_ALGORITHMS])}")
+        self.algorithm_options = dict(algorithm_options or {})
+        self.algorithm_stats: dict[str, Any] = {}
         h = step_size if step_size is not None else system.step_size
         if h is None:
             raise SspError(f"{system.source or system.name}: no step size: add the OSP annotation (ssc:Annotation "
@@ -338,6 +345,7 @@ class Master:
         self.base_order = check_order(system, system.order or list(system.components), "order")
         self.order, self.order_notes = gauss_seidel_order(system, self.base_order)
         self.algebraic_loops = algebraic_loops(system)
+        self._extra_loop = select_loop(self)  # None: the built-in Jacobi / Gauss-Seidel loops (issue 20)
 
         self.observers = list(observers or [])
         recorders = [o for o in self.observers if isinstance(o, Recorder)]
@@ -830,6 +838,8 @@ class Master:
             try:
                 if self._stop_request is not None:  # interrupted during initialization
                     pass
+                elif self._extra_loop is not None:
+                    self._extra_loop(self, self.n_end)
                 elif self.algorithm == "jacobi":
                     self._loop_jacobi(self.n_end)
                 else:
@@ -1017,6 +1027,7 @@ class Master:
             "stop_reason": self.stop_reason,
             "warnings": list(self.warnings),
             "error": str(self.error) if self.error else None,
+            "algorithm_stats": dict(self.algorithm_stats),
         }
 
     def _free(self) -> None:

@@ -1,0 +1,50 @@
+"""The master's algorithms beyond its two built-in fixed-step loops (issue 20, docs/master-algorithms.md).
+
+* ``iterative`` (:mod:`.iterative`): fixed-point iteration of the coupled inputs per step with rollback;
+* multirate Jacobi / Gauss-Seidel (:mod:`.multirate`): a step per component, an integer multiple of the base step
+  (options ``component_steps``, or the SSD annotation ``componentSteps``), and Jacobi with linear input
+  extrapolation (option ``extrapolate``) on FMUs that declare ``canInterpolateInputs``.
+
+:func:`select_loop` is the master's single dispatch point: it checks the options before any FMU is loaded and
+returns the loop to run, or None for the built-in Jacobi / Gauss-Seidel loops (which stay untouched, so a run
+without these options is bit for bit what it was).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+from .ssp import SspError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .master import Master
+
+#: algorithm names the master accepts in addition to ``gauss-seidel`` and ``jacobi``
+EXTRA_ALGORITHMS = ("iterative",)
+_MULTIRATE_OPTIONS = {"component_steps", "extrapolate"}
+
+
+def select_loop(master: Master) -> Callable[[Master, int], None] | None:
+    """The loop function for ``master``'s algorithm and options (None: a built-in loop)."""
+    options: dict[str, Any] = master.algorithm_options
+    if master.algorithm == "iterative":
+        from . import iterative
+
+        if options.get("component_steps") or options.get("extrapolate"):
+            raise SspError("--component-step and --extrapolate are not available with --algorithm iterative "
+                           "(every FMU takes the base step there); use gauss-seidel or jacobi for multirate runs")
+        iterative.check(master)
+        return iterative.loop
+    unknown = sorted(set(options) - _MULTIRATE_OPTIONS)
+    if unknown:
+        raise SspError(f"option(s) {', '.join(unknown)} apply to --algorithm iterative only, not to "
+                       f"{master.algorithm}")
+    from . import multirate
+
+    if multirate.check(master):
+        return multirate.loop
+    return None
+
+
+__all__ = ["EXTRA_ALGORITHMS", "select_loop"]

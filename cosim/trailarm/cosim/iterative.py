@@ -1,0 +1,293 @@
+"""``--algorithm iterative``: fixed-point iteration of the coupled inputs per communication step, with rollback.
+
+Per communication step [t_n, t_n+1] (docs/master-algorithms.md):
+
+1. every FMU's state is saved (``fmi2GetFMUstate``, into one state object per instance that is reused);
+2. a guess of the coupled Real inputs at t_n+1 is made: the linear extrapolation ``2 u_n - u_n-1`` (``u_0`` at the
+   first step);
+3. iteration k: (after the first: every FMU rolled back with ``fmi2SetFMUstate``) the inputs are set -- on an FMU that
+   declares ``canInterpolateInputs``, as the value at t_n plus the slope ``(u^k - u_n) / h``
+   (``fmi2SetRealInputDerivatives``, order 1), so the FMU sees the linear interpolant between the converged start
+   value and the guess; on any other, held at the guess ``u^k`` -- every FMU is stepped (``fmi2DoStep`` with
+   ``noSetFMUStatePriorToCurrentPoint = false``), the connected outputs are read and transferred: ``G(u^k)``;
+4. convergence: the WRMS norm of the residual ``r = G(u^k) - u^k`` with weights ``1 / (atol + rtol |G(u^k)|)`` is at
+   most 1: the step is accepted with ``u_n+1 = G(u^k)``; otherwise ``u^k+1 = u^k + w_k r`` with ``w_k = 1`` (plain
+   fixed point) or Aitken's dynamic relaxation (Irons-Tuck, vector form of Kuettler & Wall 2008:
+   ``w_k = -w_k-1 (r_k-1 . (r_k - r_k-1)) / |r_k - r_k-1|^2``, ``w_0 = 1`` each step);
+5. no convergence within ``max_iterations``: the run stops with a :class:`~cosim.fmi.CosimError` that gives the time,
+   the residual and what to change.
+
+Integer and Boolean connections are transferred once per step from the outputs at t_n (Jacobi) and set again at
+every iteration (a rollback restores the inputs too). Since every iteration steps every FMU from the same state, the
+converged result does not depend on the component order. An SSP with an algebraic loop runs: the loop is solved at
+every communication point. With interpolated inputs the coupling is the trapezoidal-like linear interpolation of the
+converged values (second order in h for smooth systems); with held inputs it is the implicit hold (first order).
+
+Every FMU must declare ``canGetAndSetFMUstate``; otherwise :func:`check` raises an :class:`SspError` naming the
+component, the FMU and the capability.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import time as _time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .fmi import CosimError
+from .ssp import SspError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .master import Master
+
+__all__ = ["IterativeOptions", "check", "loop", "can_interpolate_inputs", "RELAXATIONS"]
+
+RELAXATIONS = ("none", "aitken")
+SWEEPS = ("gauss-seidel", "jacobi")
+
+_INTERP_CACHE: dict[str, bool] = {}
+
+
+def can_interpolate_inputs(model: Any) -> bool:
+    """``CoSimulation@canInterpolateInputs`` of an FMU (:class:`~cosim.fmi.ModelInfo`), read once per file."""
+    key = str(model.path)
+    if key not in _INTERP_CACHE:
+        from fmpy import read_model_description
+
+        md = read_model_description(key, validate=False)
+        _INTERP_CACHE[key] = bool(md.coSimulation is not None and md.coSimulation.canInterpolateInputs)
+    return _INTERP_CACHE[key]
+
+
+@dataclass
+class IterativeOptions:
+    """Settings of the iterative algorithm (``Master(algorithm_options=...)``, CLI ``--rtol --atol
+    --max-iterations --relaxation --no-interpolation``)."""
+
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    max_iterations: int = 50
+    relaxation: str = "none"
+    interpolate: bool = True
+    sweep: str = "gauss-seidel"
+
+    @classmethod
+    def from_mapping(cls, options: dict[str, Any] | None) -> IterativeOptions:
+        opts = dict(options or {})
+        known = set(cls.__dataclass_fields__)
+        unknown = sorted(set(opts) - known - {"component_steps", "extrapolate"})
+        if unknown:
+            raise SspError(f"unknown option(s) {', '.join(unknown)} of the iterative algorithm (known: "
+                           f"{', '.join(sorted(known))})")
+        self = cls(**{k: v for k, v in opts.items() if k in known and v is not None})
+        for name in ("rtol", "atol"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise SspError(f"--{name} {value!r}: must be a finite number >= 0")
+        if self.rtol == 0 and self.atol == 0:
+            raise SspError("--rtol and --atol are both 0: the iteration could never converge; give --atol > 0")
+        if not (isinstance(self.max_iterations, int) and self.max_iterations >= 1):
+            raise SspError(f"--max-iterations {self.max_iterations!r}: must be an integer >= 1")
+        if self.sweep not in SWEEPS:
+            raise SspError(f"sweep {self.sweep!r} of the iterative algorithm is not one of {', '.join(SWEEPS)}")
+        if self.relaxation not in RELAXATIONS:
+            raise SspError(f"--relaxation {self.relaxation!r} is not one of {', '.join(RELAXATIONS)}")
+        return self
+
+
+def check(master: Master) -> None:
+    """Refuse, before any FMU is loaded, a system with an FMU that cannot roll back; parse the options."""
+    master.iterative_options = IterativeOptions.from_mapping(getattr(master, "algorithm_options", None))
+    for name, comp in master.system.components.items():
+        if not comp.model.can_get_and_set_state:
+            raise SspError(f"--algorithm iterative rolls every FMU back with fmi2GetFMUstate/fmi2SetFMUstate at "
+                           f"each iteration, but component '{name}' (FMU {comp.model.model_name}, {comp.path.name}) "
+                           f"declares canGetAndSetFMUstate=\"false\"; use --algorithm gauss-seidel or jacobi, or "
+                           f"an FMU that can save and restore its state")
+
+
+def loop(master: Master, n_end: int) -> None:
+    """Step ``master`` from its step n to ``n_end`` with the iterative algorithm (see the module docstring)."""
+    opts: IterativeOptions = master.iterative_options
+    ob, ib = master._buses["out_real"], master._buses["in_real"]
+    oi, ii = master._buses["out_int"], master._buses["in_int"]
+    ob_np = np.frombuffer(ob, dtype=np.float64)
+    ib_np = np.frombuffer(ib, dtype=np.float64)
+    slots = [master._slots[name] for name in master.order]
+    n_in = sum(b.n for s in slots for b in s.inputs if b.type == "Real")
+    dst, src, gain, bias = [], [], [], []
+    iid = []
+    for s in slots:
+        rid, rlin, ints = s.transfers
+        for d, so in rid:
+            dst.append(d), src.append(so), gain.append(1.0), bias.append(0.0)
+        for d, so, g, b in rlin:
+            dst.append(d), src.append(so), gain.append(g), bias.append(b)
+        iid += ints
+    dst_a, src_a = np.array(dst, dtype=np.intp), np.array(src, dtype=np.intp)
+    gain_a, bias_a = np.array(gain), np.array(bias)
+    identity = bool(np.all(gain_a == 1.0) and np.all(bias_a == 0.0))
+
+    interp_idx: list[int] = []
+    plan = []
+    stepped_outputs: set[int] = set()
+    for s in slots:
+        inst = s.instance
+        comp = inst.hot_component
+        interp = opts.interpolate and can_interpolate_inputs(inst.model)
+        sets, ders = [], []
+        for b in s.inputs:
+            sets.append((inst.hot(f"fmi2Set{b.type}"), b.vrs, ctypes.c_size_t(b.n), b.values, f"fmi2Set{b.type}"))
+            if interp and b.type == "Real":
+                first = _first(b, ib)
+                idx = list(range(first, first + b.n))
+                interp_idx += idx
+                orders = (ctypes.c_int * b.n)(*([1] * b.n))
+                values = (ctypes.c_double * b.n)()
+                ders.append((inst.functions["fmi2SetRealInputDerivatives"], b.vrs, b.n, orders, values,
+                             np.array(idx, dtype=np.intp), np.frombuffer(values, dtype=np.float64)))
+        gets = [(inst.hot(f"fmi2Get{b.type}"), b.vrs, ctypes.c_size_t(b.n), b.values, f"fmi2Get{b.type}")
+                for b in master._step_outputs(s)]
+        state = ctypes.c_void_p()
+        fresh = None  # Gauss-Seidel sweep: the inputs fed by components stepped before this one in this iteration
+        if opts.sweep == "gauss-seidel":
+            rows = [(d, so, 1.0, 0.0) for d, so in s.transfers[0]] + list(s.transfers[1])
+            rows = [r for r in rows if r[1] in stepped_outputs]
+            if rows:
+                fresh = tuple(np.array(col, dtype=float if j > 1 else np.intp) for j, col in enumerate(zip(*rows)))
+        plan.append((s, inst, comp, sets, ders, inst.hot("fmi2DoStep"), gets, state, fresh))
+        stepped_outputs.update(_real_output_indices(master, s))
+    interp_a = np.array(sorted(interp_idx), dtype=np.intp)
+    slot_inputs = {s.name: [np.arange(_first(b, ib), _first(b, ib) + b.n) for b in s.inputs if b.type == "Real"]
+                   for s in slots}
+
+    stats = master.algorithm_stats = {
+        "algorithm": "iterative", "rtol": opts.rtol, "atol": opts.atol, "max_iterations": opts.max_iterations,
+        "relaxation": opts.relaxation, "interpolated_inputs": sorted(
+            s.name for s, _i, _c, _s, ders, *_r in plan if ders), "sweep": opts.sweep,
+        "iterations": 0, "iterations_max": 0, "iterations_mean": None, "steps": 0, "do_steps": 0,
+        "rollbacks": 0, "state_saves": 0, "state_time": 0.0, "residual_max": 0.0,
+    }
+    on_step = [o.on_step for o in master.observers]
+    t0, h, fail = master.start_time, master.step_size, master._fail
+    u_prev = ib_np[:n_in].copy()
+    u_now = ib_np[:n_in].copy()
+    guess = np.empty(n_in)
+    target = np.empty(n_in)
+    perf = _time.perf_counter
+    iterations = rollbacks = saves = do_steps = it_max = 0
+    state_time = 0.0
+    resid_max = 0.0
+    first_step = master.n
+    try:
+        for n in range(master.n, n_end):
+            t = t0 + n * h
+            for d, so in iid:
+                ii[d] = oi[so]
+            ts = perf()
+            for slot, inst, comp, _s, _d, _st, _g, state, _f in plan:
+                st = inst.functions["fmi2GetFMUstate"](inst.component, ctypes.byref(state))
+                if st > 1:
+                    fail(slot, "fmi2GetFMUstate", st, t, n)
+            state_time += perf() - ts
+            saves += len(plan)
+            if n > first_step:
+                np.subtract(2.0 * u_now, u_prev, out=guess)
+            else:
+                guess[:] = u_now
+            omega = 1.0
+            r_old = None
+            for k in range(1, opts.max_iterations + 1):
+                if k > 1:
+                    ts = perf()
+                    for slot, inst, comp, _s, _d, _st, _g, state, _f in plan:
+                        st = inst.functions["fmi2SetFMUstate"](inst.component, state)
+                        if st > 1:
+                            fail(slot, "fmi2SetFMUstate", st, t, n)
+                    state_time += perf() - ts
+                    rollbacks += 1
+                for slot, inst, comp, sets, ders, do_step, gets, _state, fresh in plan:
+                    if fresh is not None:
+                        fd, fs, fg, fb = fresh
+                        guess[fd] = fg * ob_np[fs] + fb
+                    for block_idx in slot_inputs[slot.name]:
+                        ib_np[block_idx] = guess[block_idx]
+                    if interp_a.size:
+                        ib_np[interp_a] = u_now[interp_a]
+                    for fn, vr, nv, val, name in sets:
+                        st = fn(comp, vr, nv, val)
+                        if st > 1:
+                            fail(slot, name, st, t, n)
+                    for fn, vr, nv, orders, values, idx, view in ders:
+                        view[:] = (guess[idx] - u_now[idx]) / h
+                        st = fn(inst.component, vr, nv, orders, values)
+                        if st > 1:
+                            fail(slot, "fmi2SetRealInputDerivatives", st, t, n)
+                    st = do_step(comp, t, h, 0)
+                    if st > 1:
+                        fail(slot, "fmi2DoStep", st, t, n)
+                    for fn, vr, nv, val, name in gets:
+                        st = fn(comp, vr, nv, val)
+                        if st > 1:
+                            fail(slot, name, st, t0 + (n + 1) * h, n + 1)
+                do_steps += len(plan)
+                if identity:
+                    target[dst_a] = ob_np[src_a]
+                else:
+                    target[dst_a] = gain_a * ob_np[src_a] + bias_a
+                r = target - guess
+                scale = opts.atol + opts.rtol * np.abs(target)
+                wrms = float(np.sqrt(np.mean((r / scale) ** 2))) if n_in else 0.0
+                if wrms <= 1.0 or not n_in:
+                    resid = float(np.sqrt(np.mean(r * r))) if n_in else 0.0
+                    resid_max = max(resid_max, resid)
+                    break
+                if not math.isfinite(wrms):
+                    raise CosimError(f"iterative step at t={t!r} s: the coupled inputs became non-finite at "
+                                     f"iteration {k}; the fixed-point iteration diverges (try --relaxation aitken or "
+                                     f"a smaller step)", time=t, step=n)
+                if opts.relaxation == "aitken" and r_old is not None:
+                    dr = r - r_old
+                    den = float(dr @ dr)
+                    if den > 0.0:
+                        omega = -omega * float(r_old @ dr) / den
+                r_old = r
+                guess += omega * r
+            else:
+                raise CosimError(f"iterative step at t={t!r} s did not converge in {opts.max_iterations} iterations "
+                                 f"(WRMS residual {wrms:.3g} with rtol={opts.rtol:g}, atol={opts.atol:g}); raise "
+                                 f"--max-iterations, loosen --rtol/--atol, use --relaxation aitken, or a smaller "
+                                 f"step", time=t, step=n)
+            iterations += k
+            it_max = max(it_max, k)
+            u_prev[:] = u_now
+            u_now[:] = target
+            ib_np[:n_in] = target
+            master.n = n1 = n + 1
+            t1 = t0 + n1 * h
+            for cb in on_step:
+                cb(n1, t1, master)
+            if master._stop_request is not None:
+                return
+    finally:
+        steps = master.n - first_step
+        stats.update(iterations=iterations, iterations_max=it_max, steps=steps,
+                     iterations_mean=(iterations / steps) if steps else None, do_steps=do_steps,
+                     rollbacks=rollbacks, state_saves=saves, state_time=state_time, residual_max=resid_max)
+        for slot, inst, _c, _s, _d, _st, _g, state, _f in plan:
+            if state.value and inst.state not in ("fatal", "freed"):
+                inst.functions["fmi2FreeFMUstate"](inst.component, ctypes.byref(state))
+
+
+def _first(block: Any, bus: ctypes.Array) -> int:
+    """Index of a value block's first element in the bus it is a view of."""
+    return (ctypes.addressof(block.values) - ctypes.addressof(bus)) // ctypes.sizeof(ctypes.c_double)
+
+
+def _real_output_indices(master: Master, slot: Any) -> set[int]:
+    ob = master._buses["out_real"]
+    return {i for b in master._step_outputs(slot) if b.type == "Real"
+            for i in range(_first(b, ob), _first(b, ob) + b.n)}
