@@ -1,5 +1,5 @@
-"""Command line interface: ``trailarm build | simulate | info | demo | report | sweep`` (also ``python -m
-trailarm``)."""
+"""Command line interface: ``trailarm build | simulate | info | demo | report | sweep | reference | compare |
+master-bench`` (also ``python -m trailarm``)."""
 
 from __future__ import annotations
 
@@ -46,6 +46,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from trailarm.cosim.master import Master, StopOnSignals
     from trailarm.cosim.recorder import ProgressBar, Recorder
     from trailarm.cosim.ssp import load_system
+    from trailarm.study.master_cli import algorithm_options
 
     params = _parse_params(args.param)
     if args.stop_time is not None and not math.isfinite(args.stop_time):
@@ -61,9 +62,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                 observers.append(ProgressBar(enabled=True if args.progress else None))
             master = Master(system, algorithm=args.algorithm, step_size=args.step, params=params,
                             observers=observers, keep_temp=args.keep_temp,
-                            log=lambda m: print(m, file=sys.stderr) if m.startswith("kept ") else None)
+                            log=lambda m: print(m, file=sys.stderr) if m.startswith("kept ") else None,
+                            algorithm_options=algorithm_options(args))
             recorder.on_prepare(master)  # check and lock the output now: before any FMU is loaded
-            for loop in master.algebraic_loops:
+            for loop in master.algebraic_loops if master.algorithm != "iterative" else ():
                 _warn(f"algebraic loop {' -> '.join([*loop, loop[0]])}: it is iterated at initialization and sees "
                       f"one step of delay while stepping")
             guard.attach(master)
@@ -171,8 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("system", help="SYSTEM.ssp archive, unpacked folder or SystemStructure.ssd")
     p.add_argument("--stop-time", type=float, default=None, help="stop time [s] (default: the SSD DefaultExperiment)")
     p.add_argument("--step", type=float, default=None, help="communication step [s] (default: from the SSD, 0.001)")
-    p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], default=None,
-                   help="coupling algorithm (default: from the SSD, else gauss-seidel)")
+    from trailarm.study.master_cli import add_algorithm_flags, add_master_commands  # issue 20
+
+    add_algorithm_flags(p)
     p.add_argument("--param", action="append", default=[], metavar="COMP.NAME=VALUE",
                    help="override a parameter (repeatable), e.g. --param controller.mode=passive")
     p.add_argument("--output", default=None, help="results CSV (a JSON sidecar OUTPUT.json is written beside it)")
@@ -221,6 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", default=None, metavar="DIR", help="plot the results in DIR (no runs)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
+
+    add_master_commands(sub)  # reference, compare, master-bench (issue 20)
     return parser
 
 
