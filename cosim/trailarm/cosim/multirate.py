@@ -4,8 +4,9 @@
 of the master's base step h: from ``Master(algorithm_options={"component_steps": {"plant": 0.005}})`` (CLI
 ``--component-step plant=0.005``, repeatable), else from the SSD: the project annotation element
 (``org.trailarm.master``) may carry ``componentSteps="plant=0.005 controller=0.001"``. A component steps at the base
-steps n with n % m_c == 0 (n counted from the start), by ``min(m_c, n_end - n) h``; between its steps its outputs
-are held (it is not called), and the inputs it gets are those transferred at its step start (held over its step).
+steps n with n % m_c == 0 (n counted from the start), by ``min(m_c, n_end - n) h``; the inputs it gets are those
+transferred at its step start (held over its step), and its outputs are read at the end of its macro step: until
+then the other components see its outputs at the macro step's start (held), never values from their future.
 The order rules are those of the built-in loops: under Gauss-Seidel, in the computed order, each due component's
 inputs are transferred from the current outputs; under Jacobi, from the outputs at t_n. With every m_c = 1 the loop
 makes the same FMI calls with the same values as the built-in loops (bit for bit, tested).
@@ -171,8 +172,10 @@ def loop(master: Master, n_end: int) -> None:
                     st = do_step(c, t, min(m, n_end - n) * h if m > 1 else h, 1)
                     if st > 1:
                         fail(slot, "fmi2DoStep", st, t, n)
-                for _r, _l, _i, c, _s, _d, gets, slot, m, _e, _in in due:
-                    n1 = n + min(m, n_end - n)
+                for _r, _l, _i, c, _s, _d, gets, slot, m, _e, _in in plan:
+                    if (n + 1) % m and n + 1 != n_end:  # mid macro step: its outputs stay those at its start
+                        continue
+                    n1 = n + 1
                     for fn, vr, k, val, name in gets:
                         st = fn(c, vr, k, val)
                         if st > 1:
@@ -180,19 +183,20 @@ def loop(master: Master, n_end: int) -> None:
                 do_steps += len(due)
             else:
                 for rid, rlin, iid, c, sets, do_step, gets, slot, m, ders, inst in plan:
-                    if n % m:
+                    if n % m == 0:
+                        transfer(rid, rlin, iid)
+                        set_inputs(c, sets, ders, inst, slot, t, n)
+                        st = do_step(c, t, min(m, n_end - n) * h if m > 1 else h, 1)
+                        if st > 1:
+                            fail(slot, "fmi2DoStep", st, t, n)
+                        do_steps += 1
+                    if (n + 1) % m and n + 1 != n_end:  # mid macro step: its outputs stay those at its start
                         continue
-                    transfer(rid, rlin, iid)
-                    set_inputs(c, sets, ders, inst, slot, t, n)
-                    st = do_step(c, t, min(m, n_end - n) * h if m > 1 else h, 1)
-                    if st > 1:
-                        fail(slot, "fmi2DoStep", st, t, n)
-                    n1 = n + min(m, n_end - n)
+                    n1 = n + 1
                     for fn, vr, k, val, name in gets:
                         st = fn(c, vr, k, val)
                         if st > 1:
                             fail(slot, name, st, t0 + n1 * h, n1)
-                    do_steps += 1
             master.n = n1 = n + 1
             t1 = t0 + n1 * h
             for cb in on_step:
