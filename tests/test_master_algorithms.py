@@ -15,7 +15,6 @@
 
 from __future__ import annotations
 
-import ctypes
 import hashlib
 import json
 import os
@@ -31,7 +30,7 @@ import pytest
 from tests.isolated import BUILD_SSP, REPO
 from trailarm.cosim.master import Master, simulate
 from trailarm.cosim.recorder import Recorder, Results
-from trailarm.cosim.ssp import SspError, load_system
+from trailarm.cosim.ssp import SspError
 
 
 # ---------------------------------------------------------------------------------------------- fixtures
@@ -75,9 +74,8 @@ def quick_bench(tmp_path_factory):
 
 # ---------------------------------------------------------------------------------------------- the FMUs
 def _slave(path: Path, tmp: Path, name: str = "s"):
-    from fmpy import extract
+    from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
-    from fmpy import read_model_description
 
     md = read_model_description(str(path))
     slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path), str(tmp / name)),
@@ -100,7 +98,9 @@ def test_fmu_state_restore_repeats_the_step_bit_for_bit_and_derivatives_interpol
         first = slave.getReal([vr["x"], vr["v"], vr["F"], vr["x_in"]])
         assert first[3] == 0.01 + 0.5 * 0.01  # the input holds its interpolated end value after the step
         slave.setFMUstate(state)
-        with pytest.raises(Exception):  # the FMU's time was restored: the step at t=0.01 must be refused now
+        from fmpy.fmi1 import FMICallException
+
+        with pytest.raises(FMICallException):  # the FMU's time was restored: the step at t=0.01 must be refused now
             slave.doStep(0.01, 0.01)
         slave.setFMUstate(state)
         slave.setReal([vr["x_in"]], [0.01])

@@ -13,12 +13,11 @@ without these options is bit for bit what it was).
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from .ssp import SspError
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .master import Master
+Master = Any  # a trailarm.cosim.master.Master (not imported: master imports this module)
 
 #: algorithm names the master accepts in addition to ``gauss-seidel`` and ``jacobi``
 EXTRA_ALGORITHMS = ("iterative",)

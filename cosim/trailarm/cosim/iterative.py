@@ -33,15 +33,14 @@ import ctypes
 import math
 import time as _time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .fmi import CosimError
 from .ssp import SspError
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .master import Master
+Master = Any  # a trailarm.cosim.master.Master (not imported: master imports this module)
 
 __all__ = ["IterativeOptions", "check", "loop", "can_interpolate_inputs", "RELAXATIONS"]
 
@@ -157,7 +156,8 @@ def loop(master: Master, n_end: int) -> None:
             rows = [(d, so, 1.0, 0.0) for d, so in s.transfers[0]] + list(s.transfers[1])
             rows = [r for r in rows if r[1] in stepped_outputs]
             if rows:
-                fresh = tuple(np.array(col, dtype=float if j > 1 else np.intp) for j, col in enumerate(zip(*rows)))
+                cols = zip(*rows, strict=True)
+                fresh = tuple(np.array(col, dtype=float if j > 1 else np.intp) for j, col in enumerate(cols))
         plan.append((s, inst, comp, sets, ders, inst.hot("fmi2DoStep"), gets, state, fresh))
         stepped_outputs.update(_real_output_indices(master, s))
     interp_a = np.array(sorted(interp_idx), dtype=np.intp)
@@ -188,7 +188,7 @@ def loop(master: Master, n_end: int) -> None:
             for d, so in iid:
                 ii[d] = oi[so]
             ts = perf()
-            for slot, inst, comp, _s, _d, _st, _g, state, _f in plan:
+            for slot, inst, _c, _s, _d, _st, _g, state, _f in plan:
                 st = inst.functions["fmi2GetFMUstate"](inst.component, ctypes.byref(state))
                 if st > 1:
                     fail(slot, "fmi2GetFMUstate", st, t, n)
@@ -203,7 +203,7 @@ def loop(master: Master, n_end: int) -> None:
             for k in range(1, opts.max_iterations + 1):
                 if k > 1:
                     ts = perf()
-                    for slot, inst, comp, _s, _d, _st, _g, state, _f in plan:
+                    for slot, inst, _c, _s, _d, _st, _g, state, _f in plan:
                         st = inst.functions["fmi2SetFMUstate"](inst.component, state)
                         if st > 1:
                             fail(slot, "fmi2SetFMUstate", st, t, n)
@@ -277,7 +277,7 @@ def loop(master: Master, n_end: int) -> None:
         stats.update(iterations=iterations, iterations_max=it_max, steps=steps,
                      iterations_mean=(iterations / steps) if steps else None, do_steps=do_steps,
                      rollbacks=rollbacks, state_saves=saves, state_time=state_time, residual_max=resid_max)
-        for slot, inst, _c, _s, _d, _st, _g, state, _f in plan:
+        for _slot, inst, _c, _s, _d, _st, _g, state, _f in plan:
             if state.value and inst.state not in ("fatal", "freed"):
                 inst.functions["fmi2FreeFMUstate"](inst.component, ctypes.byref(state))
 

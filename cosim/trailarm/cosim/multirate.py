@@ -22,14 +22,13 @@ from __future__ import annotations
 
 import ctypes
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .ssp import MASTER_ANNOTATION, SspError
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .master import Master
+Master = Any  # a trailarm.cosim.master.Master (not imported: master imports this module)
 
 __all__ = ["check", "loop", "component_steps_from_ssd", "parse_component_steps"]
 

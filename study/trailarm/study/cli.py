@@ -225,7 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 
-    add_master_commands(sub)  # reference, compare, master-bench (issue 20)
+    add_master_commands(sub, _parse_params)  # reference, compare, master-bench (issue 20)
     return parser
 
 

@@ -243,7 +243,7 @@ def _plot(path: Path, rows: list[dict[str, Any]], systems: list[str]) -> None:
                          and r["error"] > 0)
             if not pts:
                 continue
-            h, e, d = zip(*pts)
+            h, e, d = zip(*pts, strict=True)
             axes[0][j].loglog(h, e, "o-", label=algo)
             axes[1][j].loglog(d, e, "o-", label=algo)
         axes[0][j].set_title(SYSTEMS[system].description, fontsize=9)

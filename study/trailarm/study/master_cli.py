@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -52,7 +53,6 @@ def algorithm_options(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_reference(args: argparse.Namespace) -> int:
-    from trailarm.study.cli import _parse_params
     from trailarm.study.reference import make_reference
 
     if args.stop_time is not None and not math.isfinite(args.stop_time):
@@ -62,7 +62,7 @@ def cmd_reference(args: argparse.Namespace) -> int:
         raise ValueError(f"--output {out} is a folder; give a CSV file name, e.g. ref.csv")
     if not out.parent.is_dir():
         raise ValueError(f"--output {out}: the folder {out.parent} does not exist")
-    res, how = make_reference(args.system, args.stop_time, _parse_params(args.param), method=args.method,
+    res, how = make_reference(args.system, args.stop_time, args.parse_params(args.param), method=args.method,
                               step=args.step, refine=args.refine, record=args.record or None)
     res.to_csv(out)
     print(f"wrote {out} and {out}.json: {how['method']} reference, {len(res.time)} samples to "
@@ -83,7 +83,8 @@ def cmd_master_bench(args: argparse.Namespace) -> int:
     return master_bench_main(args.out, args.quick, args.systems, args.algorithms, libcosim)
 
 
-def add_master_commands(sub: Any) -> None:
+def add_master_commands(sub: Any, parse_params: Callable[[list[str]], dict[str, str]]) -> None:
+    """Add ``reference``, ``compare`` and ``master-bench``; ``parse_params`` reads ``--param`` lists (cli.py's)."""
     p = sub.add_parser("reference", help="a reference solution of an SSP (exact, in-process, or a converged "
                                          "iterative run at a fine step): CSV + JSON sidecar saying how it was made")
     p.add_argument("system", help="SYSTEM.ssp")
@@ -96,7 +97,7 @@ def add_master_commands(sub: Any) -> None:
     p.add_argument("--refine", type=int, default=10, help="iterative: the fine step is --step / REFINE (10)")
     p.add_argument("--record", nargs="*", default=None, metavar="COMP.VAR", help="signals (default: all)")
     p.add_argument("--output", required=True, help="reference CSV (sidecar OUTPUT.json)")
-    p.set_defaults(func=cmd_reference)
+    p.set_defaults(func=cmd_reference, parse_params=parse_params)
 
     p = sub.add_parser("compare", help="per-signal RMS/max error of a result against a reference, normalised by "
                                        "the reference's range; exit 1 over --tol")

@@ -180,6 +180,9 @@ def build_all(build_dir: Path, fmus_only: bool = False, names: list[str] | None 
     for name in [*names, *DERIVED_SYSTEMS]:
         path = build_ssp(name, build_dir / "fmus", build_dir / "ssp")
         log(f"packed and validated {path}")
+    from trailarm.study.testsystems import build_test_systems
+
+    build_test_systems(build_dir / "fmus", build_dir / "ssp", log=log)  # master test systems (issue 20)
 
 
 __all__ = ["DERIVED_SYSTEMS", "DerivedSystem", "build_all", "build_ssp", "channel_model",

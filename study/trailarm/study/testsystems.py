@@ -152,6 +152,8 @@ def write_test_ssp(name: str, fmus: dict[str, Path], out: Path, step: float = 1e
 
 def build_test_systems(fmu_dir: Path, ssp_dir: Path, log=print) -> dict[str, Path]:
     """Build the test FMUs into ``fmu_dir`` and the three test SSPs into ``ssp_dir``; name -> SSP path."""
+    from fmpy.ssp.ssd import read_ssd
+
     from trailarm.fmus.testsys_build import build_test_fmus
 
     fmus = build_test_fmus(Path(fmu_dir))
@@ -161,6 +163,7 @@ def build_test_systems(fmu_dir: Path, ssp_dir: Path, log=print) -> dict[str, Pat
     Path(ssp_dir).mkdir(parents=True, exist_ok=True)
     for name in NAMES:
         out[name] = write_test_ssp(name, fmus, Path(ssp_dir) / f"{name}.ssp")
+        read_ssd(str(out[name]))  # fmpy's (XSD-validating) reader accepts it
         log(f"packed and validated {out[name]}")
     return out
 
