@@ -35,8 +35,6 @@ import time as _time
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from .fmi import CosimError
 from .ssp import SspError
 
@@ -109,120 +107,126 @@ def check(master: Master) -> None:
 
 
 def loop(master: Master, n_end: int) -> None:
-    """Step ``master`` from its step n to ``n_end`` with the iterative algorithm (see the module docstring)."""
+    """Step ``master`` from its step n to ``n_end`` with the iterative algorithm (see the module docstring).
+
+    The coupled vectors are short (a few to a few hundred values): the loop works on the ctypes buses and plain
+    Python floats, which costs less per iteration than numpy calls on tiny arrays.
+    """
     opts: IterativeOptions = master.iterative_options
     ob, ib = master._buses["out_real"], master._buses["in_real"]
     oi, ii = master._buses["out_int"], master._buses["in_int"]
-    ob_np = np.frombuffer(ob, dtype=np.float64)
-    ib_np = np.frombuffer(ib, dtype=np.float64)
     slots = [master._slots[name] for name in master.order]
     n_in = sum(b.n for s in slots for b in s.inputs if b.type == "Real")
-    dst, src, gain, bias = [], [], [], []
-    iid = []
+    all_id: list[tuple[int, int]] = []
+    all_lin: list[tuple[int, int, float, float]] = []
+    iid: list[tuple[int, int]] = []
     for s in slots:
         rid, rlin, ints = s.transfers
-        for d, so in rid:
-            dst.append(d), src.append(so), gain.append(1.0), bias.append(0.0)
-        for d, so, g, b in rlin:
-            dst.append(d), src.append(so), gain.append(g), bias.append(b)
+        all_id += rid
+        all_lin += rlin
         iid += ints
-    dst_a, src_a = np.array(dst, dtype=np.intp), np.array(src, dtype=np.intp)
-    gain_a, bias_a = np.array(gain), np.array(bias)
-    identity = bool(np.all(gain_a == 1.0) and np.all(bias_a == 0.0))
 
-    interp_idx: list[int] = []
     plan = []
     stepped_outputs: set[int] = set()
+    interpolated = []
     for s in slots:
         inst = s.instance
         comp = inst.hot_component
         interp = opts.interpolate and can_interpolate_inputs(inst.model)
-        sets, ders = [], []
+        sets, ders, held = [], [], []
         for b in s.inputs:
             sets.append((inst.hot(f"fmi2Set{b.type}"), b.vrs, ctypes.c_size_t(b.n), b.values, f"fmi2Set{b.type}"))
-            if interp and b.type == "Real":
-                first = _first(b, ib)
-                idx = list(range(first, first + b.n))
-                interp_idx += idx
+            if b.type != "Real":
+                continue
+            idx = list(range(_first(b, ib), _first(b, ib) + b.n))
+            if interp:
                 orders = (ctypes.c_int * b.n)(*([1] * b.n))
                 values = (ctypes.c_double * b.n)()
                 ders.append((inst.functions["fmi2SetRealInputDerivatives"], b.vrs, b.n, orders, values,
-                             np.array(idx, dtype=np.intp), np.frombuffer(values, dtype=np.float64)))
+                             list(enumerate(idx))))
+            else:
+                held += idx
+        if ders:
+            interpolated.append(s.name)
         gets = [(inst.hot(f"fmi2Get{b.type}"), b.vrs, ctypes.c_size_t(b.n), b.values, f"fmi2Get{b.type}")
                 for b in master._step_outputs(s)]
-        state = ctypes.c_void_p()
-        fresh = None  # Gauss-Seidel sweep: the inputs fed by components stepped before this one in this iteration
-        if opts.sweep == "gauss-seidel":
-            rows = [(d, so, 1.0, 0.0) for d, so in s.transfers[0]] + list(s.transfers[1])
-            rows = [r for r in rows if r[1] in stepped_outputs]
-            if rows:
-                cols = zip(*rows, strict=True)
-                fresh = tuple(np.array(col, dtype=float if j > 1 else np.intp) for j, col in enumerate(cols))
-        plan.append((s, inst, comp, sets, ders, inst.hot("fmi2DoStep"), gets, state, fresh))
+        fresh_id: list[tuple[int, int]] = []
+        fresh_lin: list[tuple[int, int, float, float]] = []
+        if opts.sweep == "gauss-seidel":  # inputs fed by components stepped before this one in this iteration
+            fresh_id = [(d, so) for d, so in s.transfers[0] if so in stepped_outputs]
+            fresh_lin = [r for r in s.transfers[1] if r[1] in stepped_outputs]
+        plan.append((s, inst, comp, sets, ders, held, inst.hot("fmi2DoStep"), gets, ctypes.c_void_p(),
+                     fresh_id, fresh_lin, inst.functions["fmi2GetFMUstate"], inst.functions["fmi2SetFMUstate"]))
         stepped_outputs.update(_real_output_indices(master, s))
-    interp_a = np.array(sorted(interp_idx), dtype=np.intp)
-    slot_inputs = {s.name: [np.arange(_first(b, ib), _first(b, ib) + b.n) for b in s.inputs if b.type == "Real"]
-                   for s in slots}
 
     stats = master.algorithm_stats = {
         "algorithm": "iterative", "rtol": opts.rtol, "atol": opts.atol, "max_iterations": opts.max_iterations,
-        "relaxation": opts.relaxation, "interpolated_inputs": sorted(
-            s.name for s, _i, _c, _s, ders, *_r in plan if ders), "sweep": opts.sweep,
+        "relaxation": opts.relaxation, "sweep": opts.sweep, "interpolated_inputs": interpolated,
         "iterations": 0, "iterations_max": 0, "iterations_mean": None, "steps": 0, "do_steps": 0,
         "rollbacks": 0, "state_saves": 0, "state_time": 0.0, "residual_max": 0.0,
     }
     on_step = [o.on_step for o in master.observers]
     t0, h, fail = master.start_time, master.step_size, master._fail
-    u_prev = ib_np[:n_in].copy()
-    u_now = ib_np[:n_in].copy()
-    guess = np.empty(n_in)
-    target = np.empty(n_in)
+    rtol, atol, aitken, max_it = opts.rtol, opts.atol, opts.relaxation == "aitken", opts.max_iterations
+    rng = range(n_in)
+    u_now = [ib[d] for d in rng]
+    u_prev = list(u_now)
+    guess = list(u_now)
+    target = [0.0] * n_in
+    r = [0.0] * n_in
+    r_old = [0.0] * n_in
     perf = _time.perf_counter
+    sqrt = math.sqrt
     iterations = rollbacks = saves = do_steps = it_max = 0
     state_time = 0.0
     resid_max = 0.0
     first_step = master.n
+    wrms = 0.0
+    n_plan = len(plan)
     try:
         for n in range(master.n, n_end):
             t = t0 + n * h
             for d, so in iid:
                 ii[d] = oi[so]
             ts = perf()
-            for slot, inst, _c, _s, _d, _st, _g, state, _f in plan:
-                st = inst.functions["fmi2GetFMUstate"](inst.component, ctypes.byref(state))
+            for slot, inst, _c, _s, _d, _h, _st, _g, state, _fi, _fl, get_state, _ss in plan:
+                st = get_state(inst.component, ctypes.byref(state))
                 if st > 1:
                     fail(slot, "fmi2GetFMUstate", st, t, n)
             state_time += perf() - ts
-            saves += len(plan)
+            saves += n_plan
             if n > first_step:
-                np.subtract(2.0 * u_now, u_prev, out=guess)
+                for d in rng:
+                    guess[d] = 2.0 * u_now[d] - u_prev[d]
             else:
                 guess[:] = u_now
             omega = 1.0
-            r_old = None
-            for k in range(1, opts.max_iterations + 1):
+            have_old = False
+            for k in range(1, max_it + 1):
                 if k > 1:
                     ts = perf()
-                    for slot, inst, _c, _s, _d, _st, _g, state, _f in plan:
-                        st = inst.functions["fmi2SetFMUstate"](inst.component, state)
+                    for slot, inst, _c, _s, _d, _h, _st, _g, state, _fi, _fl, _gs, set_state in plan:
+                        st = set_state(inst.component, state)
                         if st > 1:
                             fail(slot, "fmi2SetFMUstate", st, t, n)
                     state_time += perf() - ts
                     rollbacks += 1
-                for slot, inst, comp, sets, ders, do_step, gets, _state, fresh in plan:
-                    if fresh is not None:
-                        fd, fs, fg, fb = fresh
-                        guess[fd] = fg * ob_np[fs] + fb
-                    for block_idx in slot_inputs[slot.name]:
-                        ib_np[block_idx] = guess[block_idx]
-                    if interp_a.size:
-                        ib_np[interp_a] = u_now[interp_a]
+                for slot, inst, comp, sets, ders, held, do_step, gets, _s, fresh_id, fresh_lin, _g, _t in plan:
+                    for d, so in fresh_id:
+                        guess[d] = ob[so]
+                    for d, so, g, b in fresh_lin:
+                        guess[d] = g * ob[so] + b
+                    for d in held:
+                        ib[d] = guess[d]
+                    for _f, _v, _n, _o, values, pos in ders:
+                        for j, d in pos:
+                            ib[d] = u_now[d]
+                            values[j] = (guess[d] - u_now[d]) / h
                     for fn, vr, nv, val, name in sets:
                         st = fn(comp, vr, nv, val)
                         if st > 1:
                             fail(slot, name, st, t, n)
-                    for fn, vr, nv, orders, values, idx, view in ders:
-                        view[:] = (guess[idx] - u_now[idx]) / h
+                    for fn, vr, nv, orders, values, _p in ders:
                         st = fn(inst.component, vr, nv, orders, values)
                         if st > 1:
                             fail(slot, "fmi2SetRealInputDerivatives", st, t, n)
@@ -233,39 +237,51 @@ def loop(master: Master, n_end: int) -> None:
                         st = fn(comp, vr, nv, val)
                         if st > 1:
                             fail(slot, name, st, t0 + (n + 1) * h, n + 1)
-                do_steps += len(plan)
-                if identity:
-                    target[dst_a] = ob_np[src_a]
-                else:
-                    target[dst_a] = gain_a * ob_np[src_a] + bias_a
-                r = target - guess
-                scale = opts.atol + opts.rtol * np.abs(target)
-                wrms = float(np.sqrt(np.mean((r / scale) ** 2))) if n_in else 0.0
-                if wrms <= 1.0 or not n_in:
-                    resid = float(np.sqrt(np.mean(r * r))) if n_in else 0.0
-                    resid_max = max(resid_max, resid)
+                do_steps += n_plan
+                for d, so in all_id:
+                    target[d] = ob[so]
+                for d, so, g, b in all_lin:
+                    target[d] = g * ob[so] + b
+                acc = 0.0
+                for d in rng:
+                    rd = target[d] - guess[d]
+                    r[d] = rd
+                    w = rd / (atol + rtol * abs(target[d]))
+                    acc += w * w
+                wrms = sqrt(acc / n_in) if n_in else 0.0
+                if wrms <= 1.0:
+                    resid = sqrt(sum(x * x for x in r) / n_in) if n_in else 0.0
+                    if resid > resid_max:
+                        resid_max = resid
                     break
                 if not math.isfinite(wrms):
                     raise CosimError(f"iterative step at t={t!r} s: the coupled inputs became non-finite at "
                                      f"iteration {k}; the fixed-point iteration diverges (try --relaxation aitken or "
                                      f"a smaller step)", time=t, step=n)
-                if opts.relaxation == "aitken" and r_old is not None:
-                    dr = r - r_old
-                    den = float(dr @ dr)
+                if aitken and have_old:
+                    num = den = 0.0
+                    for d in rng:
+                        dr = r[d] - r_old[d]
+                        num += r_old[d] * dr
+                        den += dr * dr
                     if den > 0.0:
-                        omega = -omega * float(r_old @ dr) / den
-                r_old = r
-                guess += omega * r
+                        omega = -omega * num / den
+                r_old[:] = r
+                have_old = True
+                for d in rng:
+                    guess[d] += omega * r[d]
             else:
-                raise CosimError(f"iterative step at t={t!r} s did not converge in {opts.max_iterations} iterations "
-                                 f"(WRMS residual {wrms:.3g} with rtol={opts.rtol:g}, atol={opts.atol:g}); raise "
+                raise CosimError(f"iterative step at t={t!r} s did not converge in {max_it} iterations "
+                                 f"(WRMS residual {wrms:.3g} with rtol={rtol:g}, atol={atol:g}); raise "
                                  f"--max-iterations, loosen --rtol/--atol, use --relaxation aitken, or a smaller "
                                  f"step", time=t, step=n)
             iterations += k
-            it_max = max(it_max, k)
+            if k > it_max:
+                it_max = k
             u_prev[:] = u_now
             u_now[:] = target
-            ib_np[:n_in] = target
+            for d in rng:
+                ib[d] = target[d]
             master.n = n1 = n + 1
             t1 = t0 + n1 * h
             for cb in on_step:
@@ -277,8 +293,8 @@ def loop(master: Master, n_end: int) -> None:
         stats.update(iterations=iterations, iterations_max=it_max, steps=steps,
                      iterations_mean=(iterations / steps) if steps else None, do_steps=do_steps,
                      rollbacks=rollbacks, state_saves=saves, state_time=state_time, residual_max=resid_max)
-        for _slot, inst, _c, _s, _d, _st, _g, state, _f in plan:
-            if state.value and inst.state not in ("fatal", "freed"):
+        for _slot, inst, _c, _s, _d, _h, _st, _g, state, *_rest in plan:
+            if state.value and inst.state not in ("fatal", "freed", "error"):
                 inst.functions["fmi2FreeFMUstate"](inst.component, ctypes.byref(state))
 
 

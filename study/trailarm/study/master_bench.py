@@ -45,6 +45,8 @@ ALGORITHMS: dict[str, tuple[str, dict[str, Any]]] = {
 #: theoretical order of the coupling error on the two-mass oscillators
 THEORY = {"jacobi": 1.0, "gauss-seidel": 1.0, "jacobi-extrapolated": 2.0, "iterative": 2.0, "libcosim": 1.0}
 ORDER_TOL = 0.2
+#: errors above this (range-normalised) are divergence: listed, not plotted, no order fitted
+MAX_PLOTTED = 10.0
 FULL = {"steps": (0.001, 0.002, 0.005, 0.01, 0.02), "stop_time": 5.0}
 QUICK = {"steps": (0.005, 0.01, 0.02), "stop_time": 2.0}
 
@@ -142,14 +144,17 @@ def libcosim_available() -> bool:
 
 
 def observed_orders(rows: list[dict[str, Any]]) -> dict[str, dict[str, float | None]]:
-    """system -> algorithm -> least-squares slope of log(error) vs log(h) (None without >= 2 finite errors > 1e-13)."""
+    """system -> algorithm -> least-squares slope of log(error) vs log(h).
+
+    None without two errors in (1e-11, MAX_PLOTTED]: below, the error is the iteration tolerance (not a coupling
+    error); above, the run diverged."""
     out: dict[str, dict[str, float | None]] = {}
     for r in rows:
         out.setdefault(r["system"], {}).setdefault(r["algorithm"], None)
     for system, algos in out.items():
         for algo in algos:
             pts = [(r["step"], r["error"]) for r in rows if r["system"] == system and r["algorithm"] == algo
-                   and math.isfinite(r["error"]) and r["error"] > 1e-13]
+                   and 1e-11 < r["error"] <= MAX_PLOTTED]
             if len(pts) >= 2:
                 x, y = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
                 algos[algo] = float(np.polyfit(x, y, 1)[0])
@@ -200,7 +205,19 @@ def run_bench(out_dir: Path, quick: bool = False, systems: list[str] | None = No
             ok = slope is not None and abs(slope - THEORY[algo]) <= ORDER_TOL
             checks.append({"system": system, "algorithm": algo, "observed": slope, "theory": THEORY[algo],
                            "passed": bool(ok)})
-    summary = {"settings": {**settings, "quick": quick, "systems": systems, "algorithms": algorithms,
+    cost = []  # the iterative algorithm's cost per iteration, state save/restore excluded, vs one GS step
+    for r in rows:
+        if r["algorithm"] != "iterative" or not r.get("iterations_mean"):
+            continue
+        gs = [g for g in rows if g["algorithm"] == "gauss-seidel" and g["system"] == r["system"]
+              and g["step"] == r["step"]]
+        if gs and gs[0]["wall_time"] > 0:
+            per_iter = (r["wall_time"] - (r["state_time"] or 0.0)) / (r["iterations_mean"] * r["n_steps"])
+            per_gs = gs[0]["wall_time"] / gs[0]["n_steps"]
+            cost.append({"system": r["system"], "step": r["step"], "us_per_iteration": per_iter * 1e6,
+                         "us_per_gs_step": per_gs * 1e6, "ratio": per_iter / per_gs,
+                         "us_state_per_step": (r["state_time"] or 0.0) / r["n_steps"] * 1e6})
+    summary = {"cost": cost, "settings": {**settings, "quick": quick, "systems": systems, "algorithms": algorithms,
                             "libcosim": use_libcosim, "order_tolerance": ORDER_TOL},
                "rows": rows, "orders": orders, "checks": checks,
                "checks_passed": all(c["passed"] for c in checks), "elapsed": time.perf_counter() - started}
@@ -210,6 +227,10 @@ def run_bench(out_dir: Path, quick: bool = False, systems: list[str] | None = No
     log("observed orders (slope of log error vs log h):")
     for system, algos in orders.items():
         log(f"  {system:15s} " + "  ".join(f"{a} {'n/a' if s is None else f'{s:.2f}'}" for a, s in algos.items()))
+    for c in cost:
+        log(f"  cost {c['system']:15s} h={c['step'] * 1e3:4.1f} ms: {c['us_per_iteration']:.1f} us per iteration "
+            f"(state save/restore excluded: {c['us_state_per_step']:.1f} us per step) = {c['ratio']:.2f} x one "
+            f"Gauss-Seidel step ({c['us_per_gs_step']:.1f} us)")
     for c in checks:
         if not c["passed"]:
             log(f"CHECK FAILED: {c['system']} {c['algorithm']}: observed order {c['observed']}, theory "
@@ -239,8 +260,7 @@ def _plot(path: Path, rows: list[dict[str, Any]], systems: list[str]) -> None:
     for j, system in enumerate(systems):
         for algo in algos:
             pts = sorted((r["step"], r["error"], r["do_steps"]) for r in rows
-                         if r["system"] == system and r["algorithm"] == algo and math.isfinite(r["error"])
-                         and r["error"] > 0)
+                         if r["system"] == system and r["algorithm"] == algo and 0 < r["error"] <= MAX_PLOTTED)
             if not pts:
                 continue
             h, e, d = zip(*pts, strict=True)
