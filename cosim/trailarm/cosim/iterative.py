@@ -2,7 +2,8 @@
 
 Per communication step [t_n, t_n+1] (docs/master-algorithms.md):
 
-1. every FMU's state is saved (``fmi2GetFMUstate``, into one state object per instance that is reused);
+1. every FMU's state is saved (``fmi2GetFMUstate``, into one state object per instance that is reused; an FMU that
+   allocates a new one anyway -- pythonfmu 0.7 -- gets the previous one freed);
 2. a guess of the coupled Real inputs at t_n+1 is made: the linear extrapolation ``2 u_n - u_n-1`` (``u_0`` at the
    first step);
 3. iteration k: (after the first: every FMU rolled back with ``fmi2SetFMUstate``) the inputs are set -- on an FMU that
@@ -190,9 +191,12 @@ def loop(master: Master, n_end: int) -> None:
                 ii[d] = oi[so]
             ts = perf()
             for slot, inst, _c, _s, _d, _h, _st, _g, state, _fi, _fl, get_state, _ss in plan:
+                old = state.value
                 st = get_state(inst.component, ctypes.byref(state))
                 if st > 1:
                     fail(slot, "fmi2GetFMUstate", st, t, n)
+                if old and state.value != old:  # the FMU ignored the state to overwrite (pythonfmu 0.7): free it
+                    inst.functions["fmi2FreeFMUstate"](inst.component, ctypes.byref(ctypes.c_void_p(old)))
             state_time += perf() - ts
             saves += n_plan
             if n > first_step:
