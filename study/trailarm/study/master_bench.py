@@ -257,6 +257,7 @@ def _plot(path: Path, rows: list[dict[str, Any]], systems: list[str]) -> None:
 
     fig, axes = plt.subplots(2, len(systems), figsize=(4.2 * len(systems), 7.0), squeeze=False)
     algos = list(dict.fromkeys(r["algorithm"] for r in rows))
+    colors = {a: f"C{i}" for i, a in enumerate([*ALGORITHMS, "libcosim"])}
     for j, system in enumerate(systems):
         for algo in algos:
             pts = sorted((r["step"], r["error"], r["do_steps"]) for r in rows
@@ -264,8 +265,8 @@ def _plot(path: Path, rows: list[dict[str, Any]], systems: list[str]) -> None:
             if not pts:
                 continue
             h, e, d = zip(*pts, strict=True)
-            axes[0][j].loglog(h, e, "o-", label=algo)
-            axes[1][j].loglog(d, e, "o-", label=algo)
+            axes[0][j].loglog(h, e, "o-", label=algo, color=colors.get(algo))
+            axes[1][j].loglog(d, e, "o-", label=algo, color=colors.get(algo))
         axes[0][j].set_title(SYSTEMS[system].description, fontsize=9)
         axes[0][j].set_xlabel("communication step h [s]")
         axes[1][j].set_xlabel("doStep calls")
