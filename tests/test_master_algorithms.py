@@ -268,6 +268,13 @@ def test_gauss_seidel_at_1_ms_equals_the_reference_bit_for_bit(name, signals, tm
     report = json.loads((tmp_path / "cmp.json").read_text())
     assert set(report["signals"]) == set(signals)
     assert all(s["bitwise_equal"] and s["max"] == 0.0 for s in report["signals"].values())
+    # the multirate loop with the plant at the base step: the same bits (the multirate target)
+    plant = "plant" if name == "quarter_car" else "vehicle"
+    p = _cli("simulate", str(ssp), "--stop-time", "1.0", "--component-step", f"{plant}=0.001", "--quiet",
+             "--record", *signals, "--output", str(res))
+    assert p.returncode == 0, p.stderr
+    assert json.loads(Path(f"{res}.json").read_text())["algorithm_stats"]["algorithm"] == "multirate gauss-seidel"
+    assert _cli("compare", str(res), str(ref), "--tol", "0").returncode == 0
     # Jacobi (one step of delay per coupling) is measurably off the reference, and --tol says so
     p = _cli("simulate", str(ssp), "--stop-time", "1.0", "--algorithm", "jacobi", "--quiet", "--record", *signals,
              "--output", str(res))
@@ -312,3 +319,54 @@ def test_reference_exact_and_iterative_agree_on_the_oscillator(ts_ssps, tmp_path
     assert err < 1e-6, err  # second order at h = 0.25 ms: (h w)^2-ish, far below any master's coupling error
     with pytest.raises(ValueError, match="drop --param"):
         make_reference(ts_ssps["twomass_dd"], stop_time=1.0, method="exact", params={"body1.m": "2"})
+
+
+def test_component_steps_from_the_ssd_annotation(ts_ssps, tmp_path):
+    import zipfile
+
+    from lxml import etree
+
+    from trailarm.cosim.ssp import MASTER_ANNOTATION
+
+    src = ts_ssps["twomass_fd"]
+    with zipfile.ZipFile(src) as zf:
+        members = {n: zf.read(n) for n in zf.namelist()}
+    root = etree.fromstring(members["SystemStructure.ssd"])
+    ssd, ssc = "http://ssp-standard.org/SSP1/SystemStructureDescription", "http://ssp-standard.org/SSP1/SystemStructureCommon"
+    de = root.find(f"{{{ssd}}}DefaultExperiment")
+    anns = de.find(f"{{{ssd}}}Annotations")
+    a = etree.SubElement(anns, f"{{{ssc}}}Annotation", type=MASTER_ANNOTATION)
+    etree.SubElement(a, "{urn:trailarm:test}Master", componentSteps="body2=0.005")
+    members["SystemStructure.ssd"] = etree.tostring(root, xml_declaration=True, encoding="UTF-8")
+    path = tmp_path / "annotated.ssp"
+    with zipfile.ZipFile(path, "w") as zf:
+        for n, data in members.items():
+            zf.writestr(n, data)
+    names = ["body2.x", "body1.x"]
+    from_ssd = simulate(path, stop_time=0.2, observers=[Recorder(names)])
+    assert from_ssd.meta["algorithm_stats"]["component_steps"]["body2"] == pytest.approx(0.005)
+    from_flag = simulate(src, stop_time=0.2, observers=[Recorder(names)],
+                         algorithm_options={"component_steps": {"body2": 0.005}})
+    for n in names:
+        np.testing.assert_array_equal(from_ssd[n], from_flag[n])
+    overridden = simulate(path, stop_time=0.2, observers=[Recorder(names)],
+                          algorithm_options={"component_steps": {"body2": 0.001}})
+    np.testing.assert_array_equal(overridden["body2.x"], simulate(src, stop_time=0.2,
+                                                                  observers=[Recorder(names)])["body2.x"])
+
+
+def test_cli_iterative_run_reference_and_compare_on_the_loop(ts_ssps, tmp_path):
+    from trailarm.study.cli import main
+
+    res, ref = tmp_path / "loop.csv", tmp_path / "ref.csv"
+    assert main(["simulate", str(ts_ssps["algebraic_loop"]), "--algorithm", "iterative", "--relaxation", "aitken",
+                 "--atol", "1e-12", "--rtol", "0", "--stop-time", "1", "--quiet", "--output", str(res)]) == 0
+    side = json.loads(Path(f"{res}.json").read_text())
+    assert side["algorithm"] == "iterative" and side["algorithm_stats"]["iterations_mean"] <= 6
+    assert main(["reference", str(ts_ssps["algebraic_loop"]), "--stop-time", "1", "--output", str(ref)]) == 0
+    assert json.loads(Path(f"{ref}.json").read_text())["reference"]["method"] == "exact"
+    assert main(["compare", str(res), str(ref), "--tol", "1e-9"]) == 0
+    gs = tmp_path / "gs.csv"
+    assert main(["simulate", str(ts_ssps["algebraic_loop"]), "--stop-time", "1", "--quiet", "--output", str(gs)]) == 0
+    assert main(["compare", str(gs), str(ref), "--tol", "1e-9"]) == 1
+    assert main(["simulate", str(ts_ssps["algebraic_loop"]), "--component-step", "g1=0.0015", "--quiet"]) == 2
