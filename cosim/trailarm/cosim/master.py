@@ -279,7 +279,8 @@ class Master:
     Parameters
     ----------
     system : a loaded system, or a path for :func:`~cosim.ssp.load_system`.
-    algorithm : ``"gauss-seidel"`` | ``"jacobi"``; default: the system's annotation, else Gauss-Seidel.
+    algorithm : ``"gauss-seidel"`` | ``"jacobi"`` | ``"iterative"``; default: the system's annotation, else
+        Gauss-Seidel.
     step_size : communication step h [s]; default: the system's annotation. Required one way or the other.
     params : ``"component.variable"`` -> value overrides, applied after every binding (highest precedence); a value
         may be a string (e.g. from a command line), parsed as the variable's type. Unknown names are an error.
@@ -293,6 +294,9 @@ class Master:
         uses (and adds to) them and never removes them, so that a process running many systems of the same FMUs
         extracts each FMU once (the caller calls ``FmuArchive.cleanup``). Default: the master's own extractions,
         removed when it closes.
+    algorithm_options : options of the algorithms of :mod:`.algorithms` (issue 20): ``iterative`` (``rtol``,
+        ``atol``, ``max_iterations``, ``relaxation``, ``sweep``, ``interpolate``), multirate (``component_steps``:
+        component -> step [s]) and ``extrapolate`` (Jacobi); their statistics land in ``meta["algorithm_stats"]``.
 
     Use as a context manager, or call :meth:`close`; :meth:`run` closes the instances itself when it returns.
     """
