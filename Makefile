@@ -49,6 +49,7 @@ bench: fmus
 
 lint: $(STAMP)
 	$(BIN)/ruff check plant controller fmus cosim study src tests bench tools
+	$(BIN)/mypy src plant controller fmus/trailarm cosim study bench tools
 
 clean:
 	rm -rf build out
