@@ -215,7 +215,7 @@ def loop(master: Master, n_end: int) -> None:
                             fail(slot, "fmi2SetFMUstate", st, t, n)
                     state_time += perf() - ts
                     rollbacks += 1
-                for slot, inst, comp, sets, ders, held, do_step, gets, _s, fresh_id, fresh_lin, _g, _t in plan:
+                for slot, inst, comp, sets, ders, held, do_step, gets, _sv, fresh_id, fresh_lin, _g, _t in plan:
                     for d, so in fresh_id:
                         guess[d] = ob[so]
                     for d, so, g, b in fresh_lin:

@@ -47,8 +47,8 @@ THEORY = {"jacobi": 1.0, "gauss-seidel": 1.0, "jacobi-extrapolated": 2.0, "itera
 ORDER_TOL = 0.2
 #: errors above this (range-normalised) are divergence: listed, not plotted, no order fitted
 MAX_PLOTTED = 10.0
-FULL = {"steps": (0.001, 0.002, 0.005, 0.01, 0.02), "stop_time": 5.0}
-QUICK = {"steps": (0.005, 0.01, 0.02), "stop_time": 2.0}
+FULL: dict[str, Any] = {"steps": (0.001, 0.002, 0.005, 0.01, 0.02), "stop_time": 5.0}
+QUICK: dict[str, Any] = {"steps": (0.005, 0.01, 0.02), "stop_time": 2.0}
 
 _LIBCOSIM = """
 import json, sys, time
@@ -115,8 +115,8 @@ def _run_libcosim(ssp: Path, name: str, h: float, stop: float) -> dict[str, Any]
     system = load_system(ssp)
     try:
         sigs = SYSTEMS[name].signals
-        wanted = [(s.split(".")[0], system.components[s.split(".")[0]].model.variables[s.split(".")[1]].vr)
-                  for s in sigs]
+        models = {c: comp.model for c, comp in system.components.items() if comp.model is not None}
+        wanted = [(s.split(".")[0], models[s.split(".")[0]].variables[s.split(".")[1]].vr) for s in sigs]
         n_comp = len(system.components)
     finally:
         system.close()
@@ -191,13 +191,13 @@ def run_bench(out_dir: Path, quick: bool = False, systems: list[str] | None = No
                     log(f"{name:15s} {algo:20s} h={h * 1e3:5.1f} ms  error {row['error']:.3e}  "
                         f"doSteps {row['do_steps']:6d}  wall {row['wall_time']:.3f} s")
                 if use_libcosim:
-                    row = _run_libcosim(ssp, name, h, settings["stop_time"])
-                    if row is None:
+                    lrow = _run_libcosim(ssp, name, h, settings["stop_time"])
+                    if lrow is None:
                         log(f"{name:15s} libcosim: the run failed; skipped")
                     else:
-                        rows.append(row)
-                        log(f"{name:15s} {'libcosim':20s} h={h * 1e3:5.1f} ms  error {row['error']:.3e}  "
-                            f"wall {row['wall_time']:.3f} s")
+                        rows.append(lrow)
+                        log(f"{name:15s} {'libcosim':20s} h={h * 1e3:5.1f} ms  error {lrow['error']:.3e}  "
+                            f"wall {lrow['wall_time']:.3f} s")
     orders = observed_orders(rows)
     checks = []
     for system in ("twomass_fd", "twomass_dd"):

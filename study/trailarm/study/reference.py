@@ -58,7 +58,7 @@ def make_reference(path: str | Path, stop_time: float | None = None, params: dic
         raise ValueError(f"--method {method!r} is not one of {', '.join(METHODS)}")
     if not (isinstance(refine, int) and refine >= 1):
         raise ValueError(f"--refine {refine!r}: must be an integer >= 1")
-    params = dict(params or {})
+    overrides: dict[str, object] = dict(params or {})
     system = load_system(path)
     try:
         h = float(step if step is not None else (system.step_size or 1e-3))
@@ -68,8 +68,8 @@ def make_reference(path: str | Path, stop_time: float | None = None, params: dic
                              f"time (the SSD has none)")
         test, project = _test_kind(system), _project_kind(system)
         if method == "auto":
-            method = ("exact" if test and not params else "in-process" if project and
-                      (project == "quarter_car" or not params) else "iterative")
+            method = ("exact" if test and not overrides else "in-process" if project and
+                      (project == "quarter_car" or not overrides) else "iterative")
         n_steps = int(round((stop - system.start_time) / h))
         t = system.start_time + np.arange(n_steps + 1) * h
         how: dict[str, Any] = {"method": method, "source": str(path), "step_size": h, "stop_time": float(t[-1])}
@@ -77,13 +77,13 @@ def make_reference(path: str | Path, stop_time: float | None = None, params: dic
             if not test:
                 raise ValueError(f"{path}: --method exact needs one of the master test systems "
                                  f"({', '.join(TEST_SYSTEMS)}); this is {system.name!r}")
-            if params:
+            if overrides:
                 raise ValueError("--method exact uses the test system's own parameters; drop --param or use "
                                  "--method iterative")
             data = exact(test, t)
             how["description"] = f"closed-form solution of test system {test} (trailarm.study.testsystems)"
         elif method == "in-process":
-            data = _in_process(project, system, params, stop, h, path)
+            data = _in_process(project, system, overrides, stop, h, path)
             how["description"] = (f"{project} stepped in-process without FMI (trailarm.study.inprocess): the "
                                   f"coupled solution without exchange delay")
         else:
@@ -91,7 +91,7 @@ def make_reference(path: str | Path, stop_time: float | None = None, params: dic
             rec = Recorder(record or None, decimation=refine)
             opts = {"relaxation": "aitken", "rtol": 1e-10, "atol": 1e-12, "max_iterations": 100}
             try:
-                with Master(system, algorithm="iterative", step_size=fine, params=params, observers=[rec],
+                with Master(system, algorithm="iterative", step_size=fine, params=overrides, observers=[rec],
                             algorithm_options=opts) as master:
                     res = master.run(stop)
             except SspError as exc:
@@ -109,16 +109,16 @@ def make_reference(path: str | Path, stop_time: float | None = None, params: dic
                 raise ValueError(f"--record {', '.join(missing)}: the {method} reference has only "
                                  f"{', '.join(data)}")
             data = {n: data[n] for n in record}
-        units = {n: None for n in data}
+        units: dict[str, str | None] = {n: None for n in data}
         meta = {"system": system.name, "source": str(path), "step_size": h, "start_time": system.start_time,
-                "stop_time": float(t[-1]), "parameters": params, "reference": how}
+                "stop_time": float(t[-1]), "parameters": overrides, "reference": how}
         return Results(t, {n: np.asarray(v, dtype=float) for n, v in data.items()}, units, meta,
                        types={n: "Real" for n in data}), how
     finally:
         system.close()
 
 
-def _in_process(project: str | None, system: Any, params: dict[str, str], stop: float, h: float,
+def _in_process(project: str | None, system: Any, params: dict[str, object], stop: float, h: float,
                 path: str | Path) -> dict[str, np.ndarray]:
     from trailarm.study.inprocess import run_quarter_car, run_vehicle
 
@@ -129,6 +129,7 @@ def _in_process(project: str | None, system: Any, params: dict[str, str], stop: 
             var = system.components[cname].model.variables.get(var_name) if cname in system.components else None
             if var is None:
                 raise ValueError(f"--param {key}: no variable {var_name!r} in component {cname!r}")
+            text = str(text)
             overrides[key] = float(text) if var.type == "Real" else int(text) if var.type == "Integer" else text
         out = run_quarter_car(stop, h, overrides=overrides)
         return {f"plant.{n}" if n in ("arm_angle", "acc_body", "tau_applied") else f"controller.{n}": v
