@@ -370,3 +370,22 @@ def test_cli_iterative_run_reference_and_compare_on_the_loop(ts_ssps, tmp_path):
     assert main(["simulate", str(ts_ssps["algebraic_loop"]), "--stop-time", "1", "--quiet", "--output", str(gs)]) == 0
     assert main(["compare", str(gs), str(ref), "--tol", "1e-9"]) == 1
     assert main(["simulate", str(ts_ssps["algebraic_loop"]), "--component-step", "g1=0.0015", "--quiet"]) == 2
+
+
+def test_iterative_with_held_inputs_is_the_implicit_hold_first_order(make_ssp):
+    """FMUs without canInterpolateInputs (the pythonfmu Tst oscillator of test_master.py): held at the iterate, the
+    coupling is first order; rollback through pythonfmu's state save/restore."""
+    from tests.test_master import exact_oscillator
+
+    path = make_ssp({"wall": "TstWallMass", "coupled": "TstCoupledMass"},
+                    ["wall.x -> coupled.x1", "coupled.F -> wall.F"], stop_time=2.0, name="oscillator.ssp")
+    errors = []
+    for h in (0.02, 0.01, 0.005):
+        res = simulate(path, algorithm="iterative", step_size=h, params={"wall.step": h, "coupled.step": h},
+                       observers=[Recorder(["wall.x"])], algorithm_options={"rtol": 1e-10, "atol": 1e-12})
+        assert res.status == "completed", res.error
+        assert res.meta["algorithm_stats"]["interpolated_inputs"] == []
+        assert res.meta["algorithm_stats"]["rollbacks"] > 0
+        errors.append(np.max(np.abs(res["wall.x"] - exact_oscillator(res.time))))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(np.abs(orders - 1.0) <= 0.2), (errors, orders)
