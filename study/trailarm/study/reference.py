@@ -83,6 +83,9 @@ def make_reference(path: str | Path, stop_time: float | None = None, params: dic
             data = exact(test, t)
             how["description"] = f"closed-form solution of test system {test} (trailarm.study.testsystems)"
         elif method == "in-process":
+            if abs(h - 1e-3) > 1e-12:
+                raise ValueError(f"--step {h!r}: the in-process reference runs the controller at its 1 kHz (h = "
+                                 f"0.001 s); drop --step (compare matches a coarser result on the 1 ms grid)")
             data = _in_process(project, system, overrides, stop, h, path)
             how["description"] = (f"{project} stepped in-process without FMI (trailarm.study.inprocess): the "
                                   f"coupled solution without exchange delay")
@@ -97,7 +100,9 @@ def make_reference(path: str | Path, stop_time: float | None = None, params: dic
             except SspError as exc:
                 raise ValueError(f"cannot make an iterative reference: {exc}") from None
             if res.status != "completed":
-                raise RuntimeError(f"the iterative reference run stopped: {res.error}")
+                hint = (f" (the run used h/{refine} = {fine!r} s: an FMU with a fixed sample rate cannot be refined; "
+                        f"--refine 1 iterates at the system's own step)") if refine > 1 else ""
+                raise RuntimeError(f"the iterative reference run stopped: {res.error}{hint}")
             how.update(description=f"converged iterative run (Aitken, rtol 1e-10, atol 1e-12) at h/{refine} = "
                                    f"{fine!r} s, recorded every {refine} steps", fine_step=fine,
                        algorithm_stats=res.meta.get("algorithm_stats"))
