@@ -35,10 +35,16 @@ FMI_PACKAGES = ("fmpy", "pythonfmu", "libcosimpy")
 
 
 def project_modules() -> dict[str, Path]:
+    """Every module of the packages, subpackages included (e.g. the FMU faces, ``trailarm.fmus.faces.*``)."""
     modules = {}
     for package, folder in PACKAGES.items():
-        for path in folder.glob("*.py"):  # slaves/ are FMU scripts (they import <Name>_impl), not package modules
-            name = package if path.stem == "__init__" else f"{package}.{path.stem}"
+        for path in folder.rglob("*.py"):
+            rel = path.relative_to(folder).with_suffix("").parts
+            if rel[-1] == "__init__":
+                rel = rel[:-1]
+            name = ".".join((package, *rel))
+            if name in modules or (name in PACKAGES and name != package):
+                continue  # a package listed on its own is read from its own entry
             modules[name] = path
     return modules
 
@@ -117,6 +123,11 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 def test_the_import_graph_is_read_from_every_package(graph):
     # the checker sees the edges it must police: otherwise the tests below could pass on an empty graph
     assert "trailarm.cosim.recorder" in graph["trailarm.cosim.master"]
+    # the FMU faces are package modules with relative imports into the layer and the models
+    assert {"trailarm.fmus.layer", "trailarm.fmus.faces.six_wheel", "trailarm.plant.vehicle"} <= graph[
+        "trailarm.fmus.faces.vehicle"]
+    assert "trailarm.fmus.faces.six_wheel" in graph["trailarm.fmus.faces.vehicle_exudyn"]
+    assert "trailarm.controller.channel" in graph["trailarm.fmus.faces.alq_controller"]
     assert "trailarm.plant.elements" in graph["trailarm.plant.vehicle"]  # relative import
     assert "trailarm.cosim.master" in graph["trailarm.study.report"]  # lazy import inside a function
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
@@ -144,9 +155,54 @@ def test_only_the_application_and_the_entry_point_import_the_application(graph):
 
 @pytest.mark.parametrize("package", ["trailarm.plant", "trailarm.controller"])
 def test_models_import_no_fmi_package(package):
-    for path in PACKAGES[package].glob("*.py"):
+    paths = list(PACKAGES[package].rglob("*.py"))
+    assert paths
+    for path in paths:
         bad = external_imports_of(path) & set(FMI_PACKAGES)
         assert not bad, f"{path.relative_to(REPO)} imports {sorted(bad)}: models know nothing of FMI"
+
+
+#: what an FMU bundles must import the project relatively (the bundle is the package under another name)
+BUNDLED = ("trailarm.plant", "trailarm.controller", "trailarm.fmus.faces", "trailarm.fmus.layer",
+           "trailarm.fmus.envelope", "trailarm.fmus.exit_guard", "trailarm.constants", "trailarm.errors",
+           "trailarm.validate")
+
+
+def test_bundled_modules_import_the_project_only_relatively():
+    checked = [n for n in project_modules() if n.startswith(BUNDLED)]
+    assert "trailarm.fmus.faces.quarter_car" in checked and "trailarm.plant.vehicle" in checked
+    for name in checked:
+        path = project_modules()[name]
+        absolute = {m for m in external_imports_of(path) if m == "trailarm"}
+        assert not absolute, f"{path.relative_to(REPO)} imports trailarm absolutely: inside an FMU that is another copy"
+
+
+def test_each_face_is_a_package_class_named_after_its_fmu_and_bundles_only_what_it_needs():
+    import importlib
+
+    from pythonfmu import Fmi2Slave
+
+    from trailarm.fmus.build import PROJECT_FACES, bundle_modules, face_script
+
+    for name, module in PROJECT_FACES.items():
+        face = getattr(importlib.import_module(module), name)
+        assert issubclass(face, Fmi2Slave) and face.__module__ == module
+        bundle = set(bundle_modules([module]))
+        assert {module, "trailarm.fmus.layer", "trailarm.constants", "trailarm.errors"} <= bundle, bundle
+        # offline helpers (scipy), the master, the application and the build never go into an FMU
+        assert not {m for m in bundle if m.startswith(("trailarm.cosim", "trailarm.study", "trailarm.fmus.build",
+                                                       "trailarm.fmus.native_build", "trailarm.controller.design"))}
+        model = "trailarm.controller" if name.startswith("Alq") else "trailarm.plant"
+        assert model in bundle and not {m for m in bundle if m.startswith(("trailarm.plant", "trailarm.controller"))
+                                        and not m.startswith(model)}
+        # the generated script: one import of the face from the FMU's own bundle, one class deriving from it
+        tree = ast.parse(face_script(name, module))
+        imports = [n for n in tree.body if isinstance(n, ast.ImportFrom)]
+        classes = [n for n in tree.body if isinstance(n, ast.ClassDef)]
+        assert [i.module for i in imports] == [f"{name}_impl.{module.partition('.')[2]}"]
+        assert [c.name for c in classes] == [name]
+    assert "trailarm.plant.exudyn_vehicle" not in bundle_modules([PROJECT_FACES["Vehicle"]])
+    assert "trailarm.plant.exudyn_vehicle" in bundle_modules([PROJECT_FACES["VehicleExudyn"]])
 
 
 @pytest.mark.slow
@@ -164,7 +220,7 @@ def test_installed_distribution_has_one_top_level_package(tmp_path):
         zf.extractall(tmp_path / "site")
     tops = {n.split("/")[0] for n in names}
     assert {t for t in tops if not t.endswith(".dist-info")} == {"trailarm"}, tops
-    assert "trailarm/fmus/slaves/AlqController.py" in names  # what `trailarm build` needs ships as package data
+    assert "trailarm/fmus/faces/alq_controller.py" in names  # what `trailarm build` needs ships in the package
     assert "trailarm/ssp/vehicle/SystemStructure.ssd" in names
     outside = tmp_path / "elsewhere"
     outside.mkdir()

@@ -5,7 +5,7 @@ it depends instantly on x1 (direct feedthrough) and is refreshed whenever x1 is 
 
 import math
 
-from TstCoupledMass_impl.layer import TrailarmSlave
+from TstCoupledMass_impl.fmus.layer import TrailarmSlave
 
 
 class TstCoupledMass(TrailarmSlave):

@@ -1,6 +1,6 @@
 """Test FMU: static gain y = k*u (direct feedthrough), recomputed whenever u or k is set."""
 
-from TstGain_impl.layer import TrailarmSlave
+from TstGain_impl.fmus.layer import TrailarmSlave
 
 
 class TstGain(TrailarmSlave):

@@ -1,7 +1,7 @@
 """Test FMU: echoes its parameters (Real, Integer, Boolean, String) to outputs; ``a_enter`` is the value ``a`` had when
 fmi2EnterInitializationMode was called, to prove that bindings are applied before initialization."""
 
-from TstParams_impl.layer import TrailarmSlave
+from TstParams_impl.fmus.layer import TrailarmSlave
 
 
 class TstParams(TrailarmSlave):

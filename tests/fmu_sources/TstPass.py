@@ -1,6 +1,6 @@
 """Test FMU: pass-through y = u, yi = ui, yb = ub (all direct feedthrough, refreshed whenever an input is set)."""
 
-from TstPass_impl.layer import TrailarmSlave
+from TstPass_impl.fmus.layer import TrailarmSlave
 
 
 class TstPass(TrailarmSlave):

@@ -2,7 +2,7 @@
 currentCommunicationPoint of the last doStep. Scripted failures: discard (logged) at step ``discard_at``, an uncaught
 exception (fmi2Fatal) at step ``fatal_at``."""
 
-from TstSource_impl.layer import TrailarmSlave
+from TstSource_impl.fmus.layer import TrailarmSlave
 
 
 class TstSource(TrailarmSlave):

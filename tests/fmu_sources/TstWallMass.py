@@ -6,7 +6,7 @@ Outputs x, v do not depend instantly on F."""
 
 import math
 
-from TstWallMass_impl.layer import TrailarmSlave
+from TstWallMass_impl.fmus.layer import TrailarmSlave
 
 
 class TstWallMass(TrailarmSlave):

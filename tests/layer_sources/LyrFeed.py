@@ -1,6 +1,6 @@
 """Test FMU of the FMU layer: y = k*u with direct feedthrough (inputs_changed), a fixed step, a hidden counter."""
 
-from LyrFeed_impl.layer import TrailarmSlave
+from LyrFeed_impl.fmus.layer import TrailarmSlave
 
 
 class LyrFeed(TrailarmSlave):

@@ -228,8 +228,8 @@ def initial_model_from_quarter_car(
         Strut velocity amplitude for the describing-function damping [m/s] (plant-spec §2.5; 0.15 → c_s ≈ 5.2 kN s/m).
         ``None``: c1 only.
     """
-    from trailarm.plant.params import QuarterCarParams  # lazy, absolute: not part of the FMU runtime
-    from trailarm.plant.quarter_car import static_equilibrium, transfer_function
+    from ..plant.params import QuarterCarParams  # lazy: offline design only, never bundled into an FMU
+    from ..plant.quarter_car import static_equilibrium, transfer_function
 
     qp = QuarterCarParams() if params is None else params
     a_static, _ = static_equilibrium(qp, tau0)

@@ -10,7 +10,7 @@ limits (FMU parameters, ``UNLIMITED`` = off):
 
 The first violation of each limit logs one fmi2Warning naming the signal, the value, the limit and the time (the
 master collects FMU warnings into the run's sidecar ``warnings``); non-finite outputs are reported the same way.
-Bundled into each plant FMU as ``<Model>_impl.envelope``: no project imports.
+Bundled into each plant FMU as ``<Model>_impl.fmus.envelope``: no project imports.
 """
 
 from __future__ import annotations

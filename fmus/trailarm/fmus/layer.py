@@ -17,8 +17,8 @@ It fixes what pythonfmu 0.7.0 leaves out (fmi-notes §1.4, §1.6–§1.8) so tha
   ``fmi2Error`` for both (docs/design.md, "pythonfmu status mapping"): importers raise instead of ending quietly;
 * FMU state get/set/serialize that includes the model's hidden state (pickled).
 
-This module is copied into each FMU under a unique package name (``<Model>_impl.layer``), so it imports nothing
-from the project, only pythonfmu and the standard library.
+The FMU build copies this module into each FMU under a unique package name (``<Model>_impl.fmus.layer``), so it
+imports the project only relatively (the root modules ``constants`` and ``errors``, bundled with it).
 """
 
 from __future__ import annotations
@@ -32,6 +32,11 @@ from xml.etree.ElementTree import Element, SubElement
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, String
+
+from ..constants import BASE_STEP, UNLIMITED
+from ..errors import ParameterError
+
+__all__ = ["UNITS", "UNLIMITED", "ParameterError", "TrailarmSlave", "escape_log", "fmi_limit"]
 
 #: SI base-unit exponents of every unit name the project uses (FMI 2.0 §2.2.2 BaseUnit attributes).
 UNITS: dict[str, dict[str, int]] = {
@@ -68,13 +73,9 @@ UNITS: dict[str, dict[str, int]] = {
     "rad.s/m": {"rad": 1, "s": 1, "m": -1},  # issue 10: velocity_gain
 }
 
-#: FMI stand-in for "no limit": an XML start value cannot be infinite, so limits (e.g. tau_max) of this size or
-#: larger mean unlimited (the paper's ideal actuator)
-UNLIMITED = 1e30
-
-
 def fmi_limit(value: float) -> float:
-    """A limit parameter as the model wants it: ``inf`` for values >= :data:`UNLIMITED`."""
+    """A limit parameter as the model wants it: ``inf`` for values >= :data:`~trailarm.constants.UNLIMITED` (an XML
+    start value cannot be infinite)."""
     value = float(value)
     return math.inf if value >= UNLIMITED else value
 
@@ -94,12 +95,6 @@ def escape_log(text: str) -> str:
     return str(text).replace("%", "%%")
 
 
-class ParameterError(ValueError):
-    """An FMU parameter set that the model refuses (raised at exitInitializationMode)."""
-
-
-
-
 class TrailarmSlave(Fmi2Slave):
     """Base class of all project FMUs.
 
@@ -113,7 +108,7 @@ class TrailarmSlave(Fmi2Slave):
     """
 
     #: the model's internal step [s]; communication steps must be integer multiples of it
-    fixed_step: ClassVar[float] = 1e-3
+    fixed_step: ClassVar[float] = BASE_STEP
     #: Real outputs computed only when read: after :meth:`mark_stale`, the first read of one of them (fmi2GetReal,
     #: FMU state) calls :meth:`refresh_outputs` first
     lazy_outputs: ClassVar[frozenset[str]] = frozenset()

@@ -116,7 +116,7 @@ def _native_model_description(reference_md: bytes, guid: str, c_files: list[str]
         diff = sorted(set(got) ^ set(table))
         raise NativeBuildError(
             f"the variables of {REFERENCE}.fmu and fmus/native/alq_fmu_vars.h differ: {diff[:6]}; update the C table "
-            "(and the wrapper) when fmus/slaves/AlqController.py changes"
+            "(and the wrapper) when fmus/faces/alq_controller.py changes"
         )
     root.set("modelName", NAME)
     root.set("guid", guid)

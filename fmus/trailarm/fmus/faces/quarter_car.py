@@ -12,14 +12,16 @@ import math
 
 from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
-from QuarterCar_impl.envelope import Envelope, add_envelope_parameters
-from QuarterCar_impl.exit_guard import install as install_exit_guard
-from QuarterCar_impl.layer import UNLIMITED, TrailarmSlave, escape_log, fmi_limit
-from QuarterCar_impl.plant.params import ArmParams, QuarterCarParams, StrutParams, TyreParams
-from QuarterCar_impl.plant.quarter_car import QuarterCar as QuarterCarModel
-from QuarterCar_impl.plant.realism import REALISM_DESCRIPTIONS, REALISM_UNITS, Realism
-from QuarterCar_impl.plant.roads import V_REF, make_road
-from QuarterCar_impl.plant_vars import (
+
+from ...constants import UNLIMITED
+from ...plant.params import ArmParams, QuarterCarParams, StrutParams, TyreParams
+from ...plant.quarter_car import QuarterCar as QuarterCarModel
+from ...plant.realism import REALISM_DESCRIPTIONS, REALISM_UNITS, Realism
+from ...plant.roads import V_REF, make_road
+from ..envelope import Envelope, add_envelope_parameters
+from ..exit_guard import install as install_exit_guard
+from ..layer import TrailarmSlave, escape_log, fmi_limit
+from .plant_vars import (
     ARM,
     QUARTER_CAR_REALISM,
     ROAD_KINDS,

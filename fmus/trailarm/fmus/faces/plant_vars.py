@@ -1,6 +1,6 @@
 """FMI variable tables shared by the plant FMUs (QuarterCar, Vehicle): names, units and descriptions of the
-parameters of ``plant.params`` and of the road selection. Bundled into each plant FMU as ``<Model>_impl.plant_vars``
-(no project imports: the road factory is passed in by the slave).
+parameters of ``plant.params`` and of the road selection (bundled into each plant FMU as
+``<Model>_impl.fmus.faces.plant_vars``; no project imports: the road factory is passed in by the face).
 """
 
 from __future__ import annotations

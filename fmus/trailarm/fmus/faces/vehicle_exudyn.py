@@ -15,27 +15,16 @@ step with fmi2Discard and a logged message.
 
 from __future__ import annotations
 
-import math
-
 from pythonfmu import DefaultExperiment
-from pythonfmu.enums import Fmi2Status
-from VehicleExudyn_impl.envelope import Envelope, add_envelope_parameters
-from VehicleExudyn_impl.exit_guard import install as install_exit_guard
-from VehicleExudyn_impl.layer import UNLIMITED, TrailarmSlave, escape_log, fmi_limit
-from VehicleExudyn_impl.plant.exudyn_vehicle import OUTPUT_UNITS, ExudynVehicle, RearGeometry
-from VehicleExudyn_impl.plant.params import ArmParams, StrutParams, TyreParams
-from VehicleExudyn_impl.plant.roads import V_REF, make_road
-from VehicleExudyn_impl.plant.vehicle import ARM_CORNERS
-from VehicleExudyn_impl.plant.vehicle_params import RearCornerParams, VehicleParams
-from VehicleExudyn_impl.plant_vars import (
-    ARM,
-    STRUT,
-    TYRE,
-    VEHICLE_ROAD_KINDS,
-    VEHICLE_TRIPLES,
-    add_road_parameters,
-    make_road_from,
-)
+
+from ...errors import ParameterError
+from ...plant.exudyn_vehicle import OUTPUT_UNITS, ExudynVehicle, RearGeometry
+from ...plant.roads import V_REF, make_road
+from ...plant.vehicle_params import VehicleParams
+from ..envelope import add_envelope_parameters
+from ..exit_guard import install as install_exit_guard
+from .plant_vars import VEHICLE_ROAD_KINDS, add_road_parameters, make_road_from
+from .six_wheel import SixWheelFace
 
 HULL = {
     "m_total": ("kg", "total vehicle mass (hull = m_total - unsprung masses)"),
@@ -65,7 +54,7 @@ REAR_GEOMETRY = {
     "rear_spring_height": ("spring_height", "m", "rear coil-over length at rest (vertical)"),
 }
 
-_DESCRIPTIONS = {
+PER_CORNER = {
     "a": "arm angle {c} (absolute, + = rebound / wheel down), from the engine's pivot and wheel-centre positions",
     "adot": "arm angular rate {c} (arm relative to hull about the joint axis)",
     "defl": "suspension deflection {c}, compression positive",
@@ -79,7 +68,7 @@ _DESCRIPTIONS = {
     "vel_body": "hull vertical velocity above the wheel centre {c} (the engine's hull point velocity; skyhook input)",
     "a_meas": "measured arm angle {c}: equals the true one (this plant has no sensor models); the controllers read it",
 }
-_NAMED = {
+NAMED = {
     "acc_driver": "driver seat vertical acceleration z'' - x_d theta'' (roll omitted, paper Fig. 8), kinematic",
     "acc_driver_full": "driver seat vertical acceleration (the engine's seat point acceleration)",
     "acc_hull_mid": "hull vertical acceleration above the middle axle, centre line (z'' - x_mid theta'')",
@@ -99,14 +88,7 @@ _NAMED = {
 }
 
 
-def _describe(name: str) -> str:
-    if name in _NAMED:
-        return _NAMED[name]
-    prefix, corner = name.rsplit("_", 1)
-    return _DESCRIPTIONS[prefix].format(c=corner)
-
-
-class VehicleExudyn(TrailarmSlave):
+class VehicleExudyn(SixWheelFace):
     """6x6 vehicle as an Exudyn multibody system (hull, 4 trailing arms, 2 double A-arms), Vehicle.fmu's interface."""
 
     description = ("6x6 vehicle rebuilt in the Exudyn multibody engine: rigid hull, four torqued trailing arms on "
@@ -114,79 +96,30 @@ class VehicleExudyn(TrailarmSlave):
                    "stops, road with axle delays; generalized-alpha integration")
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=8.0, step_size=1e-3)
 
+    HULL, REAR, NAMED, PER_CORNER = HULL, REAR, NAMED, PER_CORNER
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         install_exit_guard(kwargs.get("resources"), "VehicleExudyn")  # pythonfmu 0.7.0 exit-path fix (exit_guard.py)
-        vp = VehicleParams()
+        self.add_vehicle_parameters(VehicleParams())
         rg = RearGeometry()
-        self.add_parameter_table(vp, HULL)
-        for field_name, (names, text) in VEHICLE_TRIPLES.items():
-            for name, value, axis in zip(names, getattr(vp, field_name), "xyz", strict=True):
-                label = text if field_name == "x_axles" else f"{text}, {axis}"
-                self.add_real(name, "parameter", "m", label, start=float(value))
-        self.add_parameter_table(vp.arm, ARM)
-        self.add_parameter_table(vp.strut, STRUT)
-        self.add_parameter_table(vp.tyre, TYRE)
-        self.add_parameter_table(vp.rear, REAR)
         for name, (fname, unit, text) in REAR_GEOMETRY.items():
             self.add_real(name, "parameter", unit, text, start=float(getattr(rg, fname)))
-        self.add_real("tau_max", "parameter", "N.m", f"actuator torque limit +-tau_max of the four arms; {UNLIMITED:g} "
-                      "= ideal actuator (the paper's simulations)", start=UNLIMITED)
+        self.add_torque_limit()
         self.add_integer("n_sub", "parameter", "generalized-alpha steps per 1 ms communication step", start=1)
         self.add_real("spectral_radius", "parameter", "1", "generalized-alpha spectral radius rho_inf (1 = no "
                       "numerical damping)", start=0.9)
         add_road_parameters(self, "bump", VEHICLE_ROAD_KINDS, V_REF)
         add_envelope_parameters(self)
-        for c in ARM_CORNERS:
-            self.add_real(f"tau_{c}", "input", "N.m", f"actuator torque command {c}, + increases the arm angle")
-        for name, unit in OUTPUT_UNITS.items():
-            if hasattr(type(self), name):
-                raise TypeError(f"VehicleExudyn output {name!r} would shadow a class attribute of the FMU slave")
-            self.add_real(name, "output", unit, _describe(name), depends_on=[])
+        self.add_inputs_and_outputs(OUTPUT_UNITS)
         self.model = None
-
-    def _params(self) -> VehicleParams:
-        hull = self.read_parameter_table(HULL)
-        triples = {f: tuple(float(getattr(self, n)) for n in names) for f, (names, _) in VEHICLE_TRIPLES.items()}
-        return VehicleParams(arm=ArmParams(**self.read_parameter_table(ARM)),
-                             strut=StrutParams(**self.read_parameter_table(STRUT)),
-                             tyre=TyreParams(**self.read_parameter_table(TYRE)),
-                             rear=RearCornerParams(**self.read_parameter_table(REAR)),
-                             tau_max=fmi_limit(self.tau_max), **hull, **triples)
 
     def build_model(self) -> None:
         n_sub = int(self.n_sub)
         if n_sub < 1:
-            raise ValueError(f"n_sub must be an integer >= 1 (got {n_sub})")
+            raise ParameterError(f"n_sub must be an integer >= 1 (got {n_sub})")
         road = make_road_from(self, make_road, VEHICLE_ROAD_KINDS)
         rear = RearGeometry(**{fname: float(getattr(self, name)) for name, (fname, _, _) in REAR_GEOMETRY.items()})
-        params = self._params()
-        self.model = ExudynVehicle(params, road=road, speed=float(self.road_speed), rear=rear,
-                                   h=self.fixed_step / n_sub, spectral_radius=float(self.spectral_radius))
-        self._tau_names = [f"tau_{c}" for c in ARM_CORNERS]
-        self._envelope = Envelope(lambda text: self.log(escape_log(text), Fmi2Status.warning),
-                                  float(self.env_acc_max), float(self.env_disp_max), float(self.env_stop_time),
-                                  ("acc_heave", "acc_driver", "acc_crew", "acc_hull_mid"),
-                                  ("heave", "driver_z", "crew_z"), tuple(f"a_{c}" for c in ARM_CORNERS),
-                                  params.arm.a_stop_lo, params.arm.a_stop_hi)
-        self._publish()
-
-    def _publish(self) -> None:
-        self.__dict__.update(self.model.outputs)
-
-    def advance(self, t: float, h: float) -> None:
-        d = self.__dict__
-        tau = [float(d[n]) for n in self._tau_names]
-        for name, value in zip(self._tau_names, tau, strict=True):
-            if not math.isfinite(value):
-                raise ValueError(f"input {name} is not finite ({value!r} N.m)")
-        self.model.step(t, h, tau)
-        self._publish()
-        self._envelope.check(t + h, self.model.outputs)
-
-    def model_state(self):
-        return self.model.get_state()
-
-    def set_model_state(self, state) -> None:
-        self.model.set_state(state)
-        self._publish()
+        params = self.vehicle_params()
+        self.start(ExudynVehicle(params, road=road, speed=float(self.road_speed), rear=rear,
+                                 h=self.fixed_step / n_sub, spectral_radius=float(self.spectral_radius)), params)

@@ -17,11 +17,13 @@ from __future__ import annotations
 
 import math
 
-from AlqController_impl.controller.channel import AlqChannel
-from AlqController_impl.controller.params import AlqParams
-from AlqController_impl.exit_guard import install as install_exit_guard
-from AlqController_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
 from pythonfmu import DefaultExperiment
+
+from ...constants import UNLIMITED
+from ...controller.channel import AlqChannel
+from ...controller.params import AlqParams
+from ..exit_guard import install as install_exit_guard
+from ..layer import TrailarmSlave, fmi_limit
 
 TUNING = {
     "r_min": ("rad", "lower arm-angle reference limit (also the r_min observer of eq. 2)"),
