@@ -26,6 +26,7 @@ from __future__ import annotations
 import copy
 import math
 import pickle
+import sys
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
@@ -95,6 +96,10 @@ def escape_log(text: str) -> str:
     return str(text).replace("%", "%%")
 
 
+#: references to the namespaces of the modules that define slave classes (see TrailarmSlave.__init_subclass__)
+_PINNED: list[dict[str, Any]] = []
+
+
 class TrailarmSlave(Fmi2Slave):
     """Base class of all project FMUs.
 
@@ -115,6 +120,21 @@ class TrailarmSlave(Fmi2Slave):
     author = "trailarm"
     license = "MIT"
     version = "0.1.0"
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Keep a reference to the namespace of the module that defines the class.
+
+        pythonfmu 0.7.0's loader (``findClass`` in PySlaveInstance.cpp) runs the slave script again in its module's
+        namespace at every fmi2Instantiate, then releases one reference to that namespace that it never took (a
+        ``Py_DECREF`` of the borrowed ``PyModule_GetDict``). A script whose namespace is referenced only by its module
+        (the generated scripts define no functions) loses its namespace at the first instantiation, and the next one
+        fails with ``module has no attribute``. Each class statement the script runs, the loader's re-run included,
+        takes one reference here, which balances the one the loader drops.
+        """
+        super().__init_subclass__(**kwargs)
+        module = sys.modules.get(cls.__module__)
+        if module is not None:
+            _PINNED.append(vars(module))
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
