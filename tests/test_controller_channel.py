@@ -158,3 +158,21 @@ def test_parameter_validation_names_the_field(kwargs, field):
 def test_bad_initial_design_is_refused():
     with pytest.raises(ValueError, match="initial LQ design"):
         AlqChannel(AlqParams(gain_bound=1e-9))
+
+
+def test_a_model_without_static_stiffness_is_refused_by_name_where_it_matters():
+    """θ0 with a0 = 0 (b0 / (s^2 + a1 s)) and an explicit torque_scale: the anchored reference needs the static
+    compliance b0/a0 and is refused with a ParameterError naming theta0's a0 (once a ZeroDivisionError in
+    AlqChannel.__init__); the eq. 4 reference does not use it and runs."""
+    from trailarm.errors import ParameterError
+
+    theta0 = (DEFAULT_THETA0[0], DEFAULT_THETA0[1], 0.0)
+    with pytest.raises(ParameterError, match=r"AlqParams\.theta0: a0 .*anchored"):
+        AlqParams(theta0=theta0, torque_scale=100.0, reference_form="anchored")
+    with pytest.raises(ParameterError, match=r"AlqParams\.torque_scale"):  # |a0/b0| = 0 cannot be the scale
+        AlqParams(theta0=theta0)
+    ch = AlqChannel(AlqParams(theta0=theta0, torque_scale=100.0))
+    ch.reset(ch.params.r_init)
+    for k in range(100):
+        ch.step(ch.params.r_init + 1e-4 * k, 0.2, math.nan)
+    assert math.isfinite(ch.tau_cmd)

@@ -13,5 +13,7 @@ UNLIMITED: float = 1e30
 #: the paper's road speeds [m/s]: 25 km/h (bump, ramp, sine) and 70 km/h (sine)
 V_PAPER_LOW: float = 25.0 / 3.6
 V_PAPER_HIGH: float = 70.0 / 3.6
-#: the four actively torqued trailing arms (front and middle, left and right), in the vehicle's output order
-ARM_CORNERS: tuple[str, ...] = ("FL", "FR", "ML", "MR")
+#: the six corners of the 6x6 vehicle (front, middle, rear; left, right), in the vehicle's output order
+CORNERS: tuple[str, ...] = ("FL", "FR", "ML", "MR", "RL", "RR")
+#: the four actively torqued trailing arms (front and middle, left and right): the first four corners
+ARM_CORNERS: tuple[str, ...] = CORNERS[:4]

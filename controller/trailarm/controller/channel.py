@@ -107,7 +107,8 @@ class AlqChannel:
         self._aref = (AnchoredReference(p.r_min, p.r_max, p.r_init, p.velocity_gain, p.velocity_cutoff,
                                         p.anchor_cutoff, p.dt, hf_cutoff=p.hf_cutoff) if self._anchored else None)
         self._governor = self._anchored and self._switching and math.isfinite(p.tau_max)
-        self._compliance = th0_si[p.m] / th0_si[-1]  # static compliance b0/a0 of θ0 [rad/(N m)] (anchored form)
+        # static compliance b0/a0 of θ0 [rad/(N m)], used by the anchored form only (AlqParams refuses a0 = 0 there)
+        self._compliance = th0_si[p.m] / th0_si[-1] if th0_si[-1] != 0.0 else 0.0
         lower, upper = projection_bounds(self._theta0, p.m, p.box_frac, p.b0_min_frac)
         self._est = GradientEstimator(
             p.n, p.m, self._theta0, p.filter_pole, p.dt, p.gamma, p.alpha_n, lower, upper,

@@ -8,8 +8,10 @@ in rad.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
+
+from ..errors import ParameterError
+from ..validate import finite, nonnegative, positive, positive_or_inf
 
 __all__ = ["AlqParams", "DEFAULT_THETA0", "MODES", "GAIN_UPDATES", "REFERENCE_FORMS"]
 
@@ -23,34 +25,6 @@ GAIN_UPDATES = ("are", "newton")
 # tests/test_controller_design.py recomputes it from the plant's transfer_function, so this literal cannot drift
 # from the plant. Order: (b0 [rad/(N m s²)], a1 [1/s], a0 [1/s²]) of b0/(s² + a1 s + a0): 1.77 Hz, ζ = 0.32.
 DEFAULT_THETA0: tuple[float, ...] = (0.0029226441165525517, 7.182116235129779, 123.73765395545448)
-
-
-def _finite(name: str, value: float) -> None:
-    if not isinstance(value, numbers.Real) or isinstance(value, bool):
-        raise ValueError(f"AlqParams.{name} must be a real number (got {value!r})")
-    if not math.isfinite(value):
-        raise ValueError(f"AlqParams.{name} must be finite (got {value!r})")
-
-
-def _positive(name: str, value: float, unit: str = "") -> None:
-    _finite(name, value)
-    if value <= 0.0:
-        raise ValueError(f"AlqParams.{name} must be > 0{(' ' + unit) if unit else ''} (got {value!r})")
-
-
-def _nonnegative(name: str, value: float, unit: str = "") -> None:
-    _finite(name, value)
-    if value < 0.0:
-        raise ValueError(f"AlqParams.{name} must be >= 0{(' ' + unit) if unit else ''} (got {value!r})")
-
-
-def _positive_or_inf(name: str, value: float, unit: str, hint: str) -> None:
-    """A limit that must be > 0, with ``inf`` allowed (NaN and non-numbers refused)."""
-    u = f" {unit}" if unit else ""
-    if not isinstance(value, numbers.Real) or isinstance(value, bool) or math.isnan(value):
-        raise ValueError(f"AlqParams.{name} must be a number > 0 or inf{u} (got {value!r})")
-    if value <= 0.0:
-        raise ValueError(f"AlqParams.{name} must be > 0{u} ({hint}; got {value!r})")
 
 
 @dataclass(frozen=True)
@@ -194,71 +168,77 @@ class AlqParams:
 
     def __post_init__(self) -> None:
         if self.reference_form not in REFERENCE_FORMS:
-            raise ValueError(f"AlqParams.reference_form must be one of {REFERENCE_FORMS} (got {self.reference_form!r})")
-        _nonnegative("velocity_gain", self.velocity_gain)
-        _positive("velocity_cutoff", self.velocity_cutoff, "Hz")
-        _positive_or_inf("anchor_cutoff", self.anchor_cutoff, "Hz", "use inf for the unfiltered arm angle")
-        _positive("headroom", self.headroom)
+            raise ParameterError(f"AlqParams.reference_form must be one of {REFERENCE_FORMS} "
+                                 f"(got {self.reference_form!r})")
+        nonnegative("AlqParams", "velocity_gain", self.velocity_gain)
+        positive("AlqParams", "velocity_cutoff", self.velocity_cutoff, "Hz")
+        positive_or_inf("AlqParams", "anchor_cutoff", self.anchor_cutoff, "Hz", "use inf for the unfiltered arm angle")
+        positive("AlqParams", "headroom", self.headroom)
         if self.headroom > 1.0:
-            raise ValueError(f"AlqParams.headroom must be in (0, 1] (got {self.headroom})")
+            raise ParameterError(f"AlqParams.headroom must be in (0, 1] (got {self.headroom})")
         for name in ("skyhook_c", "strut_c1", "strut_c2_bump", "strut_c2_reb"):
-            _nonnegative(name, getattr(self, name))
-        _positive("arm_length", self.arm_length, "m")
-        _finite("strut_lever", self.strut_lever)
+            nonnegative("AlqParams", name, getattr(self, name))
+        positive("AlqParams", "arm_length", self.arm_length, "m")
+        finite("AlqParams", "strut_lever", self.strut_lever)
         if self.mode not in MODES:
-            raise ValueError(f"AlqParams.mode must be one of {MODES} (got {self.mode!r})")
+            raise ParameterError(f"AlqParams.mode must be one of {MODES} (got {self.mode!r})")
         if self.gain_update not in GAIN_UPDATES:
-            raise ValueError(f"AlqParams.gain_update must be one of {GAIN_UPDATES} (got {self.gain_update!r})")
+            raise ParameterError(f"AlqParams.gain_update must be one of {GAIN_UPDATES} (got {self.gain_update!r})")
         for name in ("n", "m", "gain_update_steps"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool):
-                raise ValueError(f"AlqParams.{name} must be an int (got {v!r})")
+                raise ParameterError(f"AlqParams.{name} must be an int (got {v!r})")
         if self.n < 1:
-            raise ValueError(f"AlqParams.n must be >= 1 (got {self.n})")
+            raise ParameterError(f"AlqParams.n must be >= 1 (got {self.n})")
         if not 0 <= self.m <= self.n - 1:
-            raise ValueError(f"AlqParams.m must satisfy 0 <= m <= n-1 = {self.n - 1} (got {self.m})")
+            raise ParameterError(f"AlqParams.m must satisfy 0 <= m <= n-1 = {self.n - 1} (got {self.m})")
         if self.gain_update_steps < 1:
-            raise ValueError(f"AlqParams.gain_update_steps must be >= 1 (got {self.gain_update_steps})")
+            raise ParameterError(f"AlqParams.gain_update_steps must be >= 1 (got {self.gain_update_steps})")
         if not isinstance(self.foh, bool):
-            raise ValueError(f"AlqParams.foh must be a bool (got {self.foh!r})")
-        _positive("dt", self.dt, "s")
+            raise ParameterError(f"AlqParams.foh must be a bool (got {self.foh!r})")
+        positive("AlqParams", "dt", self.dt, "s")
         for name in ("r_min", "r_max", "r_init", "tau0"):
-            _finite(name, getattr(self, name))
+            finite("AlqParams", name, getattr(self, name))
         if self.r_min >= self.r_max:
-            raise ValueError(f"AlqParams.r_min must be < r_max (got r_min={self.r_min}, r_max={self.r_max})")
+            raise ParameterError(f"AlqParams.r_min must be < r_max (got r_min={self.r_min}, r_max={self.r_max})")
         if not self.r_min <= self.r_init <= self.r_max:
-            raise ValueError(
+            raise ParameterError(
                 f"AlqParams.r_init must lie in [r_min, r_max] = [{self.r_min}, {self.r_max}] rad (got {self.r_init})"
             )
-        _nonnegative("k_ref", self.k_ref)
-        _positive("acc_scale", self.acc_scale, "m/s^2")
-        _positive("lpf_cutoff", self.lpf_cutoff, "Hz")
-        _positive_or_inf("hf_cutoff", self.hf_cutoff, "Hz", "use inf to disable")
-        _positive_or_inf("tau_max", self.tau_max, "N m", "use inf for no limit")
+        nonnegative("AlqParams", "k_ref", self.k_ref)
+        positive("AlqParams", "acc_scale", self.acc_scale, "m/s^2")
+        positive("AlqParams", "lpf_cutoff", self.lpf_cutoff, "Hz")
+        positive_or_inf("AlqParams", "hf_cutoff", self.hf_cutoff, "Hz", "use inf to disable")
+        positive_or_inf("AlqParams", "tau_max", self.tau_max, "N m", "use inf for no limit")
         for name in ("lq_weight", "q1", "observer_pole", "filter_pole", "alpha_n", "sigma_m0"):
-            _positive(name, getattr(self, name))
+            positive("AlqParams", name, getattr(self, name))
         for name in ("gamma", "box_frac", "sigma0", "dead_zone", "stability_margin", "ref_change_tol"):
-            _nonnegative(name, getattr(self, name))
-        _positive("b0_min_frac", self.b0_min_frac)
+            nonnegative("AlqParams", name, getattr(self, name))
+        positive("AlqParams", "b0_min_frac", self.b0_min_frac)
         if self.b0_min_frac > 1.0:
-            raise ValueError(f"AlqParams.b0_min_frac must be <= 1 (got {self.b0_min_frac})")
-        _positive_or_inf("gain_bound", self.gain_bound, "", "use inf for no bound")
+            raise ParameterError(f"AlqParams.b0_min_frac must be <= 1 (got {self.b0_min_frac})")
+        positive_or_inf("AlqParams", "gain_bound", self.gain_bound, "", "use inf for no bound")
         theta0 = self.theta0_resolved
         n_theta = self.m + 1 + self.n
         if len(theta0) != n_theta:
-            raise ValueError(
+            raise ParameterError(
                 f"AlqParams.theta0 must have m+1+n = {n_theta} entries (b_m..b_0, a_(n-1)..a_0) (got {len(theta0)})"
             )
         for i, v in enumerate(theta0):
-            _finite(f"theta0[{i}]", v)
+            finite("AlqParams", f"theta0[{i}]", v)
         if theta0[self.m] == 0.0:
-            raise ValueError(
+            raise ParameterError(
                 "AlqParams.theta0: b0 (entry m) must be non-zero (static gain torque -> angle, control-spec §1.1)"
             )
+        if self.reference_form == "anchored" and theta0[-1] == 0.0:
+            raise ParameterError(
+                "AlqParams.theta0: a0 (last entry) must be non-zero with reference_form = 'anchored' (its anchor "
+                "removes the static deflection b0/a0 per N m of torque); give a model with a0 != 0 or use 'eq4'"
+            )
         if self.torque_scale is not None:
-            _positive("torque_scale", self.torque_scale, "N m")
+            positive("AlqParams", "torque_scale", self.torque_scale, "N m")
         if self.resolved_torque_scale <= 0.0 or not math.isfinite(self.resolved_torque_scale):
-            raise ValueError(
+            raise ParameterError(
                 "AlqParams.torque_scale could not be derived as |a0/b0| from theta0 (a0 = 0?); "
                 "give torque_scale explicitly"
             )
@@ -270,7 +250,7 @@ class AlqParams:
         try:
             return tuple(float(x) for x in raw)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"AlqParams.theta0 must be a sequence of numbers (got {raw!r})") from exc
+            raise ParameterError(f"AlqParams.theta0 must be a sequence of numbers (got {raw!r})") from exc
 
     @property
     def resolved_torque_scale(self) -> float:

@@ -26,6 +26,8 @@ from pathlib import Path
 
 from lxml import etree
 
+from ..errors import TrailarmError
+
 HERE = Path(__file__).resolve().parent
 NATIVE_WRAPPER = HERE / "native"
 NAME = "AlqControllerNative"
@@ -37,7 +39,7 @@ MINGW = "x86_64-w64-mingw32-gcc"
 REQUIRE_WIN64_ENV = "TRAILARM_REQUIRE_WIN64"
 
 
-class NativeBuildError(RuntimeError):
+class NativeBuildError(TrailarmError, RuntimeError):
     """The native FMU could not be built or did not validate."""
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from ..errors import TrailarmError
 from .params import StrutDesign
 
 __all__ = [
@@ -25,7 +26,7 @@ __all__ = [
 ]
 
 
-class StrutVolumeError(RuntimeError):
+class StrutVolumeError(TrailarmError, RuntimeError):
     """Gas volume of a strut fell below the guard ``V_min_frac * V_s`` (plant-spec §2.2, §5 item 5).
 
     Models turn this into an error status (FMU: ``fmi2Error``) instead of clamping silently.

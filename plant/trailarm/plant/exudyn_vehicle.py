@@ -53,8 +53,9 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import TrailarmError
+from ..validate import nonnegative, positive
 from .elements import StrutVolumeError, saturate, stop_torque, strut_force, tyre_force
-from .params import _nonneg, _positive
 from .roads import FlatRoad, axle_delays
 from .vehicle import ARM_CORNERS, CORNERS
 from .vehicle import OUTPUT_UNITS as _VEHICLE_UNITS
@@ -83,7 +84,7 @@ OUTPUT_NAMES: tuple[str, ...] = tuple(
 OUTPUT_UNITS: dict[str, str] = {name: _VEHICLE_UNITS[name] for name in OUTPUT_NAMES}
 
 
-class ExudynVehicleError(RuntimeError):
+class ExudynVehicleError(TrailarmError, RuntimeError):
     """The Exudyn engine failed (Newton did not converge, static solve failed, non-finite state)."""
 
 
@@ -126,12 +127,12 @@ class RearGeometry:
 
     def __post_init__(self) -> None:
         c = "RearGeometry"
-        _positive(c, "arm_length", self.arm_length, "m")
-        _nonneg(c, "ball_inboard", self.ball_inboard, "m")
-        _positive(c, "a_arm_base", self.a_arm_base, "m")
-        _positive(c, "tie_rod_dx", self.tie_rod_dx, "m")
-        _positive(c, "I_upright", self.I_upright, "kg m^2")
-        _positive(c, "spring_height", self.spring_height, "m")
+        positive(c, "arm_length", self.arm_length, "m")
+        nonnegative(c, "ball_inboard", self.ball_inboard, "m")
+        positive(c, "a_arm_base", self.a_arm_base, "m")
+        positive(c, "tie_rod_dx", self.tie_rod_dx, "m")
+        positive(c, "I_upright", self.I_upright, "kg m^2")
+        positive(c, "spring_height", self.spring_height, "m")
         if not self.lower_ball_dz < self.upper_ball_dz:
             raise ValueError(f"RearGeometry.lower_ball_dz < RearGeometry.upper_ball_dz required (got "
                              f"{self.lower_ball_dz!r}, {self.upper_ball_dz!r})")

@@ -1,7 +1,7 @@
 """Parameter sets of the trailing-arm corner (plant-spec §2, §4.2).
 
 All values SI (m, kg, s, N, Pa, rad).  Every dataclass is frozen and validated at construction; an invalid value raises
-``ValueError`` naming ``Class.field``, the value and what is expected, e.g.
+``ParameterError`` (a ``ValueError``) naming ``Class.field``, the value and what is expected, e.g.
 ``ArmParams.m_w must be > 0 kg (got -1.0)``.
 
 Defaults are the default set of plant-spec §4.2 (front corner of the 6x6 vehicle, interpretation A of eq. (1)).
@@ -11,27 +11,12 @@ Defaults are the default set of plant-spec §4.2 (front corner of the 6x6 vehicl
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, field
 
+from ..errors import ParameterError
+from ..validate import finite, nonnegative, positive, positive_or_inf
+
 __all__ = ["ArmParams", "StrutParams", "TyreParams", "QuarterCarParams", "StrutDesign"]
-
-
-def _finite(cls: str, name: str, value: float, unit: str = "") -> None:
-    if not isinstance(value, numbers.Real) or isinstance(value, bool) or not math.isfinite(value):
-        raise ValueError(f"{cls}.{name} must be a finite number{(' in ' + unit) if unit else ''} (got {value!r})")
-
-
-def _positive(cls: str, name: str, value: float, unit: str = "") -> None:
-    _finite(cls, name, value, unit)
-    if value <= 0.0:
-        raise ValueError(f"{cls}.{name} must be > 0 {unit} (got {value!r})".replace("  ", " "))
-
-
-def _nonneg(cls: str, name: str, value: float, unit: str = "") -> None:
-    _finite(cls, name, value, unit)
-    if value < 0.0:
-        raise ValueError(f"{cls}.{name} must be >= 0 {unit} (got {value!r})".replace("  ", " "))
 
 
 @dataclass(frozen=True, slots=True)
@@ -63,36 +48,36 @@ class ArmParams:
 
     def __post_init__(self) -> None:
         c = "ArmParams"
-        _positive(c, "L_a", self.L_a, "m")
-        _nonneg(c, "r_arm", self.r_arm, "m")
-        _positive(c, "m_arm", self.m_arm, "kg")
-        _nonneg(c, "I_arm_cg", self.I_arm_cg, "kg m^2")
-        _positive(c, "m_w", self.m_w, "kg")
-        _nonneg(c, "lever_l_d", self.lever_l_d, "m")
-        _finite(c, "lever_bend", self.lever_bend, "rad")
-        _finite(c, "a0", self.a0, "rad")
-        _finite(c, "strut_beta0", self.strut_beta0, "rad")
-        _positive(c, "strut_l0", self.strut_l0, "m")
-        _finite(c, "a_stop_lo", self.a_stop_lo, "rad")
-        _finite(c, "a_stop_hi", self.a_stop_hi, "rad")
-        _nonneg(c, "k_stop", self.k_stop, "N m/rad")
-        _nonneg(c, "c_stop", self.c_stop, "N m s/rad")
+        positive(c, "L_a", self.L_a, "m")
+        nonnegative(c, "r_arm", self.r_arm, "m")
+        positive(c, "m_arm", self.m_arm, "kg")
+        nonnegative(c, "I_arm_cg", self.I_arm_cg, "kg m^2")
+        positive(c, "m_w", self.m_w, "kg")
+        nonnegative(c, "lever_l_d", self.lever_l_d, "m")
+        finite(c, "lever_bend", self.lever_bend, "rad")
+        finite(c, "a0", self.a0, "rad")
+        finite(c, "strut_beta0", self.strut_beta0, "rad")
+        positive(c, "strut_l0", self.strut_l0, "m")
+        finite(c, "a_stop_lo", self.a_stop_lo, "rad")
+        finite(c, "a_stop_hi", self.a_stop_hi, "rad")
+        nonnegative(c, "k_stop", self.k_stop, "N m/rad")
+        nonnegative(c, "c_stop", self.c_stop, "N m s/rad")
         if (self.xi_D is None) != (self.eta_D is None):
-            raise ValueError(
+            raise ParameterError(
                 f"ArmParams.xi_D and ArmParams.eta_D must both be None (interpretation A) or both be given "
                 f"(got xi_D={self.xi_D!r}, eta_D={self.eta_D!r})"
             )
         if self.xi_D is not None:
-            _finite(c, "xi_D", self.xi_D, "m")
-            _finite(c, "eta_D", self.eta_D, "m")
+            finite(c, "xi_D", self.xi_D, "m")
+            finite(c, "eta_D", self.eta_D, "m")
         half_pi = 0.5 * math.pi
         if not (-half_pi < self.a_stop_lo < self.a_stop_hi < half_pi):
-            raise ValueError(
+            raise ParameterError(
                 f"ArmParams.a_stop_lo < ArmParams.a_stop_hi required, both inside (-pi/2, pi/2) so the tyre has a "
                 f"lever (got a_stop_lo={self.a_stop_lo!r}, a_stop_hi={self.a_stop_hi!r}); correct the stop angles"
             )
         if not (self.a_stop_lo <= self.a0 <= self.a_stop_hi):
-            raise ValueError(
+            raise ParameterError(
                 f"ArmParams.a0 must lie within the stops [{self.a_stop_lo}, {self.a_stop_hi}] rad (got {self.a0!r})"
             )
         xi, eta = self.mount_D
@@ -114,7 +99,7 @@ class ArmParams:
             zd = -xi * math.sin(a) + eta * math.cos(a)
             lmin = min(lmin, math.hypot(xd - xu, zd - zu))
         if lmin < 1.0e-3:
-            raise ValueError(
+            raise ParameterError(
                 f"ArmParams geometry is impossible: the strut length falls to {lmin:.3g} m within the stop range "
                 f"[{self.a_stop_lo}, {self.a_stop_hi}] rad; change strut_l0/strut_beta0 (hull mount) or xi_D/eta_D"
             )
@@ -176,30 +161,30 @@ class StrutParams:
 
     def __post_init__(self) -> None:
         c = "StrutParams"
-        _positive(c, "A_p", self.A_p, "m^2")
-        _finite(c, "n_poly", self.n_poly)
+        positive(c, "A_p", self.A_p, "m^2")
+        finite(c, "n_poly", self.n_poly)
         if self.n_poly < 1.0:
-            raise ValueError(
+            raise ParameterError(
                 f"StrutParams.n_poly must be >= 1 (1 isothermal ... 1.4 adiabatic N2) (got {self.n_poly!r})"
             )
-        _nonneg(c, "p_atm", self.p_atm, "Pa")
-        _positive(c, "k_w_target", self.k_w_target, "N/m")
-        _nonneg(c, "c1", self.c1, "N s/m")
-        _nonneg(c, "c2_bump", self.c2_bump, "N s^2/m^2")
-        _nonneg(c, "c2_reb", self.c2_reb, "N s^2/m^2")
-        _finite(c, "V_min_frac", self.V_min_frac)
+        nonnegative(c, "p_atm", self.p_atm, "Pa")
+        positive(c, "k_w_target", self.k_w_target, "N/m")
+        nonnegative(c, "c1", self.c1, "N s/m")
+        nonnegative(c, "c2_bump", self.c2_bump, "N s^2/m^2")
+        nonnegative(c, "c2_reb", self.c2_reb, "N s^2/m^2")
+        finite(c, "V_min_frac", self.V_min_frac)
         if not (0.0 < self.V_min_frac < 1.0):
-            raise ValueError(f"StrutParams.V_min_frac must be in (0, 1) (got {self.V_min_frac!r})")
+            raise ParameterError(f"StrutParams.V_min_frac must be in (0, 1) (got {self.V_min_frac!r})")
         if (self.p_s is None) != (self.V_s is None):
-            raise ValueError(
+            raise ParameterError(
                 f"StrutParams.p_s and StrutParams.V_s must both be None (design mode, §2.4) or both be given "
                 f"(got p_s={self.p_s!r}, V_s={self.V_s!r})"
             )
         if self.p_s is not None:
-            _positive(c, "V_s", self.V_s, "m^3")
-            _finite(c, "p_s", self.p_s, "Pa")
+            positive(c, "V_s", self.V_s, "m^3")
+            finite(c, "p_s", self.p_s, "Pa")
             if self.p_s <= self.p_atm:
-                raise ValueError(
+                raise ParameterError(
                     f"StrutParams.p_s must exceed p_atm = {self.p_atm} Pa for a supporting strut (got {self.p_s!r})"
                 )
 
@@ -219,9 +204,9 @@ class TyreParams:
 
     def __post_init__(self) -> None:
         c = "TyreParams"
-        _positive(c, "R0", self.R0, "m")
-        _positive(c, "k_t", self.k_t, "N/m")
-        _nonneg(c, "c_t", self.c_t, "N s/m")
+        positive(c, "R0", self.R0, "m")
+        positive(c, "k_t", self.k_t, "N/m")
+        nonnegative(c, "c_t", self.c_t, "N s/m")
 
 
 @dataclass(frozen=True, slots=True)
@@ -241,18 +226,16 @@ class QuarterCarParams:
 
     def __post_init__(self) -> None:
         c = "QuarterCarParams"
-        _positive(c, "M_q", self.M_q, "kg")
+        positive(c, "M_q", self.M_q, "kg")
         for name, typ in (("arm", ArmParams), ("strut", StrutParams), ("tyre", TyreParams)):
             if not isinstance(getattr(self, name), typ):
-                raise ValueError(f"QuarterCarParams.{name} must be a {typ.__name__} (got {getattr(self, name)!r})")
-        if isinstance(self.tau_max, bool) or not isinstance(self.tau_max, numbers.Real) or math.isnan(self.tau_max):
-            raise ValueError(f"QuarterCarParams.tau_max must be a number > 0 N m (inf allowed) (got {self.tau_max!r})")
-        if self.tau_max <= 0.0:
-            raise ValueError(f"QuarterCarParams.tau_max must be > 0 N m (inf allowed) (got {self.tau_max!r})")
-        _positive(c, "g", self.g, "m/s^2")
+                raise ParameterError(f"QuarterCarParams.{name} must be a {typ.__name__} "
+                                     f"(got {getattr(self, name)!r})")
+        positive_or_inf("QuarterCarParams", "tau_max", self.tau_max, "N m", "inf allowed")
+        positive(c, "g", self.g, "m/s^2")
         delta0 = self.total_mass * self.g / self.tyre.k_t
         if delta0 >= self.tyre.R0:
-            raise ValueError(
+            raise ParameterError(
                 f"QuarterCarParams: static tyre deflection {delta0:.3g} m >= TyreParams.R0 = {self.tyre.R0} m; "
                 f"increase TyreParams.k_t or reduce M_q"
             )
@@ -288,20 +271,20 @@ class StrutDesign:
 
     def __post_init__(self) -> None:
         c = "StrutDesign"
-        _positive(c, "A_p", self.A_p, "m^2")
-        _finite(c, "n_poly", self.n_poly)
+        positive(c, "A_p", self.A_p, "m^2")
+        finite(c, "n_poly", self.n_poly)
         if self.n_poly < 1.0:
-            raise ValueError(f"StrutDesign.n_poly must be >= 1 (got {self.n_poly!r})")
-        _nonneg(c, "p_atm", self.p_atm, "Pa")
-        _positive(c, "p_s", self.p_s, "Pa")
-        _positive(c, "V_s", self.V_s, "m^3")
-        _positive(c, "l_s", self.l_s, "m")
-        _nonneg(c, "c1", self.c1, "N s/m")
-        _nonneg(c, "c2_bump", self.c2_bump, "N s^2/m^2")
-        _nonneg(c, "c2_reb", self.c2_reb, "N s^2/m^2")
-        _finite(c, "V_min_frac", self.V_min_frac)
+            raise ParameterError(f"StrutDesign.n_poly must be >= 1 (got {self.n_poly!r})")
+        nonnegative(c, "p_atm", self.p_atm, "Pa")
+        positive(c, "p_s", self.p_s, "Pa")
+        positive(c, "V_s", self.V_s, "m^3")
+        positive(c, "l_s", self.l_s, "m")
+        nonnegative(c, "c1", self.c1, "N s/m")
+        nonnegative(c, "c2_bump", self.c2_bump, "N s^2/m^2")
+        nonnegative(c, "c2_reb", self.c2_reb, "N s^2/m^2")
+        finite(c, "V_min_frac", self.V_min_frac)
         if not (0.0 < self.V_min_frac < 1.0):
-            raise ValueError(f"StrutDesign.V_min_frac must be in (0, 1) (got {self.V_min_frac!r})")
+            raise ParameterError(f"StrutDesign.V_min_frac must be in (0, 1) (got {self.V_min_frac!r})")
 
     @property
     def k_gas(self) -> float:

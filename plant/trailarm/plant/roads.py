@@ -30,13 +30,16 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from ..constants import V_PAPER_LOW
+from ..validate import finite, nonnegative, positive
+
 #: Integer codes of the road kinds, for FMU Integer parameters (``make_road(ROAD_KINDS[code], ...)``).
 ROAD_KINDS: dict[int, str] = {0: "flat", 1: "bump", 2: "ramp", 3: "sine", 4: "iso8608"}
 #: Integer codes of the deterministic-road modes, for FMU Integer parameters.
 ROAD_MODES: dict[int, str] = {0: "time", 1: "space"}
 
 #: [JL] reference speed, 25 km/h [m/s] (control-spec §5.1).
-V_REF: float = 25.0 / 3.6
+V_REF: float = V_PAPER_LOW
 
 #: ISO 8608 displacement PSD at n0 = 0.1 cycles/m, geometric mean of each class [m^3] (control-spec §5.2 table).
 ISO8608_GD_N0: dict[str, float] = {c: 16e-6 * 4.0**k for k, c in enumerate("ABCDEFGH")}
@@ -69,30 +72,6 @@ class Road(Protocol):
 
 # --------------------------------------------------------------------------------------------------------------
 # validation helpers (construction time only)
-
-
-def _finite(owner: str, name: str, value: Any, unit: str = "") -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}.{name} must be a real number{unit and ' in ' + unit} (got {value!r})") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{owner}.{name} must be finite (got {value!r})")
-    return v
-
-
-def _positive(owner: str, name: str, value: Any, unit: str) -> float:
-    v = _finite(owner, name, value, unit)
-    if v <= 0.0:
-        raise ValueError(f"{owner}.{name} must be > 0 {unit} (got {value!r})")
-    return v
-
-
-def _nonnegative(owner: str, name: str, value: Any, unit: str) -> float:
-    v = _finite(owner, name, value, unit)
-    if v < 0.0:
-        raise ValueError(f"{owner}.{name} must be >= 0 {unit} (got {value!r})")
-    return v
 
 
 def _is_int(value: Any) -> bool:
@@ -163,8 +142,8 @@ class _ShapedRoad:
 
     def _setup(self, owner: str) -> None:
         _set(self, "mode", _mode(owner, self.mode))  # type: ignore[attr-defined]
-        speed = _positive(owner, "speed", self.speed, "m/s")  # type: ignore[attr-defined]
-        v_ref = _positive(owner, "v_ref", self.v_ref, "m/s")  # type: ignore[attr-defined]
+        speed = positive(owner, "speed", self.speed, "m/s")  # type: ignore[attr-defined]
+        v_ref = positive(owner, "v_ref", self.v_ref, "m/s")  # type: ignore[attr-defined]
         _set(self, "speed", speed)
         _set(self, "v_ref", v_ref)
         _set(self, "sides", _sides(owner, self.sides))  # type: ignore[attr-defined]
@@ -230,8 +209,8 @@ class BumpRoad(_ShapedRoad):
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        _set(self, "h", _finite(owner, "h", self.h, "m"))
-        _set(self, "duration", _positive(owner, "duration", self.duration, "s"))
+        _set(self, "h", finite(owner, "h", self.h, "m"))
+        _set(self, "duration", positive(owner, "duration", self.duration, "s"))
         self._setup(owner)
         omega = 2.0 * math.pi / self.duration  # == 8π exactly for 0.25 s
         _set(self, "_omega", omega)
@@ -276,9 +255,9 @@ class RampRoad(_ShapedRoad):
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        _set(self, "h", _finite(owner, "h", self.h, "m"))
-        _set(self, "t_start", _nonnegative(owner, "t_start", self.t_start, "s"))
-        _set(self, "t_rise", _positive(owner, "t_rise", self.t_rise, "s"))
+        _set(self, "h", finite(owner, "h", self.h, "m"))
+        _set(self, "t_start", nonnegative(owner, "t_start", self.t_start, "s"))
+        _set(self, "t_rise", positive(owner, "t_rise", self.t_rise, "s"))
         self._setup(owner)
         _set(self, "_t_end", self.t_start + self.t_rise)
         _set(self, "_slope", self.h / self.t_rise)
@@ -321,8 +300,8 @@ class SineRoad(_ShapedRoad):
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        _set(self, "h", _finite(owner, "h", self.h, "m"))
-        _set(self, "period", _positive(owner, "period", self.period, "s"))
+        _set(self, "h", finite(owner, "h", self.h, "m"))
+        _set(self, "period", positive(owner, "period", self.period, "s"))
         self._setup(owner)
         omega = 2.0 * math.pi / self.period  # == π exactly for 2 s
         _set(self, "_omega", omega)
@@ -429,22 +408,22 @@ class ISO8608Road:
         if cls not in ISO8608_GD_N0:
             raise ValueError(f"{owner}.road_class must be one of {sorted(ISO8608_GD_N0)} (got {self.road_class!r})")
         _set(self, "road_class", cls)
-        _set(self, "speed", _positive(owner, "speed", self.speed, "m/s"))
+        _set(self, "speed", positive(owner, "speed", self.speed, "m/s"))
         if not _is_int(self.seed) or self.seed < 0:
             raise ValueError(f"{owner}.seed must be an integer >= 0 (got {self.seed!r})")
         _set(self, "seed", int(self.seed))
-        n1 = _positive(owner, "n1", self.n1, "cycles/m")
-        n2 = _positive(owner, "n2", self.n2, "cycles/m")
+        n1 = positive(owner, "n1", self.n1, "cycles/m")
+        n2 = positive(owner, "n2", self.n2, "cycles/m")
         if n2 <= n1:
             raise ValueError(f"{owner}.n2 must be > n1 = {n1} cycles/m (got {self.n2!r})")
         _set(self, "n1", n1)
         _set(self, "n2", n2)
         if self.lateral not in ("identical", "independent"):
             raise ValueError(f"{owner}.lateral must be 'identical' or 'independent' (got {self.lateral!r})")
-        length = _positive(owner, "length", self.length, "m")
+        length = positive(owner, "length", self.length, "m")
         _set(self, "length", length)
-        _set(self, "fade_in", _nonnegative(owner, "fade_in", self.fade_in, "m"))
-        table_dx = _positive(owner, "table_dx", self.table_dx, "m")
+        _set(self, "fade_in", nonnegative(owner, "fade_in", self.fade_in, "m"))
+        table_dx = positive(owner, "table_dx", self.table_dx, "m")
         if table_dx > 0.1 / n2:
             raise ValueError(f"{owner}.table_dx must be <= 0.1/n2 = {0.1 / n2:.4g} m (got {self.table_dx!r})")
         _set(self, "table_dx", table_dx)
@@ -678,8 +657,8 @@ def axle_delays(x_axles: Any, speed: float) -> tuple[float, ...]:
     tuple of float
         One delay per axle, the first being 0 (0, 0.374, 0.576 s at 25 km/h for the example).
     """
-    v = _positive("axle_delays", "speed", speed, "m/s")
-    xs = [_finite("axle_delays", f"x_axles[{i}]", x, "m") for i, x in enumerate(x_axles)]
+    v = positive("axle_delays", "speed", speed, "m/s")
+    xs = [finite("axle_delays", f"x_axles[{i}]", x, "m") for i, x in enumerate(x_axles)]
     if not xs:
         raise ValueError("axle_delays.x_axles must hold at least one axle position (got an empty sequence)")
     for i in range(1, len(xs)):

@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from ..constants import ARM_CORNERS, CORNERS
 from .elements import gas_potential, gas_state, saturate, stop_potential, stop_torque, tyre_force
 from .realism import Actuator, Realism, Sensors
 from .roads import FlatRoad, axle_delays
@@ -45,10 +46,8 @@ from .vehicle_params import VehicleDesign, VehicleParams, design_vehicle
 
 __all__ = ["Vehicle", "CORNERS", "ARM_CORNERS", "OUTPUT_NAMES", "OUTPUT_UNITS", "STATE_NAMES"]
 
-#: Corner names in the order of the suspension coordinates (a1..a4, s5, s6).
-CORNERS: tuple[str, ...] = ("FL", "FR", "ML", "MR", "RL", "RR")
-#: The four actively torqued trailing-arm corners (order of ``tau_cmd``).
-ARM_CORNERS: tuple[str, ...] = CORNERS[:4]
+# CORNERS: corner names in the order of the suspension coordinates (a1..a4, s5, s6); ARM_CORNERS: the four actively
+# torqued trailing-arm corners (order of ``tau_cmd``). Both defined once, in trailarm.constants.
 #: Names of the 18 states of ``x = [q, q_dot]``.
 STATE_NAMES: tuple[str, ...] = (
     ("z", "theta", "phi", "a_FL", "a_FR", "a_ML", "a_MR", "s_RL", "s_RR")

@@ -15,8 +15,10 @@ import math
 import numbers
 from dataclasses import dataclass, field
 
+from ..errors import ParameterError
+from ..validate import finite, nonnegative, positive
 from .geometry import ArmGeometry, design_corner
-from .params import ArmParams, StrutDesign, StrutParams, TyreParams, _finite, _nonneg, _positive  # shared validators
+from .params import ArmParams, StrutDesign, StrutParams, TyreParams
 
 __all__ = ["RearCornerParams", "VehicleParams", "VehicleDesign", "design_vehicle", "static_wheel_loads"]
 
@@ -25,11 +27,11 @@ def _triple(cls: str, name: str, value: object, unit: str) -> tuple[float, float
     try:
         items = tuple(value)  # type: ignore[arg-type]
     except TypeError:
-        raise ValueError(f"{cls}.{name} must be a sequence of 3 numbers in {unit} (got {value!r})") from None
+        raise ParameterError(f"{cls}.{name} must be a sequence of 3 numbers in {unit} (got {value!r})") from None
     if len(items) != 3:
-        raise ValueError(f"{cls}.{name} must hold exactly 3 numbers in {unit} (got {value!r})")
+        raise ParameterError(f"{cls}.{name} must hold exactly 3 numbers in {unit} (got {value!r})")
     for k, v in enumerate(items):
-        _finite(cls, f"{name}[{k}]", v, unit)
+        finite(cls, f"{name}[{k}]", v, unit)
     return (float(items[0]), float(items[1]), float(items[2]))
 
 
@@ -53,15 +55,15 @@ class RearCornerParams:
 
     def __post_init__(self) -> None:
         c = "RearCornerParams"
-        _positive(c, "m_r", self.m_r, "kg")
-        _nonneg(c, "k_r", self.k_r, "N/m")
-        _nonneg(c, "c_r_bump", self.c_r_bump, "N s/m")
-        _nonneg(c, "c_r_reb", self.c_r_reb, "N s/m")
-        _finite(c, "s_lo", self.s_lo, "m")
-        _finite(c, "s_hi", self.s_hi, "m")
-        _nonneg(c, "k_rstop", self.k_rstop, "N/m")
+        positive(c, "m_r", self.m_r, "kg")
+        nonnegative(c, "k_r", self.k_r, "N/m")
+        nonnegative(c, "c_r_bump", self.c_r_bump, "N s/m")
+        nonnegative(c, "c_r_reb", self.c_r_reb, "N s/m")
+        finite(c, "s_lo", self.s_lo, "m")
+        finite(c, "s_hi", self.s_hi, "m")
+        nonnegative(c, "k_rstop", self.k_rstop, "N/m")
         if not (self.s_lo < 0.0 < self.s_hi):
-            raise ValueError(
+            raise ParameterError(
                 f"RearCornerParams.s_lo < 0 < RearCornerParams.s_hi required: the static point s = 0 must lie between "
                 f"the stops (got s_lo={self.s_lo!r}, s_hi={self.s_hi!r})"
             )
@@ -98,42 +100,42 @@ class VehicleParams:
 
     def __post_init__(self) -> None:
         c = "VehicleParams"
-        _positive(c, "m_total", self.m_total, "kg")
-        _positive(c, "I_yy", self.I_yy, "kg m^2")
-        _positive(c, "I_xx", self.I_xx, "kg m^2")
-        _positive(c, "h_cg", self.h_cg, "m")
+        positive(c, "m_total", self.m_total, "kg")
+        positive(c, "I_yy", self.I_yy, "kg m^2")
+        positive(c, "I_xx", self.I_xx, "kg m^2")
+        positive(c, "h_cg", self.h_cg, "m")
         object.__setattr__(self, "x_axles", _triple(c, "x_axles", self.x_axles, "m"))
         xf, xm, xr = self.x_axles
         if not (xf > xm > xr):
-            raise ValueError(
+            raise ParameterError(
                 f"VehicleParams.x_axles must be ordered front > middle > rear (x forward) (got {self.x_axles!r})"
             )
-        _positive(c, "half_track", self.half_track, "m")
+        positive(c, "half_track", self.half_track, "m")
         object.__setattr__(self, "driver_seat", _triple(c, "driver_seat", self.driver_seat, "m"))
         object.__setattr__(self, "crew_seat", _triple(c, "crew_seat", self.crew_seat, "m"))
         for name, typ in (("arm", ArmParams), ("strut", StrutParams), ("tyre", TyreParams),
                           ("rear", RearCornerParams)):
             if not isinstance(getattr(self, name), typ):
-                raise ValueError(f"VehicleParams.{name} must be a {typ.__name__} (got {getattr(self, name)!r})")
+                raise ParameterError(f"VehicleParams.{name} must be a {typ.__name__} (got {getattr(self, name)!r})")
         if isinstance(self.tau_max, bool) or not isinstance(self.tau_max, numbers.Real) or math.isnan(self.tau_max):
-            raise ValueError(f"VehicleParams.tau_max must be a number > 0 N m (inf allowed) (got {self.tau_max!r})")
+            raise ParameterError(f"VehicleParams.tau_max must be a number > 0 N m (inf allowed) (got {self.tau_max!r})")
         if self.tau_max <= 0.0:
-            raise ValueError(f"VehicleParams.tau_max must be > 0 N m (inf allowed) (got {self.tau_max!r})")
-        _positive(c, "g", self.g, "m/s^2")
+            raise ParameterError(f"VehicleParams.tau_max must be > 0 N m (inf allowed) (got {self.tau_max!r})")
+        positive(c, "g", self.g, "m/s^2")
         if self.M_s <= 0.0:
-            raise ValueError(
+            raise ParameterError(
                 f"VehicleParams.m_total = {self.m_total} kg leaves no sprung mass (M_s = {self.M_s:.6g} kg <= 0) "
                 f"after 4 (m_arm + m_w) + 2 m_r; raise m_total or lower the unsprung masses"
             )
         loads = static_wheel_loads(self)
         for name, F in zip(("front", "middle", "rear"), loads, strict=True):
             if F <= 0.0:
-                raise ValueError(
+                raise ParameterError(
                     f"VehicleParams: the static {name} wheel load would be {F:.6g} N (<= 0) with "
                     f"x_axles={self.x_axles}; move the axles or the unsprung masses"
                 )
             if F / self.tyre.k_t >= self.tyre.R0:
-                raise ValueError(
+                raise ParameterError(
                     f"VehicleParams: static {name} tyre deflection {F / self.tyre.k_t:.4g} m >= TyreParams.R0 = "
                     f"{self.tyre.R0} m; increase TyreParams.k_t"
                 )

@@ -1,9 +1,11 @@
 """FMI variable tables shared by the plant FMUs (QuarterCar, Vehicle): names, units and descriptions of the
 parameters of ``plant.params`` and of the road selection (bundled into each plant FMU as
-``<Model>_impl.fmus.faces.plant_vars``; no project imports: the road factory is passed in by the face).
+``<Model>_impl.fmus.faces.plant_vars``; the road factory is passed in by the face).
 """
 
 from __future__ import annotations
+
+from ...errors import ParameterError
 
 ARM = {
     "L_a": ("m", "trailing arm length, pivot to wheel centre"),
@@ -72,10 +74,10 @@ def make_road_from(slave, make_road, kinds: tuple[str, ...]):
     """Build the road object selected by the slave's road parameters (None = flat or external)."""
     kind = str(slave.road_kind).strip().lower()
     if kind not in kinds:
-        raise ValueError(f"road_kind {slave.road_kind!r} is unknown; use one of {', '.join(kinds)}")
+        raise ParameterError(f"road_kind {slave.road_kind!r} is unknown; use one of {', '.join(kinds)}")
     sides = str(slave.road_sides).strip().lower()
     if sides not in SIDES:
-        raise ValueError(f"road_sides {slave.road_sides!r} is unknown; use one of {', '.join(SIDES)}")
+        raise ParameterError(f"road_sides {slave.road_sides!r} is unknown; use one of {', '.join(SIDES)}")
     if kind in ("external", "flat"):
         return None
     if kind == "iso8608":
