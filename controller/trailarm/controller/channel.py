@@ -278,7 +278,7 @@ class AlqChannel:
         self.estimation_error = eps
         return tau
 
-    def _govern(self, r: float, u_bar: float, tau_r: float, k: list) -> tuple[float, float, float]:
+    def _govern(self, r: float, u_bar: float, tau_r: float, k: tuple[float, ...]) -> tuple[float, float, float]:
         """Saturation-aware reference: move r so that the unsaturated command stays within ±headroom·tau_max.
 
         ê = F(X; r) is affine in r on each interpolation segment (eq (2)), hence so is the command τ(r) =

@@ -39,8 +39,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..plant.params import QuarterCarParams
 
 __all__ = [
     "REDUCTIONS",
@@ -186,7 +190,7 @@ def initial_model(
     n: int = 2,
     m: int = 0,
     method: str = "eqerr",
-    **kwargs: float,
+    **kwargs: Any,
 ) -> InitialModel:
     """θ0 from the plant transfer function plus the static operating point (arm angle, torque) it was linearised about.
 
@@ -206,13 +210,13 @@ def initial_model(
 
 
 def initial_model_from_quarter_car(
-    params: object | None = None,
+    params: QuarterCarParams | None = None,
     tau0: float = 0.0,
     n: int = 2,
     m: int = 0,
     method: str = "eqerr",
     v_hat: float = 0.15,
-    **kwargs: float,
+    **kwargs: Any,
 ) -> InitialModel:
     """Initial model of ``plant.quarter_car`` (plant-spec §2.5) at its static equilibrium for the torque ``tau0``.
 
@@ -229,6 +233,8 @@ def initial_model_from_quarter_car(
         ``None``: c1 only.
     """
     from ..plant.params import QuarterCarParams  # lazy: offline design only, never bundled into an FMU
+
+    # (the name at module level is for the annotations only, under TYPE_CHECKING)
     from ..plant.quarter_car import static_equilibrium, transfer_function
 
     qp = QuarterCarParams() if params is None else params
@@ -237,7 +243,7 @@ def initial_model_from_quarter_car(
     return initial_model(num, den, a_static, tau0, n=n, m=m, method=method, **kwargs)
 
 
-def theta0_from_quarter_car(params: object | None = None, **kwargs: float) -> tuple[float, ...]:
+def theta0_from_quarter_car(params: QuarterCarParams | None = None, **kwargs: Any) -> tuple[float, ...]:
     """``θ0`` of :func:`initial_model_from_quarter_car` (same arguments)."""
     return initial_model_from_quarter_car(params, **kwargs).theta0
 

@@ -410,7 +410,7 @@ def pd3(p: Mat3 | list) -> bool:
 
 
 def kleinman3(
-    a: Mat3 | list, b: tuple[float, float, float] | list, q00: float, r: float, k: tuple[float, float, float] | list
+    a: Mat3 | list, b: tuple[float, float, float] | list, q00: float, r: float, k: tuple[float, ...] | list
 ) -> tuple[tuple[float, float, float], Mat3] | None:
     """One Kleinman step of the single-input 3-state CARE with ``Q = q00·e1e1ᵀ`` in scalar floats (cf. kleinman_step).
 
@@ -465,7 +465,8 @@ def _bass_gain3(a: Mat3 | list, b: tuple[float, float, float] | list) -> tuple[f
     det = z0 * inv[0] + z1 * inv[3] + z2 * inv[6]
     if not abs(det) > 0.0 or not math.isfinite(det):
         return None
-    return tuple((b0 * inv[j] + b1 * inv[3 + j] + b2 * inv[6 + j]) / det for j in range(3))
+    g = [(b0 * inv[j] + b1 * inv[3 + j] + b2 * inv[6 + j]) / det for j in range(3)]
+    return g[0], g[1], g[2]
 
 
 def care3(a: Mat3 | list, b: tuple[float, float, float] | list, r: float) -> Mat3 | None:

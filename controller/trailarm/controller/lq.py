@@ -203,14 +203,14 @@ def safe_lq3(
     a: tuple | list,
     b: tuple | list,
     lam: float,
-    k_prev: tuple[float, float, float],
+    k_prev: tuple[float, ...],
     p_prev: tuple,
     method: str = "are",
     gain_bound: float = math.inf,
     margin: float = 1e-6,
     tol: float = _NEWTON_TOL,
     max_iter: int = _NEWTON_MAX_ITER,
-) -> tuple[tuple[float, float, float], tuple, bool, str, str]:
+) -> tuple[tuple[float, ...], tuple, bool, str, str]:
     """Scalar (numpy-free) :func:`safe_lq` for a 3-state error system (default n = 2), control-spec §1.7 "Riccati".
 
     ``"are"``: Kleinman/Newton iterations warm-started at ``k_prev`` (the last good gain) until the relative change

@@ -419,9 +419,9 @@ class TrailarmSlave(Fmi2Slave):
             real = sv.find("Real")
             if real is None:
                 continue
-            unit = self._units.get(sv.get("name"))
-            if unit is not None and unit != "1":
-                real.set("unit", unit)
+            var_unit = self._units.get(sv.get("name", ""))
+            if var_unit is not None and var_unit != "1":
+                real.set("unit", var_unit)
             if real.get("start") is not None:  # 17 significant digits: the start value round-trips exactly
                 real.set("start", repr(float(getattr(self, sv.get("name")))))
 

@@ -355,7 +355,8 @@ class ExudynVehicle:
         tau_max = p.tau_max
         road_fn = self._road_at
         zero3 = [0.0, 0.0, 0.0]
-        self._cache = [None] * 6  # per corner: (force on body, torque on body, record) of the last evaluation
+        # per corner: (force on body, torque on body, record) of the last evaluation
+        self._cache: list[Any] = [None] * 6
         cache = self._cache
         hull_state = [None]  # the engine's hull pose of the current evaluation (fetched by the first corner)
         hull_acc = [0.0] * 6  # reactions on the hull of the current evaluation: force, torque about the CG (world)

@@ -230,7 +230,7 @@ def design_corner(
     S = arm.first_moment if first_moment is None else float(first_moment)
     a0 = arm.a0
     ln0, l1, l2, _ = geo.strut(a0)
-    if strut.p_s is not None:
+    if strut.p_s is not None and strut.V_s is not None:  # both or neither (StrutParams checks)
         p_s, V_s = float(strut.p_s), float(strut.V_s)
     else:
         LC = arm.L_a * math.cos(a0)

@@ -107,7 +107,7 @@ class ArmParams:
     @property
     def mount_D(self) -> tuple[float, float]:
         """Arm coordinates (xi_D, eta_D) of the lower strut mount D [m] (§2.1; interpretation A if not given)."""
-        if self.xi_D is None:
+        if self.xi_D is None or self.eta_D is None:  # both or neither (checked at construction)
             return (
                 self.L_a + self.lever_l_d * math.cos(self.lever_bend),
                 self.lever_l_d * math.sin(self.lever_bend),

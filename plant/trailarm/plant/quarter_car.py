@@ -218,7 +218,7 @@ class QuarterCar:
             a = float(start_angle)
             y = self._L_a * (math.sin(a) - self._sin_a0)
         self._y, self._a, self._yd, self._ad = float(y), float(a), 0.0, 0.0
-        self._cache = None
+        self._cache: tuple[tuple[float, float, float], float, float] | None = None
         if self._actuator is not None:
             self._actuator.reset()
         if self._sensors is not None:
@@ -311,8 +311,9 @@ class QuarterCar:
             tau = self._actuator.apply([tau], dt)[0]
         acc = self._accel
         road = self.road
-        external = road_z is not None
-        if external:
+        if road_z is not None:
+            if road_zdot is None:
+                raise ValueError("QuarterCar.step: road_zdot [m/s] is needed with road_z (external road)")
             zr0 = zr1 = zr2 = float(road_z)
             zd0 = zd1 = zd2 = float(road_zdot)
             if not (math.isfinite(zr0) and math.isfinite(zd0)):
@@ -621,6 +622,6 @@ def transfer_function(
     p11 = np.array([M[0, 0], C[0, 0], K[0, 0]])
     p22 = np.array([M[1, 1], C[1, 1], K[1, 1]])
     p12 = np.array([M[0, 1], C[0, 1], K[0, 1]])
-    den = np.polysub(np.polymul(p11, p22), np.polymul(p12, p12))
+    den: np.ndarray = np.polysub(np.polymul(p11, p22), np.polymul(p12, p12))
     lead = den[0]
     return p11 / lead, den / lead

@@ -99,7 +99,7 @@ class Realism:
             if isinstance(v, bool) or not isinstance(v, numbers.Real) or math.isnan(v):
                 raise ValueError(f"Realism.{f.name} must be a real number in {unit} (got {v!r})")
             if f.name == "actuator_rate_max":
-                if not v > 0.0:
+                if not float(v) > 0.0:
                     raise ValueError(f"Realism.actuator_rate_max must be > 0 N.m/s (inf = no limit) (got {v!r})")
                 continue
             if not math.isfinite(v):
@@ -231,7 +231,7 @@ class Sensors:
         return out
 
     def get_state(self) -> dict:
-        return self.rng.bit_generator.state
+        return dict(self.rng.bit_generator.state)
 
     def set_state(self, state: dict) -> None:
         self.rng.bit_generator.state = state

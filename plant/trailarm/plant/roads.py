@@ -583,7 +583,7 @@ class ISO8608Road:
         flat = xa.ravel()
         out = np.empty_like(flat)
         k = 2.0 * np.pi * self._n
-        block = max(1, 2_000_000 // self.n_waves)
+        block = max(1, 2_000_000 // int(self.n_waves or 1))  # (n_waves is resolved to an int at construction)
         for i in range(0, flat.size, block):
             xb = flat[i : i + block]
             out[i : i + block] = np.cos(np.outer(xb, k) + self._phase[side]) @ self._amp

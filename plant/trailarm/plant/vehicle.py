@@ -139,6 +139,8 @@ class Vehicle:
     with the end-of-step output evaluation ~80-90 us (flat road / bump road), i.e. > 10x real time at 1 kHz.
     """
 
+    _x: list[float]  # the state [q, q_dot] (18)
+
     def __init__(
         self,
         params: VehicleParams | None = None,
@@ -820,8 +822,8 @@ class Vehicle:
             E += tyre_energy(z + zP + zw - (xP + xw) * th + y * ph, i)
             E += gas_potential(geo.strut(a)[0], self._arm_design[i])
             E += stop_potential(a, arm.a_stop_lo, arm.a_stop_hi, arm.k_stop)
-        for j, cst in enumerate(self._rear_c):
-            xW, y, zW0 = cst[0], cst[1], cst[2]
+        for j, rear_c in enumerate(self._rear_c):
+            xW, y, zW0 = rear_c[0], rear_c[1], rear_c[2]
             sj, sdj = xs[7 + j], xs[16 + j]
             zk = zW0 - sj
             E += point_energy(rear.m_r, xW, y, zk, 0.0, -1.0, sdj)
@@ -841,8 +843,8 @@ class Vehicle:
             for cst in self._arm_c:
                 for m, xi in ((arm.m_arm, arm.r_arm), (arm.m_w, arm.L_a)):
                     ref += m * p.g * (cst[1] + geo.point(arm.a0, xi, 0.0)[1])
-            for cst in self._rear_c:
-                ref += p.rear.m_r * p.g * cst[2]
+            for rear_c in self._rear_c:
+                ref += p.rear.m_r * p.g * rear_c[2]
             self._e_ref = ref
         return ref
 
@@ -852,7 +854,7 @@ class Vehicle:
         zero = [0.0] * 9
         tau0 = [0.0, 0.0, 0.0, 0.0]
 
-        def f(q: list[float]) -> np.ndarray:
+        def f(q: np.ndarray) -> np.ndarray:
             return np.array(self._finish(self._partial(list(q) + zero, None), tau0))
 
         q = np.array(self._q0, dtype=float)
@@ -908,5 +910,6 @@ def _vary(params: VehicleParams, design: VehicleDesign, r: Realism) -> tuple[Veh
         return replace(sd, p_s=sd.p_s * gs, c1=sd.c1 * ds, c2_bump=sd.c2_bump * ds, c2_reb=sd.c2_reb * ds)
 
     d2 = replace(design, strut_front=strut(design.strut_front), strut_mid=strut(design.strut_mid),
-                 pivots=tuple((xp - xc, zp) for xp, zp in design.pivots))
+                 pivots=((design.pivots[0][0] - xc, design.pivots[0][1]),
+                         (design.pivots[1][0] - xc, design.pivots[1][1])))
     return p2, d2

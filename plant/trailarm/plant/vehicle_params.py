@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, field
+from typing import Any
 
 from ..errors import ParameterError
 from ..validate import finite, nonnegative, positive
@@ -23,9 +24,9 @@ from .params import ArmParams, StrutDesign, StrutParams, TyreParams
 __all__ = ["RearCornerParams", "VehicleParams", "VehicleDesign", "design_vehicle", "static_wheel_loads"]
 
 
-def _triple(cls: str, name: str, value: object, unit: str) -> tuple[float, float, float]:
+def _triple(cls: str, name: str, value: Any, unit: str) -> tuple[float, float, float]:
     try:
-        items = tuple(value)  # type: ignore[arg-type]
+        items = tuple(value)
     except TypeError:
         raise ParameterError(f"{cls}.{name} must be a sequence of 3 numbers in {unit} (got {value!r})") from None
     if len(items) != 3:

@@ -16,6 +16,7 @@ The controller runtime is numpy-only (no scipy), so the FMU also loads in C host
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from pythonfmu import DefaultExperiment
 
@@ -129,7 +130,7 @@ class AlqController(TrailarmSlave):
         self.channel = None
 
     def _params(self) -> AlqParams:
-        values = self.read_parameter_table(TUNING)
+        values: dict[str, Any] = self.read_parameter_table(TUNING)
         theta0 = tuple(float(getattr(self, f"theta0_{name}")) for name in MODEL)
         tau_max = fmi_limit(self.tau_max)
         values["anchor_cutoff"] = fmi_limit(self.anchor_cutoff)
