@@ -149,6 +149,8 @@ class QuarterCar:
         Saturated actuator torque [N m] held over the last step.
     road_z_used : float
         Road height under the wheel at the end of the step [m].
+    road_zdot_used : float
+        Road height rate under the wheel at the end of the step [m/s] (part of the state a face saves).
     wheel_z : float
         Absolute (world) wheel-centre displacement from its design position, ``y_b - L_a (sin a - sin a0)`` [m].
     suspension_deflection : float
@@ -239,7 +241,7 @@ class QuarterCar:
         self._y, self._a, self._yd, self._ad = v
         self._cache = None
         try:
-            self._outputs(self.tau_applied, self.road_z_used, self._road_zdot_used)
+            self._outputs(self.tau_applied, self.road_z_used, self.road_zdot_used)
         except StrutVolumeError:
             self._y, self._a, self._yd, self._ad = prev
             raise
@@ -381,7 +383,7 @@ class QuarterCar:
         self.strut_force = F_s
         self.tau_applied = tau
         self.road_z_used = zr
-        self._road_zdot_used = zrd
+        self.road_zdot_used = zrd
         self.wheel_z = y - self._L_a * (sa - self._sin_a0)
         self.suspension_deflection = self._L_a * (self._sin_a0 - sa)
         self.contact = F_t > 0.0

@@ -157,11 +157,11 @@ class QuarterCar(TrailarmSlave):
 
     def model_state(self):
         m = self.model
-        return m.get_state(), m.tau_applied, m.road_z_used, m._road_zdot_used, m.realism_state()
+        return m.get_state(), m.tau_applied, m.road_z_used, m.road_zdot_used, m.realism_state()
 
     def set_model_state(self, state) -> None:
         x, tau, zr, zrd, realism = state
-        self.model.tau_applied, self.model.road_z_used, self.model._road_zdot_used = tau, zr, zrd
+        self.model.tau_applied, self.model.road_z_used, self.model.road_zdot_used = tau, zr, zrd
         self.model.set_state(x)
         self.model.set_realism_state(realism)
         self._publish()
