@@ -258,3 +258,35 @@ def test_version_prints_version_and_revision():
         git = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=REPO)
         if git.returncode == 0:
             assert git.stdout.strip() in out
+
+
+def test_the_projects_errors_share_one_root():
+    from trailarm.errors import ParameterError, TrailarmError
+    from trailarm.fmus.build import FmuBuildError
+    from trailarm.fmus.layer import ParameterError as LayerParameterError
+    from trailarm.fmus.native_build import NativeBuildError
+    from trailarm.plant.elements import StrutVolumeError
+    from trailarm.plant.exudyn_vehicle import ExudynVehicleError
+
+    assert LayerParameterError is ParameterError and issubclass(ParameterError, ValueError)
+    for cls in (ParameterError, FmuBuildError, NativeBuildError, StrutVolumeError, ExudynVehicleError):
+        assert issubclass(cls, TrailarmError), cls
+
+
+def test_one_set_of_parameter_validators():
+    """trailarm.validate holds the validators; no model or face module defines its own (they did, in three files)."""
+    names = {"_finite", "_positive", "_nonneg", "_nonnegative", "_positive_or_inf", "finite", "positive",
+             "nonnegative", "positive_or_inf"}
+    own = [(n, f.name) for n, p in project_modules().items() if n.startswith(BUNDLED) and n != "trailarm.validate"
+           for f in ast.walk(ast.parse(p.read_text())) if isinstance(f, ast.FunctionDef) and f.name in names]
+    assert not own, own
+    from trailarm.controller import AlqParams
+    from trailarm.errors import ParameterError
+    from trailarm.plant import ArmParams, BumpRoad, Realism
+
+    for make, text in ((lambda: ArmParams(m_w=-1.0), r"ArmParams\.m_w must be > 0 kg \(got -1\.0\)"),
+                       (lambda: AlqParams(q1=float("nan")), r"AlqParams\.q1 must be finite"),
+                       (lambda: BumpRoad(h="0.04"), r"BumpRoad\.h must be a real number"),
+                       (lambda: Realism(damping_scale=0.0), r"Realism\.damping_scale must be > 0 \(got 0\.0\)")):
+        with pytest.raises(ParameterError, match=text):
+            make()

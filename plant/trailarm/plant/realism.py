@@ -43,6 +43,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..errors import ParameterError
+from ..validate import finite, nonnegative, positive, positive_or_inf
+
 __all__ = ["Realism", "Actuator", "Sensors", "REALISM_UNITS", "REALISM_DESCRIPTIONS"]
 
 #: FMU parameter name -> unit
@@ -91,27 +94,20 @@ class Realism:
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            unit = REALISM_UNITS[f.name]
+            unit = "" if REALISM_UNITS[f.name] == "1" else REALISM_UNITS[f.name]
             if f.name == "sensor_seed":
                 if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 0:
-                    raise ValueError(f"Realism.sensor_seed must be an integer >= 0 (got {v!r})")
-                continue
-            if isinstance(v, bool) or not isinstance(v, numbers.Real) or math.isnan(v):
-                raise ValueError(f"Realism.{f.name} must be a real number in {unit} (got {v!r})")
-            if f.name == "actuator_rate_max":
-                if not float(v) > 0.0:
-                    raise ValueError(f"Realism.actuator_rate_max must be > 0 N.m/s (inf = no limit) (got {v!r})")
-                continue
-            if not math.isfinite(v):
-                raise ValueError(f"Realism.{f.name} must be finite (got {v!r})")
-        for name in ("acc_noise_rms", "angle_resolution", "actuator_lag", "actuator_delay"):
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"Realism.{name} must be >= 0 {REALISM_UNITS[name]} (got {getattr(self, name)!r})")
-        for name in ("gas_precharge_scale", "damping_scale", "tyre_stiffness_scale"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"Realism.{name} must be > 0 (got {getattr(self, name)!r})")
+                    raise ParameterError(f"Realism.sensor_seed must be an integer >= 0 (got {v!r})")
+            elif f.name == "actuator_rate_max":
+                positive_or_inf("Realism", f.name, v, unit, "inf = no limit")
+            elif f.name in ("acc_noise_rms", "angle_resolution", "actuator_lag", "actuator_delay"):
+                nonnegative("Realism", f.name, v, unit)
+            elif f.name in ("gas_precharge_scale", "damping_scale", "tyre_stiffness_scale"):
+                positive("Realism", f.name, v, unit)
+            else:
+                finite("Realism", f.name, v, unit)
         if not abs(self.road_grade) < 0.5:
-            raise ValueError(f"Realism.road_grade must lie within +-0.5 rad (got {self.road_grade!r})")
+            raise ParameterError(f"Realism.road_grade must lie within +-0.5 rad (got {self.road_grade!r})")
 
     @property
     def ideal_sensors(self) -> bool:
