@@ -613,16 +613,16 @@ def test_output_file_lock_commit_abort_and_stale_lock(tmp_path):
 
 @row("R36")
 def test_a_signal_while_unpacking_removes_the_temp_folder(chain, private_tmp, monkeypatch, capsys):
-    import trailarm.cosim.ssp as ssp_module
+    import trailarm.cosim.ssp.read as ssp_read  # the module that unpacks archives
 
-    real = ssp_module.safe_extract
+    real = ssp_read.safe_extract
 
     def extract_then_signal(*args, **kw):
         names = real(*args, **kw)
         os.kill(os.getpid(), signal.SIGTERM)  # arrives while the package is unpacked, before any FMU is loaded
         return names
 
-    monkeypatch.setattr(ssp_module, "safe_extract", extract_then_signal)
+    monkeypatch.setattr(ssp_read, "safe_extract", extract_then_signal)
     rc, _, err = cli("simulate", chain, "--output", private_tmp.parent / "r.csv", capsys=capsys)
     assert rc == 143
     assert_says(err, "interrupted by SIGTERM", "nothing was written")

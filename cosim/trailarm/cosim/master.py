@@ -74,15 +74,14 @@ from .fmi import (
 from .recorder import Recorder, Results
 from .ssp import (
     ALGORITHMS,
-    ParameterValue,
     SspError,
     System,
-    _ssv_type,
+    as_parameter_value,
     check_order,
     coerce,
     load_system,
-    parse_literal,
     settable,
+    validate_system,
 )
 
 __all__ = ["Master", "CosimError", "Results", "simulate", "gauss_seidel_order", "algebraic_loops",
@@ -306,8 +305,6 @@ class Master:
         if self._own_system:
             system = load_system(system)
         elif any(c.model is None for c in system.components.values()):
-            from .ssp import validate_system
-
             validate_system(system)
         self.system = system
         self.log = log or (lambda message: None)
@@ -386,19 +383,7 @@ class Master:
                            f"{var_name!r}{hint}")
         if not settable(var):
             raise SspError(f"{where}: '{qualified}' (causality {var.causality}) cannot be set before initialization")
-        if isinstance(value, str) and var.type != "String":
-            pv = ParameterValue(parse_literal("Integer" if var.type == "Enumeration" else var.type, value, where),
-                                "Integer" if var.type == "Enumeration" else var.type)
-        elif isinstance(value, ParameterValue):
-            pv = value
-        else:
-            try:
-                pv = ParameterValue(value, _ssv_type(value))
-            except TypeError:
-                if isinstance(value, np.generic):
-                    pv = ParameterValue(value.item(), _ssv_type(value.item()))
-                else:
-                    raise SspError(f"{where}: value {value!r} has unsupported type {type(value).__name__}") from None
+        pv = as_parameter_value(var, value, where)
         self.parameters.setdefault(cname, {})[var_name] = coerce(var, pv, where)
         self.parameter_origins[qualified] = "override"
 
