@@ -35,10 +35,15 @@ FMI_PACKAGES = ("fmpy", "pythonfmu", "libcosimpy")
 
 
 def project_modules() -> dict[str, Path]:
+    """Every module of every package, subpackages (folders with an ``__init__.py``, e.g. trailarm.cosim.ssp)
+    included; slaves/ are FMU scripts (they import <Name>_impl), not package modules."""
     modules = {}
     for package, folder in PACKAGES.items():
-        for path in folder.glob("*.py"):  # slaves/ are FMU scripts (they import <Name>_impl), not package modules
-            name = package if path.stem == "__init__" else f"{package}.{path.stem}"
+        for path in folder.rglob("*.py"):
+            parts = path.relative_to(folder).with_suffix("").parts
+            if not all((folder.joinpath(*parts[:i]) / "__init__.py").is_file() for i in range(1, len(parts))):
+                continue
+            name = ".".join([package, *(parts[:-1] if parts[-1] == "__init__" else parts)])
             modules[name] = path
     return modules
 
@@ -117,6 +122,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 def test_the_import_graph_is_read_from_every_package(graph):
     # the checker sees the edges it must police: otherwise the tests below could pass on an empty graph
     assert "trailarm.cosim.recorder" in graph["trailarm.cosim.master"]
+    assert "trailarm.cosim.ssp.model" in graph["trailarm.cosim.ssp.read"]  # a subpackage's modules are read too
     assert "trailarm.plant.elements" in graph["trailarm.plant.vehicle"]  # relative import
     assert "trailarm.cosim.master" in graph["trailarm.study.report"]  # lazy import inside a function
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]

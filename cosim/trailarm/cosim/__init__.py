@@ -1,10 +1,18 @@
 """A generic FMI 2.0 co-simulation master: SSP 1.0 systems of FMU 2.0 CS units stepped at a fixed step.
 
-* :mod:`trailarm.cosim.ssp` -- SSP/SSD/SSV loading, validation and writing;
+* :mod:`trailarm.cosim.ssp` -- SSP/SSD/SSV: the data model, reading, validation, parameter binding and writing;
 * :mod:`trailarm.cosim.fmi` -- FMU archives and instances over FMPy's raw FMI 2.0 calls;
-* :mod:`trailarm.cosim.master` -- Gauss-Seidel and Jacobi stepping on an integer step counter;
-* :mod:`trailarm.cosim.recorder` -- streamed CSV + JSON sidecar results, progress bar, step hooks.
+* :mod:`trailarm.cosim.archive` -- safe, budgeted ZIP extraction into private temporary folders;
+* :mod:`trailarm.cosim.graph` -- feedthrough edges, the Gauss-Seidel order, algebraic loops;
+* :mod:`trailarm.cosim.buses` -- the contiguous value buses, transfers and recording plans of a run;
+* :mod:`trailarm.cosim.stepping` -- the Jacobi and Gauss-Seidel step loops on an integer step counter;
+* :mod:`trailarm.cosim.master` -- :class:`~trailarm.cosim.master.Master`: initialization, run, observers' API;
+* :mod:`trailarm.cosim.signals` -- SIGINT/SIGTERM stop a run at a step boundary;
+* :mod:`trailarm.cosim.recorder`, :mod:`trailarm.cosim.output` -- streamed CSV + JSON sidecar results, progress
+  bar, step hooks, atomic locked output files.
 
 Knows nothing of this project's models, controller or ride metrics: it imports only the standard library, numpy,
-lxml, fmpy and tqdm (``tests/test_architecture.py`` checks it).
+lxml, fmpy, tqdm and the root modules every layer may use (:mod:`trailarm.errors`: its errors derive from
+``TrailarmError``; :mod:`trailarm.version`: the revision in the results' sidecar). ``tests/test_architecture.py``
+checks it.
 """

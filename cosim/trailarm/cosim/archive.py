@@ -25,8 +25,10 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
+from trailarm.errors import TrailarmError
 
-class ArchiveError(ValueError):
+
+class ArchiveError(TrailarmError, ValueError):
     """A ZIP archive that cannot be extracted safely; the message names the archive, the entry and the limit."""
 
 
@@ -131,7 +133,7 @@ def safe_extract(zf: zipfile.ZipFile, dest: Path, archive: Path | str, members: 
     with its own context). Raises ArchiveError for a budget overrun or a corrupt member; ``dest`` may then hold
     partial files (the caller removes its private folder).
     """
-    by_name = {}
+    by_name: dict[str, zipfile.ZipInfo] = {}
     for info in zf.infolist():
         by_name.setdefault(member_name(info.filename, archive), info)
     wanted = list(by_name) if members is None else [m for m in dict.fromkeys(members) if m in by_name]

@@ -28,17 +28,20 @@ import tempfile
 import zipfile
 import zlib
 from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
+
+from trailarm.errors import TrailarmError
 
 #: FMI 2.0 status codes (fmi2Status)
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
 STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
 
 #: FMI base types handled by the master, with their ctypes value type
-CTYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int, "String": ctypes.c_char_p}
+CTYPES: dict[str, type[ctypes._SimpleCData[Any]]] = {"Real": ctypes.c_double, "Integer": ctypes.c_int,
+                                                     "Boolean": ctypes.c_int, "String": ctypes.c_char_p}
 _GET = {"Real": "fmi2GetReal", "Integer": "fmi2GetInteger", "Boolean": "fmi2GetBoolean", "String": "fmi2GetString"}
 _SET = {"Real": "fmi2SetReal", "Integer": "fmi2SetInteger", "Boolean": "fmi2SetBoolean", "String": "fmi2SetString"}
 
@@ -57,7 +60,7 @@ def status_name(status: int) -> str:
     return STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"illegal status {status}"
 
 
-class FmuFormatError(ValueError):
+class FmuFormatError(TrailarmError, ValueError):
     """An ``.fmu`` file that is missing, not a ZIP, or not an FMI 2.0 co-simulation FMU."""
 
 
@@ -73,7 +76,7 @@ class LogRecord(NamedTuple):
         return f"[{label}] " + " ".join(self.message.split())  # one line (pythonfmu's fatal texts span several)
 
 
-class CosimError(RuntimeError):
+class CosimError(TrailarmError, RuntimeError):
     """A co-simulation that cannot go on: a failing FMI call, or a master-level failure (e.g. initialization).
 
     Attributes
@@ -269,7 +272,7 @@ def _capture(env: int | None, instance_name: bytes | None, status: int, category
 _LOGGER = None  # the ctypes callback object; created lazily, kept alive for the process lifetime
 
 
-def _callbacks(env: int):
+def _callbacks(env: int) -> ctypes.Structure:
     """An fmi2CallbackFunctions structure whose logger (through FMPy's printf proxy) feeds buffer ``env``."""
     global _LOGGER
     from fmpy import calloc, free
@@ -330,7 +333,7 @@ class ValueBlock:
 
     __slots__ = ("type", "names", "n", "vrs", "values")
 
-    def __init__(self, type_: str, variables: Sequence[Variable], buffer: ctypes.Array | None = None,
+    def __init__(self, type_: str, variables: Sequence[Variable], buffer: ctypes.Array[Any] | None = None,
                  offset: int = 0) -> None:
         ctype = CTYPES[type_]
         n = len(variables)
@@ -338,6 +341,7 @@ class ValueBlock:
         self.names = [v.name for v in variables]
         self.n = n
         self.vrs = (ctypes.c_uint * max(n, 1))(*[v.vr for v in variables])
+        self.values: ctypes.Array[Any]  # elements read as Python float / int / bytes
         if buffer is None:
             self.values = (ctype * max(n, 1))()
         else:
@@ -367,7 +371,7 @@ class Instance:
         self.functions = self.slave._functions  # raw ctypes pointers with argtypes set by FMPy
         self.component = None
         self.state = "created"
-        self._callbacks = None
+        self._callbacks: ctypes.Structure | None = None  # kept alive as long as the instance (the FMU calls it)
         self._library_loaded = True
         self._status_real = ctypes.c_double()
         self._status_bool = ctypes.c_int()
@@ -380,11 +384,11 @@ class Instance:
 
         _LOG_BUFFERS[self.env] = self.messages
         _WARNINGS[self.env] = self.warnings
-        self._callbacks = _callbacks(self.env)
+        self._callbacks = callbacks = _callbacks(self.env)
         uri = (self.archive.directory / "resources").as_uri()
         component = self.functions["fmi2Instantiate"](
             self.name.encode("utf-8"), fmi2CoSimulation, self.model.guid.encode("utf-8"), uri.encode("utf-8"),
-            ctypes.byref(self._callbacks), int(visible), int(logging_on))
+            ctypes.byref(callbacks), int(visible), int(logging_on))
         if not component:
             self.state = "fatal"
             raise CosimError(self.describe_failure("fmi2Instantiate", FATAL, note="returned NULL"),
@@ -393,12 +397,16 @@ class Instance:
         self.component = component
         self.state = "instantiated"
 
-    def hot(self, function: str):
+    def hot(self, function: str) -> Callable[..., int]:
         """``fmi2DoStep`` / ``fmi2Get*`` / ``fmi2Set*`` (not String) on a lean prototype for step loops: call it as
         ``f(instance.hot_component, vrs, ctypes.c_size_t(n), values)`` or ``f(hot_component, t, h, 1)``; returns the
         status like the FMPy pointer it wraps."""
         proto = _HOT_STEP if function == "fmi2DoStep" else _HOT_VALUES
-        return proto(ctypes.cast(self.functions[function], ctypes.c_void_p).value)
+        address = ctypes.cast(self.functions[function], ctypes.c_void_p).value
+        if address is None:
+            raise CosimError(f"component '{self.name}': the FMU's {function} is a NULL pointer", component=self.name,
+                             function=function)
+        return proto(address)
 
     @property
     def hot_component(self) -> ctypes.c_void_p:

@@ -14,13 +14,9 @@ connection graph, sweeping the components in the computed order (below) and repe
 if it does not converge), ``fmi2ExitInitializationMode``, and the same propagation once more (outputs may be
 recomputed at exit).
 
-**Order.** The base order is the annotation's ``order`` or the SSD element order. A connection whose source output
-depends *instantly* on a connected input of its component (``ModelStructure/Outputs/Unknown@dependencies``; a
-missing attribute = all inputs) is a *feedthrough edge*; the computed order is the base order, topologically
-adjusted (stable, smallest base index first) so that a component with a feedthrough output runs before the
-components it feeds. A cycle of feedthrough edges is broken at its first component in the base order. Variable-level
-cycles through feedthrough outputs are *algebraic loops*; they are reported (``Master.algebraic_loops``) and iterated
-during initialization; during stepping they see one step of delay on the edge that runs against the order.
+**Order** (:mod:`.graph`): the base order (annotation or SSD element order), adjusted so that a component with a
+feedthrough output runs before the components it feeds; algebraic loops are reported (``Master.algebraic_loops``)
+and iterated during initialization.
 
 **Stepping.** *Gauss-Seidel*: for each component in the computed order, transfer the connections that end at it
 from the current outputs (components earlier in the order have already stepped, so the value is at t_{n+1}; later
@@ -30,11 +26,10 @@ outputs at t_n, set all inputs, step all components, get all outputs: one step o
 once, values live in preallocated contiguous ctypes buses, and the loop calls FMPy's raw function pointers. After a
 step the *connected* outputs are read, together (same FMI call) with the unconnected outputs an every-step
 :class:`~cosim.recorder.Recorder` samples; an observer reads any other variable it samples when it samples it, with
-one batched get per component and type (:meth:`Master.sampler`).
+one batched get per component and type (:meth:`Master.sampler`; the buses: :mod:`.buses`).
 
-**Interruption.** :meth:`Master.interrupt` (what :class:`StopOnSignals` calls on SIGINT/SIGTERM) asks the loop to
-stop at the next step boundary: no exception is raised inside an FMU's code, the instances are freed, and the
-results recorded so far are kept with status ``"interrupted"``.
+**Interruption** (:mod:`.signals`): :meth:`Master.interrupt` stops the loop at the next step boundary; the results
+so far are kept with status ``"interrupted"``.
 
 **Warnings.** Every fmi2Warning message an FMU logs (e.g. a plant leaving its physical envelope) is collected into
 ``meta["warnings"]`` (and so the sidecar) as ``"component: message"``, together with the master's own (a stop time
@@ -49,9 +44,10 @@ every instance is freed as far as FMI allows (nothing more after fmi2Fatal, on a
 from __future__ import annotations
 
 import ctypes
+import difflib
+import functools
 import math
 import signal
-import subprocess
 import time as _time
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -59,19 +55,14 @@ from typing import Any
 
 import numpy as np
 
-from .fmi import (
-    CTYPES,
-    DISCARD,
-    WARNING,
-    CosimError,
-    FmuArchive,
-    Instance,
-    ValueBlock,
-    Variable,
-    close_all,
-    status_name,
-)
+from trailarm.version import revision
+
+from . import stepping
+from .buses import Buses, Slot, bus_type
+from .fmi import CosimError, FmuArchive, Instance, LogRecord, Variable, close_all
+from .graph import algebraic_loops, connected_inputs, feedthrough_edges, gauss_seidel_order, loop_text
 from .recorder import Recorder, Results
+from .signals import Interrupted, StopOnSignals
 from .ssp import (
     ALGORITHMS,
     SspError,
@@ -83,6 +74,7 @@ from .ssp import (
     settable,
     validate_system,
 )
+from .stepping import steps_to
 
 __all__ = ["Master", "CosimError", "Results", "simulate", "gauss_seidel_order", "algebraic_loops",
            "feedthrough_edges", "StopOnSignals", "Interrupted", "MAX_STEPS"]
@@ -90,186 +82,11 @@ __all__ = ["Master", "CosimError", "Results", "simulate", "gauss_seidel_order", 
 #: the most steps one run may take (a stop time of 1e12 s at 1 ms is refused up front, not run for millennia)
 MAX_STEPS = 10**10
 
-_BUS = {"Real": "real", "Integer": "int", "Boolean": "int"}  # Integer and Boolean share one c_int bus
 
-
-# ---------------------------------------------------------------------------------------------- topology
-def _connected_inputs(system: System) -> dict[str, set[str]]:
-    out: dict[str, set[str]] = {name: set() for name in system.components}
-    for conn in system.connections:
-        out[conn.end_element].add(conn.end_connector)
-    return out
-
-
-def feedthrough_edges(system: System) -> list[tuple[str, str, str]]:
-    """Connections whose source output depends instantly on a connected input of its component.
-
-    Returns (start component, end component, connection text) triples, in connection order.
-    """
-    connected = _connected_inputs(system)
-    edges = []
-    for conn in system.connections:
-        model = system.components[conn.start_element].model
-        deps = model.feedthrough.get(conn.start_connector, ())
-        if any(d in connected[conn.start_element] for d in deps):
-            edges.append((conn.start_element, conn.end_element, str(conn)))
-    return edges
-
-
-def gauss_seidel_order(system: System, base_order: list[str]) -> tuple[list[str], list[str]]:
-    """Topologically adjust ``base_order`` so feedthrough producers run before their consumers.
-
-    Returns (order, notes): notes explain every reordering and every broken feedthrough cycle.
-    """
-    preds: dict[str, set[str]] = {name: set() for name in base_order}
-    for a, b, _ in feedthrough_edges(system):
-        if a != b:
-            preds[b].add(a)
-    order: list[str] = []
-    notes: list[str] = []
-    remaining = list(base_order)
-    while remaining:
-        left = set(remaining)
-        ready = [n for n in remaining if not (preds[n] & left)]
-        if ready:
-            pick = ready[0]
-        else:
-            pick = remaining[0]
-            cycle = [n for n in remaining if preds[n] & left]
-            notes.append(f"feedthrough cycle among {', '.join(cycle)}: '{pick}' runs first and sees the outputs of "
-                         f"{', '.join(sorted(preds[pick] & left))} one step late")
-        if pick != remaining[0] and ready:
-            notes.append(f"'{pick}' runs before '{remaining[0]}' because it feeds "
-                         f"{', '.join(sorted(n for n in remaining if pick in preds[n]))} through a feedthrough output")
-        order.append(pick)
-        remaining.remove(pick)
-    return order, notes
-
-
-def algebraic_loops(system: System) -> list[list[str]]:
-    """Cycles of direct-feedthrough dependencies at variable level (``comp.var`` names, each cycle once).
-
-    Graph: connection ``start -> end``; inside a component, input ``u -> output y`` when y depends on u instantly.
-    Each strongly connected component with a cycle yields one representative cycle.
-    """
-    graph: dict[str, list[str]] = {}
-    for conn in system.connections:
-        graph.setdefault(conn.start, []).append(conn.end)
-    connected = _connected_inputs(system)
-    for cname, comp in system.components.items():
-        for out, deps in comp.model.feedthrough.items():
-            for u in deps:
-                if u in connected[cname]:
-                    graph.setdefault(f"{cname}.{u}", []).append(f"{cname}.{out}")
-    # Tarjan's strongly connected components (iterative)
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    on_stack: set[str] = set()
-    stack: list[str] = []
-    sccs: list[list[str]] = []
-    counter = 0
-    for root in list(graph):
-        if root in index:
-            continue
-        work = [(root, iter(graph.get(root, ())))]
-        index[root] = low[root] = counter
-        counter += 1
-        stack.append(root)
-        on_stack.add(root)
-        while work:
-            node, children = work[-1]
-            advanced = False
-            for child in children:
-                if child not in index:
-                    index[child] = low[child] = counter
-                    counter += 1
-                    stack.append(child)
-                    on_stack.add(child)
-                    work.append((child, iter(graph.get(child, ()))))
-                    advanced = True
-                    break
-                if child in on_stack:
-                    low[node] = min(low[node], index[child])
-            if advanced:
-                continue
-            work.pop()
-            if work:
-                low[work[-1][0]] = min(low[work[-1][0]], low[node])
-            if low[node] == index[node]:
-                scc = []
-                while True:
-                    w = stack.pop()
-                    on_stack.discard(w)
-                    scc.append(w)
-                    if w == node:
-                        break
-                if len(scc) > 1 or node in graph.get(node, ()):
-                    sccs.append(scc)
-    loops = []
-    for scc in sccs:
-        members = set(scc)
-        start = min(scc)
-        # shortest cycle back to start inside the SCC (BFS)
-        parent: dict[str, str | None] = {start: None}
-        queue = [start]
-        found = None
-        while queue and found is None:
-            nxt = []
-            for node in queue:
-                for child in graph.get(node, ()):
-                    if child == start:
-                        found = node
-                        break
-                    if child in members and child not in parent:
-                        parent[child] = node
-                        nxt.append(child)
-                if found is not None:
-                    break
-            queue = nxt
-        cycle = []
-        node = found
-        while node is not None:
-            cycle.append(node)
-            node = parent[node]
-        loops.append(list(reversed(cycle)))
-    return loops
-
-
-def _loop_text(loop: list[str]) -> str:
-    return " -> ".join([*loop, loop[0]])
-
-
-_GIT: dict[str, Any] = {}
-
-
-def git_revision() -> str | None:
-    """``git rev-parse HEAD`` of the project (best effort, cached; None outside a git checkout)."""
-    if "rev" not in _GIT:
-        rev = None
-        try:
-            out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent,
-                                 capture_output=True, text=True, timeout=5)
-            if out.returncode == 0:
-                rev = out.stdout.strip() or None
-        except (OSError, subprocess.SubprocessError):
-            rev = None
-        _GIT["rev"] = rev
-    return _GIT["rev"]
-
-
-# ---------------------------------------------------------------------------------------------- runtime slots
-class _Slot:
-    """Runtime data of one component: its instance and preallocated blocks into the master's buses."""
-
-    def __init__(self, name: str, index: int, instance: Instance) -> None:
-        self.name = name
-        self.index = index
-        self.instance = instance
-        self.outputs: list[ValueBlock] = []  # per type, all outputs, views into the output buses
-        self.connected_outputs: list[ValueBlock] = []  # per type, the outputs read after each step (a prefix of the
-        # above): the connected ones, then those an every-step Recorder samples
-        self.inputs: list[ValueBlock] = []  # per type, views into the input buses (connected inputs only)
-        self.transfers: tuple[list, list, list] = ([], [], [])  # incoming (real identity, real linear, int)
+@functools.cache
+def _revision() -> str:
+    """The source revision for the sidecar, asked of git once per process (a sweep runs many masters)."""
+    return revision()
 
 
 class Master:
@@ -302,11 +119,13 @@ class Master:
                  init_tolerance: float = 1e-12, keep_temp: bool = False,
                  archives: dict[Path, FmuArchive] | None = None) -> None:
         self._own_system = not isinstance(system, System)
-        if self._own_system:
+        if not isinstance(system, System):
             system = load_system(system)
         elif any(c.model is None for c in system.components.values()):
             validate_system(system)
         self.system = system
+        #: the validated components (their FMU file and model description), in SSD element order
+        self.components = system.bound()
         self.log = log or (lambda message: None)
         self.algorithm = algorithm or system.algorithm or "gauss-seidel"
         if self.algorithm not in ALGORITHMS:
@@ -348,22 +167,19 @@ class Master:
         self.status = "created"
         self.stop_reason: str | None = None
         self.error: CosimError | None = None
-        self._stop_request: str | None = None
+        self.stop_requested: str | None = None
         self._stop_status = "stopped"
         self.keep_temp = bool(keep_temp)
         self.warnings: list[str] = []
         self._archives: dict[Path, FmuArchive] = {}
         self._shared_archives = archives  # caller-owned extractions (see ``archives``), never cleaned up here
-        self._slots: dict[str, _Slot] = {}
+        self._slots: dict[str, Slot] = {}
         self._instances: list[Instance] = []
-        self._out_index: dict[str, tuple[str, int]] = {}
-        self._in_index: dict[str, tuple[str, int]] = {}
-        self._buses: dict[str, ctypes.Array] = {}
+        self._bus = Buses()
         self._init_time = 0.0
         self._wall_time = 0.0
         self._cpu_time = 0.0
         self._init_sweeps: list[int] = []
-        self._connected_outputs: set[str] = set()
 
     # ------------------------------------------------------------------------------------------ parameters
     def _override(self, qualified: str, value: Any) -> None:
@@ -372,15 +188,11 @@ class Master:
             cname, var_name = self.system.component_of(qualified)
         except SspError as exc:
             raise SspError(f"{where}: {exc}") from None
-        model = self.system.components[cname].model
+        model = self.components[cname].model
         var = model.variables.get(var_name)
         if var is None:
-            import difflib
-
-            close = difflib.get_close_matches(var_name, list(model.variables), n=3, cutoff=0.6)
-            hint = f"; did you mean {' or '.join(repr(f'{cname}.{c}') for c in close)}?" if close else ""
             raise SspError(f"{where}: FMU {model.model_name} of component '{cname}' has no variable "
-                           f"{var_name!r}{hint}")
+                           f"{var_name!r}{_hint(cname, var_name, model.variables)}")
         if not settable(var):
             raise SspError(f"{where}: '{qualified}' (causality {var.causality}) cannot be set before initialization")
         pv = as_parameter_value(var, value, where)
@@ -391,7 +203,7 @@ class Master:
     def __enter__(self) -> Master:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     @property
@@ -429,7 +241,7 @@ class Master:
             for name in self.order:
                 inst = self._slots[name].instance
                 inst.check(inst.enter_initialization_mode(), "fmi2EnterInitializationMode", self.start_time, 0)
-            self._start_inputs()
+            Buses.start_inputs(self._slots, self.parameters)
             self._propagate("initialization mode")
             for name in self.order:
                 inst = self._slots[name].instance
@@ -447,7 +259,7 @@ class Master:
         self._init_time = _time.perf_counter() - started
 
     def _instantiate(self) -> None:
-        for i, (name, comp) in enumerate(self.system.components.items()):
+        for i, (name, comp) in enumerate(self.components.items()):
             shared = self._shared_archives
             archive = self._archives.get(comp.path) or (shared.get(comp.path) if shared is not None else None)
             if archive is None:
@@ -459,7 +271,7 @@ class Master:
             inst = Instance(archive, name)
             self._instances.append(inst)
             inst.instantiate(logging_on=True)
-            self._slots[name] = _Slot(name, i, inst)
+            self._slots[name] = Slot(name, i, inst)
 
     def _prefetch(self) -> set[str]:
         """Unconnected outputs read after every step together with the connected ones (one FMI get per component
@@ -476,115 +288,33 @@ class Master:
                     cname, var = self.variable(name)
                 except KeyError:  # reported by the Recorder's on_start
                     continue
-                if var.causality == "output" and _bus_type(var) is not None:
+                if var.causality == "output" and bus_type(var) is not None:
                     wanted.add(f"{cname}.{var.name}")
         return wanted
 
     def _layout(self) -> None:
-        """Resolve value references once and lay out the contiguous output/input buses."""
+        """Resolve value references once and lay out the contiguous output/input buses (:mod:`.buses`)."""
         system = self.system
-        prefetch = self._prefetch()
-        connected = _connected_inputs(system)
-        outs: dict[str, list[tuple[_Slot, list[Variable]]]] = {"Real": [], "Integer": [], "Boolean": []}
-        ins: dict[str, list[tuple[_Slot, list[Variable]]]] = {"Real": [], "Integer": [], "Boolean": []}
-        for name, slot in self._slots.items():
-            model = slot.instance.model
-            used = {c.start_connector for c in system.connections if c.start_element == name}
-            for type_ in outs:
-                ovars = [v for v in model.outputs if _bus_type(v) == type_]
-                ovars = ([v for v in ovars if v.name in used]
-                         + [v for v in ovars if v.name not in used and f"{name}.{v.name}" in prefetch]
-                         + [v for v in ovars if v.name not in used and f"{name}.{v.name}" not in prefetch])
-                ivars = [model.variables[c] for c in system.components[name].connectors
-                         if c in connected[name] and _bus_type(model.variables[c]) == type_]
-                outs[type_].append((slot, ovars))
-                ins[type_].append((slot, ivars))
-        for kind, table, index in (("out", outs, self._out_index), ("in", ins, self._in_index)):
-            sizes = {"real": 0, "int": 0}
-            for type_, rows in table.items():
-                sizes[_BUS[type_]] += sum(len(v) for _, v in rows)
-            buses = {bus: (CTYPES["Real" if bus == "real" else "Integer"] * max(size, 1))()
-                     for bus, size in sizes.items()}
-            offset = {"real": 0, "int": 0}
-            for type_, rows in table.items():
-                bus = _BUS[type_]
-                for slot, variables in rows:
-                    if not variables:
-                        continue
-                    block = ValueBlock(type_, variables, buses[bus], offset[bus])
-                    (slot.outputs if kind == "out" else slot.inputs).append(block)
-                    if kind == "out":
-                        used = {c.start_connector for c in system.connections if c.start_element == slot.name}
-                        k = sum(1 for v in variables if v.name in used or f"{slot.name}.{v.name}" in prefetch)
-                        if k:
-                            slot.connected_outputs.append(ValueBlock(type_, variables[:k], buses[bus], offset[bus]))
-                    for j, v in enumerate(variables):
-                        index[f"{slot.name}.{v.name}"] = (bus, offset[bus] + j)
-                    offset[bus] += len(variables)
-            self._buses[f"{kind}_real"], self._buses[f"{kind}_int"] = buses["real"], buses["int"]
-        self._connected_outputs = {c.start for c in system.connections} | prefetch
-        for conn in system.connections:
-            bus, s = self._out_index[conn.start]
-            _, d = self._in_index[conn.end]
-            rid, rlin, iid = self._slots[conn.end_element].transfers
-            if bus == "int":
-                iid.append((d, s))
-            elif conn.gain == 1.0 and conn.bias == 0.0:
-                rid.append((d, s))
-            else:
-                rlin.append((d, s, conn.gain, conn.bias))
-
-    def _start_inputs(self) -> None:
-        """Fill the input buses with the inputs' start values (or their parameter-binding values)."""
-        for slot in self._slots.values():
-            model, bound = slot.instance.model, self.parameters.get(slot.name, {})
-            for block in slot.inputs:
-                for j, var_name in enumerate(block.names):
-                    value = bound.get(var_name, model.variables[var_name].start)
-                    if value is None:
-                        value = 0
-                    block.values[j] = float(value) if block.type == "Real" else int(value)
-
-    def _sweep(self, t: float) -> None:
-        ob, ib = self._buses["out_real"], self._buses["in_real"]
-        oi, ii = self._buses["out_int"], self._buses["in_int"]
-        for name in self.order:
-            slot = self._slots[name]
-            rid, rlin, iid = slot.transfers
-            for d, s in rid:
-                ib[d] = ob[s]
-            for d, s, g, b in rlin:
-                ib[d] = g * ob[s] + b
-            for d, s in iid:
-                ii[d] = oi[s]
-            inst = slot.instance
-            for block in slot.inputs:
-                inst.check(inst.set(block), f"fmi2Set{block.type} of inputs {', '.join(block.names)}", t, self.n)
-            for block in slot.outputs:
-                inst.check(inst.get(block), f"fmi2Get{block.type} of outputs {', '.join(block.names)}", t, self.n)
-
-    def _read_outputs(self, t: float) -> None:
-        for slot in self._slots.values():
-            inst = slot.instance
-            for block in slot.outputs:
-                inst.check(inst.get(block), f"fmi2Get{block.type} of outputs {', '.join(block.names)}", t, self.n)
+        self._bus.layout(self._slots, self.components, system.connections, connected_inputs(system), self._prefetch())
 
     def _propagate(self, phase: str) -> None:
-        self._read_outputs(self.start_time)  # the first transfer must see the FMUs' outputs, not an empty bus
-        ib, ii = self._buses["in_real"], self._buses["in_int"]
-        in_real = np.frombuffer(ib, dtype=np.float64)
+        self._bus.read_outputs(list(self._slots.values()), self.start_time, self.n)  # the first transfer must
+        # see the FMUs' outputs, not an empty bus
+        ib, ii = self._bus.arrays["in_real"], self._bus.arrays["in_int"]
+        in_real = self._bus.input_reals()
+        in_order = [self._slots[name] for name in self.order]
         max_sweeps = self.max_init_iterations if self.algebraic_loops else len(self._slots) + 1
         before_r, before_i = bytes(ib), bytes(ii)
         change = 0.0
         for sweep in range(1, max_sweeps + 1):
             previous = in_real.copy()
-            self._sweep(self.start_time)
+            self._bus.sweep(in_order, self.start_time, self.n)
             after_r, after_i = bytes(ib), bytes(ii)
             if after_r == before_r and after_i == before_i:
                 self._init_sweeps.append(sweep)
                 if self.algebraic_loops:
                     self.log(f"initialization ({phase}): algebraic loop(s) "
-                             f"{'; '.join(_loop_text(lp) for lp in self.algebraic_loops)} converged in {sweep} sweeps")
+                             f"{'; '.join(loop_text(lp) for lp in self.algebraic_loops)} converged in {sweep} sweeps")
                 return
             with np.errstate(invalid="ignore"):
                 change = float(np.max(np.abs(in_real - previous) / (1.0 + np.abs(previous)))) if in_real.size else 0.0
@@ -593,7 +323,7 @@ class Master:
                 self.log(f"initialization ({phase}): algebraic loop(s) converged to {change:.1e} in {sweep} sweeps")
                 return
             before_r, before_i = after_r, after_i
-        loops = "; ".join(_loop_text(lp) for lp in self.algebraic_loops)
+        loops = "; ".join(loop_text(lp) for lp in self.algebraic_loops)
         what = f"algebraic loop {loops}" if loops else "the initial values"
         raise CosimError(f"initialization ({phase}): {what} did not converge in {max_sweeps} sweeps (last relative "
                          f"change {change:.3g}); break the loop, e.g. with an output that does not depend instantly "
@@ -604,8 +334,8 @@ class Master:
     def output_names(self) -> list[str]:
         """Every Real/Integer/Boolean output as ``component.variable``, in component then FMU order."""
         names = []
-        for cname, comp in self.system.components.items():
-            names += [f"{cname}.{v.name}" for v in comp.model.outputs if _bus_type(v) is not None]
+        for cname, comp in self.components.items():
+            names += [f"{cname}.{v.name}" for v in comp.model.outputs if bus_type(v) is not None]
         return names
 
     def variable(self, qualified: str) -> tuple[str, Variable]:
@@ -614,13 +344,10 @@ class Master:
             cname, var_name = self.system.component_of(qualified)
         except SspError as exc:
             raise KeyError(str(exc)) from None
-        model = self.system.components[cname].model
+        model = self.components[cname].model
         if var_name not in model.variables:
-            import difflib
-
-            close = difflib.get_close_matches(var_name, list(model.variables), n=3, cutoff=0.6)
-            hint = f"; did you mean {' or '.join(repr(f'{cname}.{c}') for c in close)}?" if close else ""
-            raise KeyError(f"component '{cname}' ({model.model_name}) has no variable {var_name!r}{hint}")
+            raise KeyError(f"component '{cname}' ({model.model_name}) has no variable {var_name!r}"
+                           f"{_hint(cname, var_name, model.variables)}")
         return cname, model.variables[var_name]
 
     def variable_info(self, names: Iterable[str]) -> dict[str, tuple[str, str | None]]:
@@ -628,7 +355,7 @@ class Master:
         out = {}
         for name in names:
             cname, var = self.variable(name)
-            con = self.system.components[cname].connectors.get(var.name)
+            con = self.components[cname].connectors.get(var.name)
             out[name] = (var.type if var.type != "Enumeration" else "Integer",
                          (con.unit if con is not None and con.unit else var.unit))
         return out
@@ -640,50 +367,9 @@ class Master:
         (unconnected outputs included) are read when sampled, with one FMI get per component and type (status
         checked). String variables cannot be sampled.
         """
-        views = {key: np.frombuffer(bus, dtype=np.float64 if key.endswith("real") else np.int32)
-                 for key, bus in self._buses.items()}
-        copies: dict[str, tuple[list[int], list[int]]] = {}
-        probes: dict[tuple[str, str], tuple[list[Variable], list[int]]] = {}
-        for col, name in enumerate(names):
-            cname, var = self.variable(name)
-            qualified = f"{cname}.{var.name}"
-            if qualified in self._connected_outputs:  # connected or prefetched: refreshed in the buses every step
-                bus, i = self._out_index[qualified]
-                src, dst = copies.setdefault(f"out_{bus}", ([], []))
-            elif qualified in self._in_index:
-                bus, i = self._in_index[qualified]
-                src, dst = copies.setdefault(f"in_{bus}", ([], []))
-            else:
-                if _bus_type(var) is None:
-                    raise KeyError(f"'{name}' is a {var.type} variable; only Real, Integer and Boolean variables can "
-                                   f"be recorded")
-                vars_, cols = probes.setdefault((cname, _bus_type(var)), ([], []))
-                vars_.append(var)
-                cols.append(col)
-                continue
-            src.append(i)
-            dst.append(col)
-        plan_copies = [(views[key], np.array(src, dtype=np.intp), np.array(dst, dtype=np.intp))
-                       for key, (src, dst) in copies.items()]
-        plan_probes = []
-        for (cname, type_), (vars_, cols) in probes.items():
-            block = ValueBlock(type_, vars_)
-            view = np.frombuffer(block.values, dtype=np.float64 if type_ == "Real" else np.int32)[:block.n]
-            plan_probes.append((self._slots[cname].instance, block, view, np.array(cols, dtype=np.intp)))
+        return self._bus.sampler(names, self.variable, self._slots, lambda: (self.time, self.n))
 
-        def fill(row: np.ndarray) -> None:
-            for view, src, dst in plan_copies:
-                row[dst] = view[src]
-            for inst, block, view, dst in plan_probes:
-                status = inst.get(block)
-                if status > WARNING:
-                    inst.check(status, f"fmi2Get{block.type} of {', '.join(block.names)} (recording)", self.time,
-                               self.n)
-                row[dst] = view
-
-        return fill
-
-    def bus_rows(self, names: list[str]) -> tuple[list[tuple[int, ctypes.Array, int]], int, np.ndarray] | None:
+    def bus_rows(self, names: list[str]) -> tuple[list[tuple[int, ctypes.Array[Any], int]], int, np.ndarray] | None:
         """Raw-snapshot recording plan, when every one of ``names`` is a Real kept fresh in a bus (connected or
         prefetched output, connected input); else None (use :meth:`sampler`).
 
@@ -691,43 +377,15 @@ class Master:
         ``(offset, bus, nbytes)`` in ``segments`` fills a float64 row of ``width`` values, and ``row[columns]`` are
         the values of ``names`` -- one memmove per bus and step, the column selection once per chunk.
         """
-        src: list[int] = []
-        buses: dict[str, int] = {}
-        for name in names:
-            cname, var = self.variable(name)
-            qualified = f"{cname}.{var.name}"
-            if qualified in self._connected_outputs:
-                bus, i = self._out_index[qualified]
-                key = f"out_{bus}"
-            elif qualified in self._in_index:
-                bus, i = self._in_index[qualified]
-                key = f"in_{bus}"
-            else:
-                return None
-            if bus != "real" or var.type != "Real":
-                return None
-            buses.setdefault(key, 0)
-            src.append((key, i))
-        width = 0
-        segments = []
-        for key in buses:
-            bus = self._buses[key]
-            buses[key] = width
-            segments.append((width * 8, bus, ctypes.sizeof(bus)))
-            width += len(bus)
-        columns = np.array([buses[key] + i for key, i in src], dtype=np.intp)
-        return segments, width, columns
+        return self._bus.bus_rows(names, self.variable)
 
     def get(self, name: str) -> Any:
         """Current value of ``"component.variable"`` (from the buses, or one FMI get)."""
         cname, var = self.variable(name)
         qualified = f"{cname}.{var.name}"
-        fresh_in_bus = self.status != "running" or qualified in self._connected_outputs
-        for index, kind in ((self._out_index, "out"), (self._in_index, "in")):
-            if qualified in index and (kind == "in" or fresh_in_bus):
-                bus, i = index[qualified]
-                value = self._buses[f"{kind}_{bus}"][i]
-                return bool(value) if var.type == "Boolean" else value
+        found, value = self._bus.value(qualified, var, self.status != "running" or qualified in self._bus.fresh)
+        if found:
+            return value
         inst = self._slots[cname].instance
         status, values = inst.get_values([var])
         inst.check(status, f"fmi2Get{var.type} of {var.name}", self.time, self.n)
@@ -737,7 +395,7 @@ class Master:
         """Set an unconnected input or a tunable parameter between steps (a manipulator's job; status checked)."""
         cname, var = self.variable(name)
         qualified = f"{cname}.{var.name}"
-        if qualified in self._in_index:
+        if qualified in self._bus.in_index:
             raise CosimError(f"'{qualified}' is fed by a connection; setting it would be overwritten at the next "
                              f"transfer")
         if not (var.causality == "input" or (var.causality == "parameter" and var.variability == "tunable")):
@@ -746,7 +404,7 @@ class Master:
         inst = self._slots[cname].instance
         inst.check(inst.set_values([var], [value]), f"fmi2Set{var.type} of {var.name}", self.time, self.n)
 
-    def fmu_messages(self, component: str) -> list:
+    def fmu_messages(self, component: str) -> list[LogRecord]:
         """Every log message the component's FMU instance sent (oldest first, last 200), as LogRecords."""
         if component not in self._slots:
             raise KeyError(f"no instantiated component {component!r} (components: {', '.join(self.system.components)})")
@@ -754,24 +412,17 @@ class Master:
 
     def request_stop(self, reason: str) -> None:
         """Ask the master to stop after the current step (status ``"stopped"``, results kept)."""
-        self._stop_request = reason
+        self.stop_requested = reason
 
     def interrupt(self, signum: int | None = None) -> None:
         """Ask the master to stop at the next step boundary with status ``"interrupted"`` (safe to call from a
         signal handler: it only sets a flag)."""
         name = signal.Signals(signum).name if signum is not None else "a request"
-        if self._stop_request is None:
-            self._stop_request = f"interrupted by {name}"
+        if self.stop_requested is None:
+            self.stop_requested = f"interrupted by {name}"
         self._stop_status = "interrupted"
 
     # ------------------------------------------------------------------------------------------ run
-    def _steps_to(self, stop_time: float) -> int:
-        span = (stop_time - self.start_time) / self.step_size
-        n = round(span)
-        if abs(span - n) > 1e-9 * max(1.0, abs(span)):
-            n = math.ceil(span)
-        return int(n)
-
     def run(self, stop_time: float | None = None) -> Results:
         """Initialize (if needed), step to ``stop_time`` (default: the system's stopTime) and close.
 
@@ -797,7 +448,7 @@ class Master:
         if span > MAX_STEPS:
             raise SspError(f"stop time {stop!r} s is {span:.3g} steps of {self.step_size!r} s, more than the "
                            f"{MAX_STEPS:.0e} one run may take; give a smaller --stop-time")
-        self.n_end = self._steps_to(stop)
+        self.n_end = steps_to(self.start_time, self.step_size, stop)
         end = self.start_time + self.n_end * self.step_size
         if end != stop and abs(end - stop) > 1e-9 * max(1.0, abs(stop)):
             self._note(f"stop time {stop!r} s is not on the step grid of {self.step_size!r} s: the run ends at the "
@@ -813,17 +464,17 @@ class Master:
             started = True
             t_loop, c_loop = _time.perf_counter(), _time.process_time()
             try:
-                if self._stop_request is not None:  # interrupted during initialization
+                if self.stop_requested is not None:  # interrupted during initialization
                     pass
-                elif self.algorithm == "jacobi":
-                    self._loop_jacobi(self.n_end)
                 else:
-                    self._loop_gauss_seidel(self.n_end)
+                    step = stepping.jacobi if self.algorithm == "jacobi" else stepping.gauss_seidel
+                    step(self, [self._slots[name] for name in self.order], self._bus.arrays, self.observers,
+                         self.n_end)
             finally:
                 self._wall_time = _time.perf_counter() - t_loop
                 self._cpu_time = _time.process_time() - c_loop
-            if self._stop_request is not None:
-                status, self.stop_reason = self._stop_status, self._stop_request
+            if self.stop_requested is not None:
+                status, self.stop_reason = self._stop_status, self.stop_requested
                 if status == "interrupted":
                     self.stop_reason += f" at t={self.time!r} s"
             else:
@@ -867,109 +518,6 @@ class Master:
                     seen.add(text)
                     self.warnings.append(text)
 
-    def _fail(self, slot: _Slot, function: str, status: int, t: float, n: int) -> None:
-        inst = slot.instance
-        extra = ""
-        if status == DISCARD:
-            terminated, last = inst.terminated(), inst.last_successful_time()
-            parts = []
-            if terminated is not None:
-                parts.append(f"terminated={terminated}")
-            if last is not None:
-                parts.append(f"lastSuccessfulTime={last!r} s")
-            if parts:
-                extra = "FMU status: " + ", ".join(parts)
-        inst.check(status, function, t, n, extra)
-        raise CosimError(f"{function} returned {status_name(status)}")  # not reached: check raises
-
-    def _step_outputs(self, slot: _Slot) -> list[ValueBlock]:
-        """Output blocks read after each step: the connected outputs (observers read what else they sample)."""
-        return slot.connected_outputs
-
-    def _loop_jacobi(self, n_end: int) -> None:
-        ob, ib = self._buses["out_real"], self._buses["in_real"]
-        oi, ii = self._buses["out_int"], self._buses["in_int"]
-        slots = [self._slots[name] for name in self.order]
-        rid = [tr for s in slots for tr in s.transfers[0]]
-        rlin = [tr for s in slots for tr in s.transfers[1]]
-        iid = [tr for s in slots for tr in s.transfers[2]]
-        comp = {s.name: s.instance.hot_component for s in slots}
-        sets = [(s.instance.hot(f"fmi2Set{b.type}"), comp[s.name], b.vrs, ctypes.c_size_t(b.n), b.values, s,
-                 f"fmi2Set{b.type}") for s in slots for b in s.inputs]
-        steps = [(s.instance.hot("fmi2DoStep"), comp[s.name], s) for s in slots]
-        gets = [(s.instance.hot(f"fmi2Get{b.type}"), comp[s.name], b.vrs, ctypes.c_size_t(b.n), b.values, s,
-                 f"fmi2Get{b.type}") for s in slots for b in self._step_outputs(s)]
-        on_step = [o.on_step for o in self.observers]
-        t0, h, fail = self.start_time, self.step_size, self._fail
-        for n in range(self.n, n_end):
-            t = t0 + n * h
-            for d, s in rid:
-                ib[d] = ob[s]
-            for d, s, g, b in rlin:
-                ib[d] = g * ob[s] + b
-            for d, s in iid:
-                ii[d] = oi[s]
-            for fn, c, vr, k, val, slot, name in sets:
-                st = fn(c, vr, k, val)
-                if st > 1:
-                    fail(slot, name, st, t, n)
-            for fn, c, slot in steps:
-                st = fn(c, t, h, 1)
-                if st > 1:
-                    fail(slot, "fmi2DoStep", st, t, n)
-            for fn, c, vr, k, val, slot, name in gets:
-                st = fn(c, vr, k, val)
-                if st > 1:
-                    fail(slot, name, st, t0 + (n + 1) * h, n + 1)
-            self.n = n1 = n + 1
-            t1 = t0 + n1 * h
-            for cb in on_step:
-                cb(n1, t1, self)
-            if self._stop_request is not None:
-                return
-
-    def _loop_gauss_seidel(self, n_end: int) -> None:
-        ob, ib = self._buses["out_real"], self._buses["in_real"]
-        oi, ii = self._buses["out_int"], self._buses["in_int"]
-        plan = []
-        for name in self.order:
-            s = self._slots[name]
-            inst = s.instance
-            sets = [(inst.hot(f"fmi2Set{b.type}"), b.vrs, ctypes.c_size_t(b.n), b.values, f"fmi2Set{b.type}")
-                    for b in s.inputs]
-            gets = [(inst.hot(f"fmi2Get{b.type}"), b.vrs, ctypes.c_size_t(b.n), b.values, f"fmi2Get{b.type}")
-                    for b in self._step_outputs(s)]
-            plan.append((s.transfers[0], s.transfers[1], s.transfers[2], inst.hot_component, sets,
-                         inst.hot("fmi2DoStep"), gets, s))
-        on_step = [o.on_step for o in self.observers]
-        t0, h, fail = self.start_time, self.step_size, self._fail
-        for n in range(self.n, n_end):
-            t = t0 + n * h
-            for rid, rlin, iid, c, sets, do_step, gets, slot in plan:
-                for d, s in rid:
-                    ib[d] = ob[s]
-                for d, s, g, b in rlin:
-                    ib[d] = g * ob[s] + b
-                for d, s in iid:
-                    ii[d] = oi[s]
-                for fn, vr, k, val, name in sets:
-                    st = fn(c, vr, k, val)
-                    if st > 1:
-                        fail(slot, name, st, t, n)
-                st = do_step(c, t, h, 1)
-                if st > 1:
-                    fail(slot, "fmi2DoStep", st, t, n)
-                for fn, vr, k, val, name in gets:
-                    st = fn(c, vr, k, val)
-                    if st > 1:
-                        fail(slot, name, st, t0 + (n + 1) * h, n + 1)
-            self.n = n1 = n + 1
-            t1 = t0 + n1 * h
-            for cb in on_step:
-                cb(n1, t1, self)
-            if self._stop_request is not None:
-                return
-
     # ------------------------------------------------------------------------------------------ metadata / close
     def meta(self, status: str | None = None) -> dict[str, Any]:
         """Run metadata (also written to the results' JSON sidecar)."""
@@ -983,7 +531,7 @@ class Master:
             "algorithm": self.algorithm,
             "order": list(self.order),
             "order_notes": list(self.order_notes),
-            "algebraic_loops": [_loop_text(lp) for lp in self.algebraic_loops],
+            "algebraic_loops": [loop_text(lp) for lp in self.algebraic_loops],
             "step_size": self.step_size,
             "start_time": self.start_time,
             "stop_time": self.start_time + self.n_end * self.step_size,
@@ -995,7 +543,7 @@ class Master:
             "cpu_time": self._cpu_time,
             "us_per_step": (wall / self.n * 1e6) if self.n else None,
             "real_time_factor": (sim_time / wall) if wall > 0 else None,
-            "git_revision": git_revision(),
+            "git_revision": _revision(),
             "parameters": params,
             "parameter_origins": dict(self.parameter_origins),
             "status": status or self.status,
@@ -1025,74 +573,6 @@ class Master:
         self.status = "closed"
 
 
-def _bus_type(var: Variable) -> str | None:
-    if var.type in ("Real", "Integer", "Boolean"):
-        return var.type
-    if var.type == "Enumeration":
-        return "Integer"
-    return None
-
-
-class Interrupted(Exception):
-    """SIGINT/SIGTERM arrived while no master was attached (loading, writing): ``signum`` tells which."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(f"interrupted by {signal.Signals(signum).name}")
-        self.signum = signum
-
-    @property
-    def exit_code(self) -> int:
-        """The shell convention: 128 + signal number (130 for SIGINT, 143 for SIGTERM)."""
-        return 128 + self.signum
-
-
-class StopOnSignals:
-    """Context manager: SIGINT and SIGTERM stop a run cleanly instead of killing it.
-
-    While a master is attached (:meth:`attach`, before its FMUs are loaded) a signal only calls
-    :meth:`Master.interrupt`: the loop ends at the next step boundary, the FMUs are freed, and the results so far are
-    written with status ``"interrupted"`` -- no exception ever runs inside an FMU's code (where pythonfmu would turn
-    it into fmi2Fatal). Without an attached master (loading, unpacking) the handler raises :class:`Interrupted`, so
-    the caller's ``finally`` blocks remove temporary files. ``signum`` is the first signal received (None if none);
-    the previous handlers are restored on exit. Main thread only.
-    """
-
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-        self.master: Master | None = None
-        self._previous: dict[int, Any] = {}
-
-    def __enter__(self) -> StopOnSignals:
-        for sig in self.SIGNALS:
-            self._previous[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
-
-    def attach(self, master: Master | None) -> None:
-        """From now on, signals interrupt ``master`` at a step boundary (None: raise Interrupted again)."""
-        self.master = master
-        if master is not None and self.signum is not None:
-            master.interrupt(self.signum)
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        first = self.signum is None
-        if first:
-            self.signum = signum
-        if self.master is not None:
-            self.master.interrupt(signum)
-        elif first:
-            raise Interrupted(signum)
-
-    @property
-    def exit_code(self) -> int | None:
-        return 128 + self.signum if self.signum is not None else None
-
-
 def simulate(system_or_path: System | str | Path, stop_time: float | None = None, **kw: Any) -> Results:
     """Load (if a path), run and close: ``simulate("ssp/x.ssp", 2.0, algorithm="jacobi")``.
 
@@ -1100,3 +580,9 @@ def simulate(system_or_path: System | str | Path, stop_time: float | None = None
     """
     with Master(system_or_path, **kw) as master:
         return master.run(stop_time)
+
+
+def _hint(cname: str, var_name: str, names: Iterable[str]) -> str:
+    """``"; did you mean 'c.x'?"`` for the variables of component ``cname`` close to ``var_name``."""
+    close = difflib.get_close_matches(var_name, list(names), n=3, cutoff=0.6)
+    return f"; did you mean {' or '.join(repr(f'{cname}.{c}') for c in close)}?" if close else ""

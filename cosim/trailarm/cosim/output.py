@@ -20,17 +20,20 @@ import errno
 import json
 import os
 import stat
+import sys
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
-try:
-    import fcntl
-except ImportError:  # pragma: no cover - not POSIX
+from trailarm.errors import TrailarmError
+
+if sys.platform == "win32":  # pragma: no cover - not POSIX: no advisory lock (the lock file still names the owner)
     fcntl = None
+else:
+    import fcntl
 
 
-class OutputError(ValueError):
+class OutputError(TrailarmError, ValueError):
     """A results file that cannot be written; the message names the path and says what to do."""
 
 
@@ -69,15 +72,13 @@ class OutputFile:
         self.path = Path(path)
         self.sidecar = sidecar_path(self.path)
         self._fd: int | None = None
-        self.fh = None
         self._lock_path: Path | None = None
-        self.tmp: Path | None = None
         self.committed = False
         self._check(protect)
         self._lock()
+        self.tmp = self.folder / f".{self.path.name}.{os.getpid()}.partial"
         try:
-            self.tmp = self.folder / f".{self.path.name}.{os.getpid()}.partial"
-            self.fh = open(self.tmp, "w", newline="")  # noqa: SIM115 - closed by commit/abort
+            self.fh: TextIO = open(self.tmp, "w", newline="")  # noqa: SIM115 - closed by commit/abort
         except OSError as exc:
             self._unlock()
             raise OutputError(f"output {self.path}: cannot create a file in {self.folder}: {os_error_text(exc)}") \
@@ -205,11 +206,11 @@ class OutputFile:
 
     def abort(self) -> None:
         """Remove the temporary files and release the lock (idempotent; the previous output stays untouched)."""
-        if self.fh is not None and not self.fh.closed:
+        if not self.fh.closed:
             try:
                 self.fh.close()
             except OSError:
                 pass
-        if self.tmp is not None and not self.committed:
+        if not self.committed:
             self.tmp.unlink(missing_ok=True)
         self._unlock()

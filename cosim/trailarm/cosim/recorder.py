@@ -43,16 +43,22 @@ class Observer(Protocol):
 
 _memmove = ctypes.memmove
 
+
+def _not_started(row: np.ndarray) -> None:
+    raise RuntimeError("Recorder: on_start was not called")  # the sampler is set by on_start
+
 # ---------------------------------------------------------------------------------------------- CSV helpers
 _NUMPY_TYPES = {"Real": np.float64, "Integer": np.int64, "Boolean": np.bool_}
 
 
-def _row_format(types: list[str]) -> str:
+def row_format(types: list[str]) -> str:
+    """The %-format of one CSV row: time, then each column by its type (exact: reads back bit for bit)."""
     # %r on Python floats is the shortest text that reads back bit-identically; integers/booleans as integers
     return ",".join(["%r"] + ["%d" if t in ("Integer", "Boolean") else "%r" for t in types]) + "\n"
 
 
-def _write_rows(fh, fmt: str, times: np.ndarray, values: np.ndarray) -> None:
+def write_rows(fh: Any, fmt: str, times: np.ndarray, values: np.ndarray) -> None:
+    """Write the rows (time, values) to the open text file ``fh`` in the :func:`row_format` ``fmt``."""
     if len(times) == 0:
         return
     table = np.column_stack([times, values]).tolist()  # Python floats, for %r
@@ -128,28 +134,29 @@ class Results:
         self.csv_path = csv_path
 
     # -------------------------------------------------------------- lazy loading of streamed results
-    def _load(self) -> None:
-        if self._data is not None:
-            return
-        assert self.csv_path is not None
+    def _load(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """(time, data), read from the streamed CSV on first use."""
+        if self._time is not None and self._data is not None:
+            return self._time, self._data
+        assert self.csv_path is not None, "Results hold either their data or the CSV that has them"
         header = read_header(self.csv_path)
         table = np.loadtxt(self.csv_path, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64)
         if table.size == 0:
             table = np.zeros((0, len(header)))
-        self._time = table[:, 0].copy()
-        self._data = {}
+        time = table[:, 0].copy()
+        data: dict[str, np.ndarray] = {}
         for i, name in enumerate(header[1:], 1):
-            self._data[name] = table[:, i].astype(_NUMPY_TYPES.get(self.types.get(name, "Real"), np.float64))
+            data[name] = table[:, i].astype(_NUMPY_TYPES.get(self.types.get(name, "Real"), np.float64))
+        self._time, self._data = time, data
+        return time, data
 
     @property
     def time(self) -> np.ndarray:
-        self._load()
-        return self._time
+        return self._load()[0]
 
     @property
     def data(self) -> dict[str, np.ndarray]:
-        self._load()
-        return self._data
+        return self._load()[1]
 
     @property
     def steps(self) -> np.ndarray:
@@ -212,7 +219,7 @@ class Results:
         out = OutputFile(path)
         try:
             out.write(header_line(names))
-            _write_rows(out, _row_format(types), self.time, values)
+            write_rows(out, row_format(types), self.time, values)
             out.commit(_jsonable(self.metadata()))
         finally:
             out.abort()
@@ -280,10 +287,10 @@ class Recorder:
         self._fh: OutputFile | None = None
         self._out: OutputFile | None = None
         self._chunks: list[tuple[np.ndarray, np.ndarray]] = []
-        self._buf: np.ndarray | None = None
-        self._steps: np.ndarray | None = None
+        self._buf = np.empty((0, 0), dtype=np.float64)  # (chunk, len(names)) from on_start
+        self._steps = np.empty(0, dtype=np.int64)
         self._rows = 0
-        self._fill: Callable[[np.ndarray], None] | None = None
+        self._fill: Callable[[np.ndarray], None] = _not_started
         self._t0 = 0.0
         self._h = 1.0
         self._fmt = ""
@@ -347,12 +354,12 @@ class Recorder:
             self._raw = None
         self._rows = 0
         self._chunks = []
-        self._fmt = _row_format([self.types[n] for n in self.names])
+        self._fmt = row_format([self.types[n] for n in self.names])
         if self.path is not None:
             for name in self.names:
                 check_column(name)
-            self.open_output()
-            self._fh = self._out
+            self._fh = self._out if self._out is not None else OutputFile(self.path)
+            self._out = self._fh
             self._fh.write(header_line(self.names))
         self._record(master.n)
 
@@ -378,13 +385,13 @@ class Recorder:
         self._last_recorded = n
 
     def _flush(self) -> None:
-        if self._buf is None or self._rows == 0:
+        if self._rows == 0:  # (also before on_start)
             return
         if self._raw is not None:
             self._buf[:self._rows] = self._raw[:self._rows, self._columns]
         steps, values = self._steps[:self._rows], self._buf[:self._rows]
         if self._fh is not None:
-            _write_rows(self._fh, self._fmt, self._t0 + steps * self._h, values)
+            write_rows(self._fh, self._fmt, self._t0 + steps * self._h, values)
             self._fh.flush()
         else:
             self._chunks.append((steps.copy(), values.copy()))
@@ -411,7 +418,7 @@ class Recorder:
         else:
             steps, values = np.zeros(0, np.int64), np.zeros((0, len(self.names)))
         time = self._t0 + steps * self._h
-        data = {name: values[:, i].astype(_NUMPY_TYPES.get(self.types[name], np.float64))
+        data: dict[str, np.ndarray] = {name: values[:, i].astype(_NUMPY_TYPES.get(self.types[name], np.float64))
                 for i, name in enumerate(self.names)}
         return Results(time, data, self.units, meta, status, error, exception, steps=steps, types=self.types)
 

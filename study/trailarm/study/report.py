@@ -181,11 +181,11 @@ def _case_result(case_name: str, actuator: str, mode: str, out_dir: Path, result
 
 def assemble(results: list[dict]) -> dict:
     """The ride_report.json structure (issue #5): cases -> actuator -> signal -> metric -> passive/active/%."""
-    from trailarm.cosim.master import git_revision
     from trailarm.study.ride import reduction_pct
+    from trailarm.version import revision
 
     by_key = {(r["case"], r["actuator"], r["mode"]): r for r in results}
-    report: dict = {"revision": git_revision(), "cases": {}, "runs": {}, "summary": {}, "paper": {},
+    report: dict = {"revision": revision(), "cases": {}, "runs": {}, "summary": {}, "paper": {},
                     "settings": {"road_mode": "space", "road_h_m": 0.04, "rms_window": "whole run",
                                  "weightings": {s: {"weighting": w, "k": k} for s, (_, w, k) in SIGNALS.items()},
                                  "ssp": _relative(str(VEHICLE_SSP))}}

@@ -358,7 +358,7 @@ def _write_series(path: Path, series: dict[str, Any]) -> None:
     """A recorded run as the master's CSV format (``time``, then ``component.variable``; exact text)."""
     import numpy as np
 
-    from trailarm.cosim.recorder import _row_format, _write_rows
+    from trailarm.cosim.recorder import row_format, write_rows
 
     names = series["names"]
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -367,7 +367,7 @@ def _write_series(path: Path, series: dict[str, Any]) -> None:
         np.zeros((len(series["time"]), 0))
     with open(tmp, "w", newline="") as fh:
         fh.write(",".join(["time", *names]) + "\n")
-        _write_rows(fh, _row_format([series["types"].get(n, "Real") for n in names]), series["time"], values)
+        write_rows(fh, row_format([series["types"].get(n, "Real") for n in names]), series["time"], values)
     os.replace(tmp, path)
 
 
