@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 
 import numpy as np
 import pytest
@@ -262,6 +263,8 @@ def test_recorder_decimation_streaming_and_csv_round_trip(chain, tmp_path):
                 "status"):
         assert key in side
     assert side["step_size"] == 1e-3 and side["algorithm"] == "gauss-seidel" and side["status"] == "completed"
+    # trailarm.version.revision(): the commit, "+dirty" for a tree with local changes, "unknown" outside a checkout
+    assert re.fullmatch(r"[0-9a-f]{40}(\+dirty)?|unknown", side["git_revision"]), side["git_revision"]
     back = Results.from_csv(out)
     np.testing.assert_array_equal(back.time, mem.time)
     assert back["p1.yb"].dtype == np.bool_ and back.units["p1.u"] == "m"

@@ -18,15 +18,13 @@ recomputed at exit).
 feedthrough output runs before the components it feeds; algebraic loops are reported (``Master.algebraic_loops``)
 and iterated during initialization.
 
-**Stepping.** *Gauss-Seidel*: for each component in the computed order, transfer the connections that end at it
-from the current outputs (components earlier in the order have already stepped, so the value is at t_{n+1}; later
-ones at t_n), set its inputs, ``fmi2DoStep(t_n, h)``, get its outputs. *Jacobi*: transfer all connections from the
-outputs at t_n, set all inputs, step all components, get all outputs: one step of delay per coupling. A transfer is
-``end = gain*start + bias`` (``ssc:LinearTransformation`` including unit conversion). Value references are resolved
-once, values live in preallocated contiguous ctypes buses, and the loop calls FMPy's raw function pointers. After a
-step the *connected* outputs are read, together (same FMI call) with the unconnected outputs an every-step
-:class:`~cosim.recorder.Recorder` samples; an observer reads any other variable it samples when it samples it, with
-one batched get per component and type (:meth:`Master.sampler`; the buses: :mod:`.buses`).
+**Stepping** (:mod:`.stepping`): *Gauss-Seidel* steps the components one after the other in the computed order, each
+seeing the outputs its predecessors have just produced; *Jacobi* steps all from the outputs at t_n (one step of delay
+per coupling). A transfer is ``end = gain*start + bias`` (``ssc:LinearTransformation`` including unit conversion).
+Value references are resolved once, values live in preallocated contiguous ctypes buses (:mod:`.buses`), and the
+loops call FMPy's raw function pointers. After a step the *connected* outputs are read, together (same FMI call)
+with the unconnected outputs an every-step :class:`~trailarm.cosim.recorder.Recorder` samples; an observer reads any
+other variable it samples when it samples it, with one batched get per component and type (:meth:`Master.sampler`).
 
 **Interruption** (:mod:`.signals`): :meth:`Master.interrupt` stops the loop at the next step boundary; the results
 so far are kept with status ``"interrupted"``.
@@ -298,8 +296,8 @@ class Master:
         self._bus.layout(self._slots, self.components, system.connections, connected_inputs(system), self._prefetch())
 
     def _propagate(self, phase: str) -> None:
-        self._bus.read_outputs(list(self._slots.values()), self.start_time, self.n)  # the first transfer must
-        # see the FMUs' outputs, not an empty bus
+        # the first transfer must see the FMUs' outputs, not an empty bus
+        self._bus.read_outputs(list(self._slots.values()), self.start_time, self.n)
         ib, ii = self._bus.arrays["in_real"], self._bus.arrays["in_int"]
         in_real = self._bus.input_reals()
         in_order = [self._slots[name] for name in self.order]
