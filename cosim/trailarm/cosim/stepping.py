@@ -10,8 +10,8 @@ and a stop request (``master.stop_requested``) ends the loop at that step bounda
 Both loops resolve everything once -- FMPy's raw function pointers, the value-reference blocks into the buses, the
 transfers -- into tuples of locals, and then per step only index, call and compare: no attribute look-up on an FMU
 object, no allocation. They are near-copies of each other **on purpose**: a shared per-step helper or an algorithm
-flag tested inside the loop would cost a Python call or a branch per component and step (docs/design.md lists this
-as a deliberate duplicate). Change one, change the other.
+flag tested inside the loop would cost a Python call or a branch per component and step. Change one, change the
+other.
 """
 
 from __future__ import annotations
