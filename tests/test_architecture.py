@@ -35,16 +35,15 @@ FMI_PACKAGES = ("fmpy", "pythonfmu", "libcosimpy")
 
 
 def project_modules() -> dict[str, Path]:
-    """Every module of the packages, subpackages included (e.g. the FMU faces, ``trailarm.fmus.faces.*``)."""
+    """Every module of every package, subpackages (folders with an ``__init__.py``) included, e.g. trailarm.cosim.ssp
+    and the FMU faces trailarm.fmus.faces."""
     modules = {}
     for package, folder in PACKAGES.items():
         for path in folder.rglob("*.py"):
-            rel = path.relative_to(folder).with_suffix("").parts
-            if rel[-1] == "__init__":
-                rel = rel[:-1]
-            name = ".".join((package, *rel))
-            if name in modules or (name in PACKAGES and name != package):
-                continue  # a package listed on its own is read from its own entry
+            parts = path.relative_to(folder).with_suffix("").parts
+            if not all((folder.joinpath(*parts[:i]) / "__init__.py").is_file() for i in range(1, len(parts))):
+                continue
+            name = ".".join([package, *(parts[:-1] if parts[-1] == "__init__" else parts)])
             modules[name] = path
     return modules
 
@@ -128,6 +127,7 @@ def test_the_import_graph_is_read_from_every_package(graph):
         "trailarm.fmus.faces.vehicle"]
     assert "trailarm.fmus.faces.six_wheel" in graph["trailarm.fmus.faces.vehicle_exudyn"]
     assert "trailarm.controller.channel" in graph["trailarm.fmus.faces.alq_controller"]
+    assert "trailarm.cosim.ssp.model" in graph["trailarm.cosim.ssp.read"]  # a subpackage's modules are read too
     assert "trailarm.plant.elements" in graph["trailarm.plant.vehicle"]  # relative import
     assert "trailarm.cosim.master" in graph["trailarm.study.report"]  # lazy import inside a function
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
