@@ -24,8 +24,9 @@ EXTRA_ALGORITHMS = ("iterative",)
 _MULTIRATE_OPTIONS = {"component_steps", "extrapolate"}
 
 
-def select_loop(master: Master) -> Callable[[Master, int], None] | None:
-    """The loop function for ``master``'s algorithm and options (None: a built-in loop)."""
+def select_loop(master: Master) -> Callable[..., None] | None:
+    """The loop function for ``master``'s algorithm and options (None: a built-in loop); it is called like the loops
+    of :mod:`.stepping`: ``loop(master, slots_in_order, buses, observers, n_end)``."""
     options: dict[str, Any] = master.algorithm_options
     if master.algorithm == "iterative":
         from . import iterative

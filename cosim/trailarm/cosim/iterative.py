@@ -33,11 +33,14 @@ from __future__ import annotations
 import ctypes
 import math
 import time as _time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from .buses import Slot
 from .fmi import CosimError
 from .ssp import SspError
+from .stepping import fail
 
 Master = Any  # a trailarm.cosim.master.Master (not imported: master imports this module)
 
@@ -99,7 +102,7 @@ class IterativeOptions:
 def check(master: Master) -> None:
     """Refuse, before any FMU is loaded, a system with an FMU that cannot roll back; parse the options."""
     master.iterative_options = IterativeOptions.from_mapping(getattr(master, "algorithm_options", None))
-    for name, comp in master.system.components.items():
+    for name, comp in master.components.items():
         if not comp.model.can_get_and_set_state:
             raise SspError(f"--algorithm iterative rolls every FMU back with fmi2GetFMUstate/fmi2SetFMUstate at "
                            f"each iteration, but component '{name}' (FMU {comp.model.model_name}, {comp.path.name}) "
@@ -107,16 +110,17 @@ def check(master: Master) -> None:
                            f"an FMU that can save and restore its state")
 
 
-def loop(master: Master, n_end: int) -> None:
-    """Step ``master`` from its step n to ``n_end`` with the iterative algorithm (see the module docstring).
+def loop(master: Master, slots: list[Slot], buses: Mapping[str, ctypes.Array[Any]], observers: list[Any],
+         n_end: int) -> None:
+    """Step ``master`` from its step n to ``n_end`` with the iterative algorithm (see the module docstring); the
+    arguments are those of the built-in loops (:mod:`.stepping`): the slots in order, the value buses, observers.
 
     The coupled vectors are short (a few to a few hundred values): the loop works on the ctypes buses and plain
     Python floats, which costs less per iteration than numpy calls on tiny arrays.
     """
     opts: IterativeOptions = master.iterative_options
-    ob, ib = master._buses["out_real"], master._buses["in_real"]
-    oi, ii = master._buses["out_int"], master._buses["in_int"]
-    slots = [master._slots[name] for name in master.order]
+    ob, ib = buses["out_real"], buses["in_real"]
+    oi, ii = buses["out_int"], buses["in_int"]
     n_in = sum(b.n for s in slots for b in s.inputs if b.type == "Real")
     all_id: list[tuple[int, int]] = []
     all_lin: list[tuple[int, int, float, float]] = []
@@ -150,7 +154,7 @@ def loop(master: Master, n_end: int) -> None:
         if ders:
             interpolated.append(s.name)
         gets = [(inst.hot(f"fmi2Get{b.type}"), b.vrs, ctypes.c_size_t(b.n), b.values, f"fmi2Get{b.type}")
-                for b in master._step_outputs(s)]
+                for b in s.connected_outputs]
         fresh_id: list[tuple[int, int]] = []
         fresh_lin: list[tuple[int, int, float, float]] = []
         if opts.sweep == "gauss-seidel":  # inputs fed by components stepped before this one in this iteration
@@ -158,7 +162,7 @@ def loop(master: Master, n_end: int) -> None:
             fresh_lin = [r for r in s.transfers[1] if r[1] in stepped_outputs]
         plan.append((s, inst, comp, sets, ders, held, inst.hot("fmi2DoStep"), gets, ctypes.c_void_p(),
                      fresh_id, fresh_lin, inst.functions["fmi2GetFMUstate"], inst.functions["fmi2SetFMUstate"]))
-        stepped_outputs.update(_real_output_indices(master, s))
+        stepped_outputs.update(_real_output_indices(ob, s))
 
     stats = master.algorithm_stats = {
         "algorithm": "iterative", "rtol": opts.rtol, "atol": opts.atol, "max_iterations": opts.max_iterations,
@@ -166,8 +170,8 @@ def loop(master: Master, n_end: int) -> None:
         "iterations": 0, "iterations_max": 0, "iterations_mean": None, "steps": 0, "do_steps": 0,
         "rollbacks": 0, "state_saves": 0, "state_time": 0.0, "residual_max": 0.0,
     }
-    on_step = [o.on_step for o in master.observers]
-    t0, h, fail = master.start_time, master.step_size, master._fail
+    on_step = [o.on_step for o in observers]
+    t0, h = master.start_time, master.step_size
     rtol, atol, aitken, max_it = opts.rtol, opts.atol, opts.relaxation == "aitken", opts.max_iterations
     rng = range(n_in)
     u_now = [ib[d] for d in rng]
@@ -218,8 +222,8 @@ def loop(master: Master, n_end: int) -> None:
                 for slot, inst, comp, sets, ders, held, do_step, gets, _sv, fresh_id, fresh_lin, _g, _t in plan:
                     for d, so in fresh_id:
                         guess[d] = ob[so]
-                    for d, so, g, b in fresh_lin:
-                        guess[d] = g * ob[so] + b
+                    for d, so, gain, bias in fresh_lin:
+                        guess[d] = gain * ob[so] + bias
                     for d in held:
                         ib[d] = guess[d]
                     for _f, _v, _n, _o, values, pos in ders:
@@ -230,8 +234,8 @@ def loop(master: Master, n_end: int) -> None:
                         st = fn(comp, vr, nv, val)
                         if st > 1:
                             fail(slot, name, st, t, n)
-                    for fn, vr, nv, orders, values, _p in ders:
-                        st = fn(inst.component, vr, nv, orders, values)
+                    for dfn, dvr, dn, orders, values, _p in ders:
+                        st = dfn(inst.component, dvr, dn, orders, values)
                         if st > 1:
                             fail(slot, "fmi2SetRealInputDerivatives", st, t, n)
                     st = do_step(comp, t, h, 0)
@@ -244,8 +248,8 @@ def loop(master: Master, n_end: int) -> None:
                 do_steps += n_plan
                 for d, so in all_id:
                     target[d] = ob[so]
-                for d, so, g, b in all_lin:
-                    target[d] = g * ob[so] + b
+                for d, so, gain, bias in all_lin:
+                    target[d] = gain * ob[so] + bias
                 acc = 0.0
                 for d in rng:
                     rd = target[d] - guess[d]
@@ -290,7 +294,7 @@ def loop(master: Master, n_end: int) -> None:
             t1 = t0 + n1 * h
             for cb in on_step:
                 cb(n1, t1, master)
-            if master._stop_request is not None:
+            if master.stop_requested is not None:
                 return
     finally:
         steps = master.n - first_step
@@ -302,12 +306,11 @@ def loop(master: Master, n_end: int) -> None:
                 inst.functions["fmi2FreeFMUstate"](inst.component, ctypes.byref(state))
 
 
-def _first(block: Any, bus: ctypes.Array) -> int:
+def _first(block: Any, bus: ctypes.Array[Any]) -> int:
     """Index of a value block's first element in the bus it is a view of."""
     return (ctypes.addressof(block.values) - ctypes.addressof(bus)) // ctypes.sizeof(ctypes.c_double)
 
 
-def _real_output_indices(master: Master, slot: Any) -> set[int]:
-    ob = master._buses["out_real"]
-    return {i for b in master._step_outputs(slot) if b.type == "Real"
+def _real_output_indices(ob: ctypes.Array[Any], slot: Slot) -> set[int]:
+    return {i for b in slot.connected_outputs if b.type == "Real"
             for i in range(_first(b, ob), _first(b, ob) + b.n)}

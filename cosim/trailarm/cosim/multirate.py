@@ -22,11 +22,14 @@ from __future__ import annotations
 
 import ctypes
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
+from .buses import Slot
 from .ssp import MASTER_ANNOTATION, SspError
+from .stepping import fail
 
 Master = Any  # a trailarm.cosim.master.Master (not imported: master imports this module)
 
@@ -86,35 +89,37 @@ def check(master: Master) -> bool:
     h = master.step_size
     mult = {}
     for name, step in steps.items():
-        if name not in master.system.components:
+        if name not in master.components:
             raise SspError(f"--component-step {name}={step!r}: no component {name!r} (components: "
-                           f"{', '.join(master.system.components)})")
+                           f"{', '.join(master.components)})")
         ratio = step / h if math.isfinite(step) and step > 0 else float("nan")
         m = round(ratio) if math.isfinite(ratio) else 0
         if m < 1 or abs(ratio - m) > 1e-9 * max(1.0, ratio):
             raise SspError(f"--component-step {name}={step!r} s: a component step must be a positive integer "
                            f"multiple of the base step {h!r} s")
         mult[name] = int(m)
-    master.component_multipliers = {name: mult.get(name, 1) for name in master.system.components}
+    master.component_multipliers = {name: mult.get(name, 1) for name in master.components}
     master.extrapolate = extrapolate
     return True
 
 
-def loop(master: Master, n_end: int) -> None:
-    """Step ``master`` to ``n_end`` with per-component steps (see the module docstring)."""
+def loop(master: Master, slots: list[Slot], buses: Mapping[str, ctypes.Array[Any]], observers: list[Any],
+         n_end: int) -> None:
+    """Step ``master`` to ``n_end`` with per-component steps (see the module docstring); the arguments are those of
+    the built-in loops (:mod:`.stepping`)."""
     from .iterative import can_interpolate_inputs
 
-    ob, ib = master._buses["out_real"], master._buses["in_real"]
-    oi, ii = master._buses["out_int"], master._buses["in_int"]
+    ob, ib = buses["out_real"], buses["in_real"]
+    oi, ii = buses["out_int"], buses["in_int"]
     jacobi = master.algorithm == "jacobi"
     plan = []
-    for name in master.order:
-        s = master._slots[name]
+    for s in slots:
+        name = s.name
         inst = s.instance
         sets = [(inst.hot(f"fmi2Set{b.type}"), b.vrs, ctypes.c_size_t(b.n), b.values, f"fmi2Set{b.type}")
                 for b in s.inputs]
         gets = [(inst.hot(f"fmi2Get{b.type}"), b.vrs, ctypes.c_size_t(b.n), b.values, f"fmi2Get{b.type}")
-                for b in master._step_outputs(s)]
+                for b in s.connected_outputs]
         ders = []
         if master.extrapolate and can_interpolate_inputs(inst.model):
             for b in s.inputs:
@@ -123,16 +128,15 @@ def loop(master: Master, n_end: int) -> None:
                 orders = (ctypes.c_int * b.n)(*([1] * b.n))
                 values = (ctypes.c_double * b.n)()
                 ders.append((inst.functions["fmi2SetRealInputDerivatives"], b.vrs, b.n, orders, values,
-                             np.frombuffer(values, dtype=np.float64), np.frombuffer(b.values, dtype=np.float64,
-                                                                                  count=b.n), [None, None]))
+                             np.ctypeslib.as_array(values), np.ctypeslib.as_array(b.values)[:b.n], [None, None]))
         plan.append((s.transfers[0], s.transfers[1], s.transfers[2], inst.hot_component, sets,
                      inst.hot("fmi2DoStep"), gets, s, master.component_multipliers[name], ders, inst))
     master.algorithm_stats = stats = {
         "algorithm": f"multirate {master.algorithm}", "component_steps": {
             name: m * master.step_size for name, m in master.component_multipliers.items()},
         "extrapolated_inputs": sorted(p[7].name for p in plan if p[9]), "do_steps": 0}
-    on_step = [o.on_step for o in master.observers]
-    t0, h, fail = master.start_time, master.step_size, master._fail
+    on_step = [o.on_step for o in observers]
+    t0, h = master.start_time, master.step_size
     do_steps = 0
 
     def transfer(rid, rlin, iid):
@@ -167,7 +171,7 @@ def loop(master: Master, n_end: int) -> None:
                     transfer(rid, rlin, iid)
                 for _r, _l, _i, c, sets, _d, _g, slot, _m, ders, inst in due:
                     set_inputs(c, sets, ders, inst, slot, t, n)
-                for _r, _l, _i, c, _s, do_step, _g, slot, m, _d, _in in due:
+                for _r, _l, _i, c, _s, do_step, _g, slot, m, _ders, _in in due:
                     st = do_step(c, t, min(m, n_end - n) * h if m > 1 else h, 1)
                     if st > 1:
                         fail(slot, "fmi2DoStep", st, t, n)
@@ -200,7 +204,7 @@ def loop(master: Master, n_end: int) -> None:
             t1 = t0 + n1 * h
             for cb in on_step:
                 cb(n1, t1, master)
-            if master._stop_request is not None:
+            if master.stop_requested is not None:
                 return
     finally:
         stats["do_steps"] = do_steps

@@ -149,6 +149,8 @@ class QuarterCar:
         Saturated actuator torque [N m] held over the last step.
     road_z_used : float
         Road height under the wheel at the end of the step [m].
+    road_zdot_used : float
+        Road height rate under the wheel at the end of the step [m/s] (part of the state a face saves).
     wheel_z : float
         Absolute (world) wheel-centre displacement from its design position, ``y_b - L_a (sin a - sin a0)`` [m].
     suspension_deflection : float
@@ -218,7 +220,7 @@ class QuarterCar:
             a = float(start_angle)
             y = self._L_a * (math.sin(a) - self._sin_a0)
         self._y, self._a, self._yd, self._ad = float(y), float(a), 0.0, 0.0
-        self._cache = None
+        self._cache: tuple[tuple[float, float, float], float, float] | None = None
         if self._actuator is not None:
             self._actuator.reset()
         if self._sensors is not None:
@@ -239,7 +241,7 @@ class QuarterCar:
         self._y, self._a, self._yd, self._ad = v
         self._cache = None
         try:
-            self._outputs(self.tau_applied, self.road_z_used, self._road_zdot_used)
+            self._outputs(self.tau_applied, self.road_z_used, self.road_zdot_used)
         except StrutVolumeError:
             self._y, self._a, self._yd, self._ad = prev
             raise
@@ -311,8 +313,9 @@ class QuarterCar:
             tau = self._actuator.apply([tau], dt)[0]
         acc = self._accel
         road = self.road
-        external = road_z is not None
-        if external:
+        if road_z is not None:
+            if road_zdot is None:
+                raise ValueError("QuarterCar.step: road_zdot [m/s] is needed with road_z (external road)")
             zr0 = zr1 = zr2 = float(road_z)
             zd0 = zd1 = zd2 = float(road_zdot)
             if not (math.isfinite(zr0) and math.isfinite(zd0)):
@@ -380,7 +383,7 @@ class QuarterCar:
         self.strut_force = F_s
         self.tau_applied = tau
         self.road_z_used = zr
-        self._road_zdot_used = zrd
+        self.road_zdot_used = zrd
         self.wheel_z = y - self._L_a * (sa - self._sin_a0)
         self.suspension_deflection = self._L_a * (self._sin_a0 - sa)
         self.contact = F_t > 0.0
@@ -621,6 +624,6 @@ def transfer_function(
     p11 = np.array([M[0, 0], C[0, 0], K[0, 0]])
     p22 = np.array([M[1, 1], C[1, 1], K[1, 1]])
     p12 = np.array([M[0, 1], C[0, 1], K[0, 1]])
-    den = np.polysub(np.polymul(p11, p22), np.polymul(p12, p12))
+    den: np.ndarray = np.polysub(np.polymul(p11, p22), np.polymul(p12, p12))
     lead = den[0]
     return p11 / lead, den / lead
