@@ -389,3 +389,16 @@ def test_iterative_with_held_inputs_is_the_implicit_hold_first_order(make_ssp):
         errors.append(np.max(np.abs(res["wall.x"] - exact_oscillator(res.time))))
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(np.abs(orders - 1.0) <= 0.2), (errors, orders)
+
+
+def test_the_ssd_annotation_selects_the_iterative_algorithm(make_ssp):
+    from trailarm.cosim.ssp import ParameterBinding, ParameterValue, load_system
+
+    path = make_ssp({"g1": "TstGain", "g2": "TstGain"}, ["g1.y -> g2.u", "g2.y -> g1.u"], stop_time=0.005,
+                    algorithm="iterative",
+                    bindings={"g1": [ParameterBinding({"k": ParameterValue(0.5, "Real")})],
+                              "g2": [ParameterBinding({"k": ParameterValue(0.5, "Real")})]})
+    assert load_system(path).algorithm == "iterative"
+    res = simulate(path)
+    assert res.status == "completed" and res.meta["algorithm"] == "iterative"
+    assert res.meta["algorithm_stats"]["iterations"] >= res.meta["n_steps"]

@@ -19,7 +19,8 @@ from .ssp import SspError
 
 Master = Any  # a trailarm.cosim.master.Master (not imported: master imports this module)
 
-#: algorithm names the master accepts in addition to ``gauss-seidel`` and ``jacobi``
+#: the algorithms (of ``cosim.ssp.ALGORITHMS``, which the SSD annotation and the master accept) that run a loop of
+#: this package instead of a built-in one
 EXTRA_ALGORITHMS = ("iterative",)
 _MULTIRATE_OPTIONS = {"component_steps", "extrapolate"}
 

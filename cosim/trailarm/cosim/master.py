@@ -56,6 +56,7 @@ import numpy as np
 from trailarm.version import revision
 
 from . import stepping
+from .algorithms import select_loop
 from .buses import Buses, Slot, bus_type
 from .fmi import CosimError, FmuArchive, Instance, LogRecord, Variable, close_all
 from .graph import algebraic_loops, connected_inputs, feedthrough_edges, gauss_seidel_order, loop_text
@@ -129,11 +130,8 @@ class Master:
         self.components = system.bound()
         self.log = log or (lambda message: None)
         self.algorithm = algorithm or system.algorithm or "gauss-seidel"
-        from .algorithms import EXTRA_ALGORITHMS, select_loop  # issue 20: iterative, multirate, extrapolation
-
-        if self.algorithm not in (*ALGORITHMS, *EXTRA_ALGORITHMS):
-            known = ", ".join((*ALGORITHMS, *EXTRA_ALGORITHMS))
-            raise SspError(f"algorithm {self.algorithm!r} is not one of {known}")
+        if self.algorithm not in ALGORITHMS:
+            raise SspError(f"algorithm {self.algorithm!r} is not one of {', '.join(ALGORITHMS)}")
         self.algorithm_options = dict(algorithm_options or {})
         self.algorithm_stats: dict[str, Any] = {}
         h = step_size if step_size is not None else system.step_size
