@@ -402,3 +402,25 @@ def test_the_ssd_annotation_selects_the_iterative_algorithm(make_ssp):
     res = simulate(path)
     assert res.status == "completed" and res.meta["algorithm"] == "iterative"
     assert res.meta["algorithm_stats"]["iterations"] >= res.meta["n_steps"]
+
+
+@pytest.mark.parametrize("name", ["TsMass", "TsLoopGain", "TsMassNoRollback"])
+def test_the_test_fmus_step_and_exit_cleanly_in_a_c_host(ts_fmus, name, tmp_path):
+    """The plain C host of tests/test_c_host.py (no Python in the process), 2000 steps of 1 ms, three runs."""
+    import shutil as _shutil
+
+    from tests.test_c_host import _unzip
+
+    cc = _shutil.which("cc") or _shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    exe = tmp_path / "fmu_host"
+    subprocess.run([cc, "-O1", "-Wall", "-o", str(exe), str(REPO / "tests" / "hosts" / "fmu_host.c"), "-ldl"],
+                   check=True)
+    folder, guid = _unzip(ts_fmus[name], tmp_path / name)
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME")}
+    for run in range(3):
+        proc = subprocess.run([str(exe), str(folder), name, guid, "2000"], capture_output=True, text=True, env=env,
+                              timeout=60)
+        assert proc.returncode == 0, f"run {run}: rc {proc.returncode}\n{proc.stdout}\n{proc.stderr[-3000:]}"
+        assert "steps=2000 status=OK" in proc.stdout
