@@ -484,7 +484,8 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
             snprintf(msg, sizeof(msg), "value reference %u is not an input", (unsigned)vr[i]);
             return fail(in, "fmi2SetRealInputDerivatives", msg);
         }
-        if (order[i] != 1) return fail(in, "fmi2SetRealInputDerivatives", "only order 1 is supported (maxInputDerivativeOrder = 1)");
+        if (order[i] != 1)
+            return fail(in, "fmi2SetRealInputDerivatives", "only order 1 (linear interpolation) is supported");
         if (!isfinite(value[i])) return fail(in, "fmi2SetRealInputDerivatives", "the derivative must be finite");
         in->d.der[vr[i] - FIRST_INPUT] = value[i];
     }
