@@ -58,7 +58,9 @@ REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-V25, V70 = 25.0 / 3.6, 70.0 / 3.6
+from trailarm.constants import ARM_CORNERS, BASE_STEP, V_PAPER_HIGH, V_PAPER_LOW  # noqa: E402
+
+V25, V70 = V_PAPER_LOW, V_PAPER_HIGH
 #: [JL] paper cases: name -> (road kind, speed [m/s], stop time [s], road parameters) (cosim/report.py CASES)
 CASES: dict[str, tuple[str, float, float, dict[str, Any]]] = {
     "bump_25": ("bump", V25, 8.0, {}),
@@ -150,13 +152,13 @@ def simulate(spec: dict[str, Any]) -> dict[str, Any]:
     """
     import numpy as np
 
-    from trailarm.study.inprocess import CORNERS, run_vehicle, vehicle_channel_values
+    from trailarm.study.inprocess import run_vehicle, vehicle_channel_values
     from trailarm.study.ride import ride_metrics
 
     try:
         tau_max = float(spec.get("tau_max", math.inf))
         values = {}
-        for c in CORNERS:
+        for c in ARM_CORNERS:
             over = dict(spec.get("front" if c.startswith("F") else "mid") or {})
             if math.isfinite(tau_max):
                 over["tau_max"] = tau_max
@@ -172,8 +174,8 @@ def simulate(spec: dict[str, Any]) -> dict[str, Any]:
         m = ride_metrics(out[name], 1000.0, weighting, k=k)
         r[sig] = float(m["weighted_rms"])
         r[f"{sig}_peak"] = float(m["peak"])
-    arms = [out[f"a_{c}"] for c in CORNERS]
-    taus = [out[f"tau_app_{c}"] for c in CORNERS]
+    arms = [out[f"a_{c}"] for c in ARM_CORNERS]
+    taus = [out[f"tau_app_{c}"] for c in ARM_CORNERS]
     r["arm_min"] = float(min(a.min() for a in arms))
     r["arm_max"] = float(max(a.max() for a in arms))
     r["tau_max"] = float(max(np.abs(t).max() for t in taus))
@@ -528,19 +530,16 @@ def quarter_car(chosen: dict[str, Any]) -> list[dict[str, Any]]:
     from trailarm.controller.params import AlqParams
     from trailarm.plant.params import QuarterCarParams
     from trailarm.plant.quarter_car import QuarterCar
+    from trailarm.study.inprocess import QuarterCarLoop, n_steps_of
     from trailarm.study.ride import ride_metrics
 
-    def loop(road, t_end: float, tau_max: float, mode: str, **kw: Any):
+    def loop(road: Any, t_end: float, tau_max: float, mode: str, **kw: Any) -> tuple[Any, Any]:
+        """The closed loop with the measured torque; the samples before each step (t_0 .. t_N-1)."""
         qc = QuarterCar(QuarterCarParams(tau_max=tau_max), road=road, n_sub=1)
         ch = AlqChannel(AlqParams(mode=mode, tau_max=tau_max, **kw))
-        ch.reset(qc.arm_angle)
-        n = int(round(t_end * 1000))
-        acc, arm = np.empty(n), np.empty(n)
-        for i in range(n):
-            tau = ch.step(qc.arm_angle, qc.acc_body, qc.tau_applied)
-            acc[i], arm[i] = qc.acc_body, qc.arm_angle
-            qc.step(i * 1e-3, 1e-3, tau)
-        return acc, arm
+        cols = QuarterCarLoop(qc, ch, measured=True).run(n_steps_of(t_end), BASE_STEP,
+                                                          ["plant.acc_body", "plant.arm_angle"])
+        return cols["plant.acc_body"][:-1], cols["plant.arm_angle"][:-1]
 
     sets = {"AlqParams defaults": {}, "vehicle set": controller_set(chosen["point"])}
     rows = []
@@ -560,12 +559,11 @@ def quarter_car(chosen: dict[str, Any]) -> list[dict[str, Any]]:
 
 def ssv_matches(g: dict[str, Any]) -> bool:
     """Whether ssp/vehicle/resources/controller_{front,mid}.ssv carry the set ``g``."""
-    from trailarm.study.inprocess import read_ssv
+    from trailarm.study.inprocess import source_values
 
-    res = REPO / "ssp" / "vehicle" / "resources"
-    return all(abs(float(read_ssv(res / f)[name]) - float(v)) <= 1e-9 * max(1.0, abs(v))
-               if name in read_ssv(res / f) else False
-               for f in ("controller_front.ssv", "controller_mid.ssv") for name, v in g.items())
+    sets = [source_values("vehicle", comp) for comp in ("ctrl_FL", "ctrl_ML")]  # controller_front/mid.ssv
+    return all(abs(float(values[name]) - float(v)) <= 1e-9 * max(1.0, abs(v)) if name in values else False
+               for values in sets for name, v in g.items())
 
 
 # --------------------------------------------------------------------------------------------------------------

@@ -7,10 +7,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from trailarm.fmus.layer import UNLIMITED
+from trailarm.constants import ARM_CORNERS, UNLIMITED, V_PAPER_HIGH, V_PAPER_LOW
 
-V25, V70 = 25.0 / 3.6, 70.0 / 3.6
-CORNERS = ("FL", "FR", "ML", "MR")
+V25, V70 = V_PAPER_LOW, V_PAPER_HIGH
+CORNERS = ARM_CORNERS
 
 
 @dataclass(frozen=True)

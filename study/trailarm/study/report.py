@@ -27,6 +27,7 @@ import numpy as np
 
 from trailarm.study.cases import ACTUATORS, CASES, CORNERS, SIGNALS, V25, V70, Case, run_parameters  # noqa: F401
 from trailarm.study.paths import BUILD, REPO
+from trailarm.version import revision
 
 VEHICLE_SSP = BUILD / "ssp" / "vehicle.ssp"
 
@@ -46,49 +47,6 @@ VEHICLE_COLUMNS = (
 #: recorded controller outputs -> column name prefix (column = prefix_<corner>)
 CONTROLLER_COLUMNS = {"reference": "ref", "tau_cmd": "tau_cmd", "theta_hat_b0": "theta_b0",
                       "theta_hat_a1": "theta_a1", "theta_hat_a0": "theta_a0"}
-
-
-def run_case(case_name: str, actuator: str, mode: str, out_dir: str, ssp: str = str(VEHICLE_SSP),
-             extra: dict[str, object] | None = None) -> dict:
-    """Run one case through the SSP with our master; write its CSV; return metrics and paths (picklable)."""
-    from trailarm.cosim.master import Master
-    from trailarm.cosim.recorder import Recorder
-    from trailarm.study.ride import ride_metrics
-
-    case = CASES[case_name]
-    names = [f"vehicle.{v}" for v in VEHICLE_COLUMNS]
-    names += [f"ctrl_{c}.{v}" for v in CONTROLLER_COLUMNS for c in CORNERS]
-    recorder = Recorder(names)
-    t0 = _time.perf_counter()
-    params = {**run_parameters(case, actuator, mode), **(extra or {})}  # user overrides (report --param) win
-    with Master(ssp, params=params, observers=[recorder]) as master:
-        results = master.run(case.stop_time)
-    wall = _time.perf_counter() - t0
-    if results.status != "completed":
-        raise RuntimeError(f"run {case_name}/{actuator}/{mode} stopped: {results.error}")
-    columns = {"time": results.time}
-    for v in VEHICLE_COLUMNS:
-        columns[v] = results[f"vehicle.{v}"]
-    for v, prefix in CONTROLLER_COLUMNS.items():
-        for c in CORNERS:
-            columns[f"{prefix}_{c}"] = results[f"ctrl_{c}.{v}"]
-    csv = Path(out_dir) / "runs" / f"{case_name}_{actuator}_{mode}.csv"
-    write_csv(csv, columns)
-    fs = 1.0 / float(results.meta["step_size"])
-    metrics = {sig: ride_metrics(columns[out], fs, w, k=k) for sig, (out, w, k) in SIGNALS.items()}
-    summary = {
-        "max_abs_tau_app": float(max(np.max(np.abs(columns[f"tau_app_{c}"])) for c in CORNERS)),
-        "arm_min": float(min(np.min(columns[f"a_{c}"]) for c in CORNERS)),
-        "arm_max": float(max(np.max(columns[f"a_{c}"]) for c in CORNERS)),
-        "min_tyre_load": float(min(np.min(columns[f"tyre_{c}"]) for c in ("FL", "FR", "ML", "MR", "RL", "RR"))),
-        "wall_time_s": wall,
-        "real_time_factor": float(results.meta.get("real_time_factor", math.nan)),
-        "step_size": float(results.meta["step_size"]),
-        "algorithm": results.meta.get("algorithm"),
-        "stop_time": case.stop_time,
-    }
-    return {"case": case_name, "actuator": actuator, "mode": mode, "csv": str(csv), "metrics": metrics,
-            "summary": summary}
 
 
 def write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
@@ -113,8 +71,7 @@ def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int 
             progress: bool = True, params: dict[str, object] | None = None) -> list[dict]:
     """Run every (case, actuator, mode) through the sweep engine (:class:`trailarm.study.sweep.Engine`: a Dask
     LocalCluster of one-thread workers, each with a runner process that keeps the unpacked SSP and FMUs; pythonfmu
-    FMUs share one interpreter per process, fmi-notes §1.3). Same results as :func:`run_case` in-process;
-    ``params`` (user overrides) win over the case's own."""
+    FMUs share one interpreter per process, fmi-notes §1.3); ``params`` (user overrides) win over the case's own."""
     from trailarm.study.sweep import Engine, file_sha256
 
     keys = [(c, a, m) for c in cases for a in actuators for m in MODES]
@@ -149,7 +106,7 @@ def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int 
 
 
 def _case_result(case_name: str, actuator: str, mode: str, out_dir: Path, result: dict) -> dict:
-    """:func:`run_case`'s CSV, metrics and summary from an engine result (recorded series, run metadata)."""
+    """One run's CSV, metrics and summary from an engine result (recorded series, run metadata)."""
     from trailarm.study.ride import ride_metrics
 
     case = CASES[case_name]
@@ -181,11 +138,10 @@ def _case_result(case_name: str, actuator: str, mode: str, out_dir: Path, result
 
 def assemble(results: list[dict]) -> dict:
     """The ride_report.json structure (issue #5): cases -> actuator -> signal -> metric -> passive/active/%."""
-    from trailarm.cosim.master import git_revision
     from trailarm.study.ride import reduction_pct
 
     by_key = {(r["case"], r["actuator"], r["mode"]): r for r in results}
-    report: dict = {"revision": git_revision(), "cases": {}, "runs": {}, "summary": {}, "paper": {},
+    report: dict = {"revision": revision(), "cases": {}, "runs": {}, "summary": {}, "paper": {},
                     "settings": {"road_mode": "space", "road_h_m": 0.04, "rms_window": "whole run",
                                  "weightings": {s: {"weighting": w, "k": k} for s, (_, w, k) in SIGNALS.items()},
                                  "ssp": _relative(str(VEHICLE_SSP))}}
