@@ -85,6 +85,17 @@ def bench_controller(cfg: dict[str, Any], tmp: Path, results: dict[str, Any], ex
     }
 
 
+#: bench_system figure -> result key, per system
+SYSTEM_KEYS = {
+    "quarter_car": {"rtf": "quarter_car_rtf", "master_us": "quarter_car_master_us_per_step",
+                    "inproc_us": "quarter_car_inprocess_us_per_step", "lib_us": "quarter_car_libcosim_us_per_step",
+                    "ratio": "quarter_car_master_overhead_ratio", "speed": "quarter_car_libcosim_speedup",
+                    "over": "quarter_car_libcosim_overhead_ratio"},
+    "vehicle": {"rtf": "vehicle_rtf", "rtf_in": "vehicle_inprocess_rtf", "ratio": "fmi_overhead_ratio",
+                "speed": "libcosim_speedup", "over": "libcosim_overhead_ratio"},
+}
+
+
 def bench_system(system: str, cfg: dict[str, Any], tmp: Path, results: dict[str, Any],
                  extra: dict[str, Any]) -> None:
     ssp, names = (QC_SSP, QC_RECORD) if system == "quarter_car" else (VEH_SSP, VEH_RECORD)
@@ -116,22 +127,11 @@ def bench_system(system: str, cfg: dict[str, Any], tmp: Path, results: dict[str,
         log(f"  {system}: master {master_us[-1]:.1f} us/step (RTF {rtf[-1]:.2f}), in-process {inproc_us[-1]:.1f}, "
             f"libcosim {lib_us[-1]:.1f}; ratio {ratio[-1]:.3f}, libcosim/master {speed[-1]:.1f} (overhead only "
             f"{over[-1] if over else math.nan:.1f}), bitwise equal {equal[-1]}")
-    if system == "quarter_car":
-        results["quarter_car_rtf"] = stat(rtf)
-        results["quarter_car_master_us_per_step"] = stat(master_us)
-        results["quarter_car_inprocess_us_per_step"] = stat(inproc_us)
-        results["quarter_car_libcosim_us_per_step"] = stat(lib_us)
-        results["quarter_car_master_overhead_ratio"] = stat(ratio)
-        results["quarter_car_libcosim_speedup"] = stat(speed)
-        if over:
-            results["quarter_car_libcosim_overhead_ratio"] = stat(over)
-    else:
-        results["vehicle_rtf"] = stat(rtf)
-        results["vehicle_inprocess_rtf"] = stat(rtf_in)
-        results["fmi_overhead_ratio"] = stat(ratio)
-        results["libcosim_speedup"] = stat(speed)
-        if over:
-            results["libcosim_overhead_ratio"] = stat(over)
+    figures = {"rtf": rtf, "rtf_in": rtf_in, "master_us": master_us, "inproc_us": inproc_us, "lib_us": lib_us,
+               "ratio": ratio, "speed": speed, "over": over}
+    for figure, key in SYSTEM_KEYS[system].items():
+        if figures[figure]:  # "over" is undefined when a run shows no co-simulation overhead at all
+            results[key] = stat(figures[figure])
     extra[system] = {"master_us_per_step": stat(master_us), "inprocess_us_per_step": stat(inproc_us),
                      "master_cpu_us_per_step": stat(cpu_m), "inprocess_cpu_us_per_step": stat(cpu_i),
                      "cpu_overhead_ratio": stat([a / b for a, b in zip(cpu_m, cpu_i, strict=True)]),

@@ -8,8 +8,11 @@ import math
 import os
 import signal
 import sys
+import traceback
 from pathlib import Path
 
+from trailarm.errors import TrailarmError
+from trailarm.study.errors import UsageError
 from trailarm.study.paths import BUILD, OUT
 
 
@@ -17,10 +20,10 @@ def _parse_params(items: list[str]) -> dict[str, str]:
     params: dict[str, str] = {}
     for item in items or []:
         if "=" not in item:
-            raise ValueError(f"--param {item!r}: expected component.variable=value, e.g. controller.mode=passive")
+            raise UsageError(f"--param {item!r}: expected component.variable=value, e.g. controller.mode=passive")
         key, value = item.split("=", 1)
         if "." not in key:
-            raise ValueError(f"--param {item!r}: the name must be component.variable, e.g. plant.tau_max=5000")
+            raise UsageError(f"--param {item!r}: the name must be component.variable, e.g. plant.tau_max=5000")
         params[key.strip()] = value.strip()
     return params
 
@@ -49,7 +52,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     params = _parse_params(args.param)
     if args.stop_time is not None and not math.isfinite(args.stop_time):
-        raise ValueError(f"--stop-time {args.stop_time!r} is not finite; give the stop time in seconds, e.g. 5")
+        raise UsageError(f"--stop-time {args.stop_time!r} is not finite; give the stop time in seconds, e.g. 5")
     system = recorder = None
     with StopOnSignals() as guard:
         try:
@@ -114,16 +117,16 @@ def _check_out_dir(path: Path) -> Path:
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ValueError(f"--out {path}: cannot create the folder: {exc.strerror or exc}; choose a folder you can "
+        raise UsageError(f"--out {path}: cannot create the folder: {exc.strerror or exc}; choose a folder you can "
                          f"write to") from None
     if not path.is_dir():
-        raise ValueError(f"--out {path} is not a folder; give a folder for the report files, e.g. out")
+        raise UsageError(f"--out {path} is not a folder; give a folder for the report files, e.g. out")
     probe = path / f".trailarm-write-test-{os.getpid()}"
     try:
         probe.write_bytes(b"")
         probe.unlink()
     except OSError as exc:
-        raise ValueError(f"--out {path} is not writable: {exc.strerror or exc}; choose a folder you can write to") \
+        raise UsageError(f"--out {path} is not writable: {exc.strerror or exc}; choose a folder you can write to") \
             from None
     return path
 
@@ -160,6 +163,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(prog="trailarm", description=__doc__)
     parser.add_argument("--version", action="version", version=f"trailarm {__version__} (revision {revision()})")
+    parser.add_argument("--debug", action="store_true",
+                        help="on an internal error (exit code 3), print the full traceback")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("build", help="build and validate the FMUs (build/fmus) and SSP packages (build/ssp)")
@@ -227,9 +232,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run one command; a user error is one line ``trailarm CMD: error: ...`` and exit code 2, never a traceback.
 
-    Exit codes: 0 done, 1 the simulation stopped on an FMU failure, 2 a user error (bad input, unwritable output,
-    refused package), 130/143 interrupted by SIGINT/SIGTERM, 3 an internal error (a bug: the message says so; set
-    TRAILARM_DEBUG=1 for the traceback).
+    Exit codes: 0 done, 1 the simulation stopped on an FMU failure, 2 a user error (a
+    :class:`trailarm.errors.TrailarmError`: bad input, unwritable output, refused package, a named failure), 130/143
+    interrupted by SIGINT/SIGTERM, 3 anything else: an internal error (a bug; the one-line message says so, and
+    ``trailarm --debug CMD`` or ``TRAILARM_DEBUG=1`` prints the traceback).
     """
     from trailarm.cosim.master import Interrupted
 
@@ -243,17 +249,23 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"trailarm {args.command}: interrupted", file=sys.stderr)
         return 130
-    except (ValueError, LookupError, OSError, RuntimeError) as exc:
+    except TrailarmError as exc:
         text = exc.args[0] if isinstance(exc, KeyError) and exc.args else (
             f"{exc.filename}: {exc.strerror}" if isinstance(exc, OSError) and exc.strerror and exc.filename else exc)
         print(f"trailarm {args.command}: error: {text}", file=sys.stderr)
         return 2
     except Exception as exc:  # a bug, not a user error: still one clear line
-        if os.environ.get("TRAILARM_DEBUG"):
-            raise
-        print(f"trailarm {args.command}: internal error: {type(exc).__name__}: {exc} (please report it; set "
-              f"TRAILARM_DEBUG=1 for the traceback)", file=sys.stderr)
+        if args.debug or os.environ.get("TRAILARM_DEBUG"):
+            traceback.print_exc()
+        print(f"trailarm {args.command}: internal error: {type(exc).__name__}: {one_line(str(exc))} (a bug: please "
+              f"report it; run `trailarm --debug {args.command} ...` for the traceback)", file=sys.stderr)
         return 3
+
+
+def one_line(text: str) -> str:
+    """``text`` on one line (a multi-line message keeps its first line and says how many more it had)."""
+    lines = text.strip().splitlines() or [""]
+    return lines[0] if len(lines) == 1 else f"{lines[0]} (+{len(lines) - 1} more lines)"
 
 
 def entry() -> None:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from lxml import etree
 
+from trailarm.study.errors import MissingInputError, UsageError
 from trailarm.study.paths import SSP_SOURCES
 
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
@@ -90,7 +91,7 @@ def merge_ssv(source: Path, extra: dict[str, float], note: str) -> bytes:
     root = tree.getroot()
     params = root.find(f"{{{SSV_NS}}}Parameters")
     if params is None:
-        raise ValueError(f"{source}: no ssv:Parameters element")
+        raise UsageError(f"{source}: no ssv:Parameters element")
     for p in list(params):
         if p.get("name") in extra:
             params.remove(p)
@@ -115,7 +116,7 @@ def derived_ssd(name: str) -> bytes:
             comp.set("source", src[: len(src) - len(fmu)] + d.fmus[fmu])
             swapped += 1
     if not swapped:
-        raise ValueError(f"SSP {name}: ssp/{d.base}/SystemStructure.ssd has no component with source "
+        raise UsageError(f"SSP {name}: ssp/{d.base}/SystemStructure.ssd has no component with source "
                          f"{sorted(d.fmus)}; update study/project.py DERIVED_SYSTEMS")
     root.set("name", d.name)
     system = root.find(f"{{{SSD_NS}}}System")
@@ -151,7 +152,7 @@ def build_ssp(name: str, fmu_dir: Path, out_dir: Path) -> Path:
         source = comp.get("source")
         fmu = fmu_dir / Path(source).name
         if not fmu.is_file():
-            raise FileNotFoundError(f"SSP {name}: component {comp.get('name')!r} needs {fmu}; build the FMUs first "
+            raise MissingInputError(f"SSP {name}: component {comp.get('name')!r} needs {fmu}; build the FMUs first "
                                     f"(trailarm build)")
         resources[source] = fmu
     computed = computed_parameters().get(shared, {})

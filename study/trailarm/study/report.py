@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from trailarm.study.cases import ACTUATORS, CASES, CORNERS, SIGNALS, V25, V70, Case, run_parameters  # noqa: F401
+from trailarm.study.errors import MissingInputError, RunFailedError, UsageError
 from trailarm.study.paths import BUILD, REPO
 from trailarm.version import revision
 
@@ -91,7 +92,7 @@ def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int 
     def on_result(i: int, result: dict) -> None:
         c, a, m = keys[i]
         if result.get("status") != "completed":
-            raise RuntimeError(f"run {c}/{a}/{m} {result.get('status')}: {result.get('error')}")
+            raise RunFailedError(f"run {c}/{a}/{m} {result.get('status')}: {result.get('error')}")
         results[i] = _case_result(c, a, m, out_dir, result)
         if bar is not None:
             bar.update(1)
@@ -219,12 +220,12 @@ def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] |
     actuators = actuators or list(ACTUATORS)
     for name in cases:
         if name not in CASES:
-            raise ValueError(f"unknown case {name!r}; known: {', '.join(CASES)}")
+            raise UsageError(f"unknown case {name!r}; known: {', '.join(CASES)}")
     for name in actuators:
         if name not in ACTUATORS:
-            raise ValueError(f"unknown actuator {name!r}; known: {', '.join(ACTUATORS)}")
+            raise UsageError(f"unknown actuator {name!r}; known: {', '.join(ACTUATORS)}")
     if not VEHICLE_SSP.is_file():
-        raise FileNotFoundError(f"{VEHICLE_SSP} is missing: run `trailarm build` (make fmus) first")
+        raise MissingInputError(f"{VEHICLE_SSP} is missing: run `trailarm build` (make fmus) first")
     if params:  # refuse an unknown name or a bad value now, not after minutes of simulation
         from trailarm.cosim.master import Master
 

@@ -31,6 +31,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from trailarm.study.cases import ACTUATORS, CASES, CORNERS, SIGNALS, Case
+from trailarm.study.errors import MissingInputError, RunFailedError
 from trailarm.study.paths import BUILD, OUT
 
 __all__ = ["SwapCase", "PLANTS", "swap_results", "swap_report", "format_swap_table", "format_passive_alq_table",
@@ -82,7 +83,7 @@ def run_one(plant: str, swap_case: SwapCase, actuator: str, mode: str) -> dict:
 
     ssp = PLANTS[plant]
     if not ssp.is_file():
-        raise FileNotFoundError(f"{ssp} is missing; build it first (trailarm build)")
+        raise MissingInputError(f"{ssp} is missing; build it first (trailarm build)")
     case = swap_case.case
     params = run_parameters(case, actuator, mode)
     params.update(swap_case.params)
@@ -95,7 +96,7 @@ def run_one(plant: str, swap_case: SwapCase, actuator: str, mode: str) -> dict:
         res = master.run(case.stop_time)
     wall = _time.perf_counter() - t0
     if res.status != "completed":
-        raise RuntimeError(f"swap run {plant}/{case.name}/{actuator}/{mode} stopped: {res.error}")
+        raise RunFailedError(f"swap run {plant}/{case.name}/{actuator}/{mode} stopped: {res.error}")
     fs = 1.0 / float(res.meta["step_size"])
     metrics = {sig: ride_metrics(res[f"vehicle.{out}"], fs, w, k=k) for sig, (out, w, k) in SIGNALS.items()}
     return {

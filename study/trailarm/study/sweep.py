@@ -36,6 +36,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from trailarm.study.errors import MissingInputError, RunFailedError, UsageError
 from trailarm.study.ride import RIDE_METRIC_KEYS
 from trailarm.study.sweep_spec import Run, Spec, SpecError, check_against, expand, load_spec
 
@@ -126,13 +127,13 @@ class Engine:
             try:
                 self.client = Client(self.scheduler, timeout="20s")
             except (OSError, TimeoutError) as exc:
-                raise RuntimeError(f"cannot reach the Dask scheduler {self.scheduler}: {exc}; start one with "
+                raise RunFailedError(f"cannot reach the Dask scheduler {self.scheduler}: {exc}; start one with "
                                    f"`dask scheduler` and workers with `dask worker {self.scheduler} --nthreads 1` "
                                    f"(docs/sweeps.md)") from None
         else:
             n = int(self.workers or os.cpu_count() or 1)
             if n < 1:
-                raise ValueError(f"--workers must be >= 1 (got {n})")
+                raise UsageError(f"--workers must be >= 1 (got {n})")
             # one thread per worker process: pythonfmu FMUs share one interpreter per process (fmi-notes §1.3)
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                         silence_logs=logging.ERROR, scheduler_kwargs=LOCAL_SCHEDULER)
@@ -518,7 +519,7 @@ def plot_sweep(out: str | Path) -> list[Path]:
 
     out = Path(out)
     if not (out / "results.parquet").is_file() or not (out / "sweep.json").is_file():
-        raise FileNotFoundError(f"{out} holds no sweep results (results.parquet, sweep.json); run `trailarm sweep "
+        raise MissingInputError(f"{out} holds no sweep results (results.parquet, sweep.json); run `trailarm sweep "
                                 f"SPEC.toml --out {out}` first")
     doc = json.loads((out / "sweep.json").read_text())
     spec_raw = doc.get("spec", {})
@@ -588,9 +589,9 @@ def sweep_main(spec: str | None, out: str | None, workers: int | None, scheduler
         print(f"wrote {len(written)} plots in {Path(plot) / 'plots'}")
         return 0
     if not spec or not out:
-        raise ValueError("give SPEC.toml and --out DIR (or --plot DIR)")
+        raise UsageError("give SPEC.toml and --out DIR (or --plot DIR)")
     if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be >= 1 (got {workers})")
+        raise UsageError(f"--workers must be >= 1 (got {workers})")
     doc = run_sweep(spec, out, workers=workers, scheduler=scheduler, force=force, progress=not quiet)
     bad = {k: v for k, v in doc.get("counts", {}).items() if k != "completed"}
     return 1 if bad else 0

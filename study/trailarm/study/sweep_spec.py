@@ -38,6 +38,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from trailarm.study.errors import StudyError
+
 TOP_KEYS = ("system", "stop_time", "params", "grid", "random", "metrics", "pair", "record", "timeout", "description",
             "case")
 CASE_KEYS = ("name", "axis", "params", "stop_time", "algorithm")
@@ -45,7 +47,7 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 DISTRIBUTIONS = ("uniform", "normal", "choice", "integers")
 
 
-class SpecError(ValueError):
+class SpecError(StudyError, ValueError):
     """A study specification that cannot be run; the message names the file, the key and the fix."""
 
 

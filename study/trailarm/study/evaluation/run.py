@@ -28,6 +28,7 @@ import numpy as np
 
 from trailarm.constants import ARM_CORNERS, BASE_STEP, UNLIMITED, V_PAPER_LOW
 from trailarm.study.cases import ACTUATORS, SIGNALS
+from trailarm.study.errors import MissingInputError, UsageError
 from trailarm.study.evaluation.baselines import (
     BASELINES,
     ZERO_TORQUE,
@@ -225,10 +226,10 @@ def run_jobs_engine(jobs: Sequence[Job], workers: int | None = None, progress: b
 
     ssp = Path(ssp) if ssp is not None else VEHICLE_SSP
     if not ssp.is_file():
-        raise FileNotFoundError(f"{ssp} is missing: run `trailarm build` (make fmus) first")
+        raise MissingInputError(f"{ssp} is missing: run `trailarm build` (make fmus) first")
     for j in jobs:
         if j[3] or j[4]:
-            raise ValueError("run_jobs_engine: controller/plant overrides are an in-process tuning feature; "
+            raise UsageError("run_jobs_engine: controller/plant overrides are an in-process tuning feature; "
                              "use run_jobs for them")
     sha = file_sha256(ssp)
     requests = [engine_request(s, b, a, ssp, sha) for s, b, a, *_ in jobs]

@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from trailarm.errors import TrailarmError
 from trailarm.study.cases import ACTUATORS
+from trailarm.study.errors import StudyError
 from trailarm.study.paths import REPO
 
 SETS_DIR = REPO / "studies" / "sets"
@@ -20,7 +20,7 @@ ROAD_KINDS = ("bump", "ramp", "sine", "iso8608", "flat")
 COUPLINGS = ("gauss-seidel", "jacobi")
 
 
-class ScenarioSetError(TrailarmError, ValueError):
+class ScenarioSetError(StudyError, ValueError):
     """A scenario-set file that is missing or invalid: the message names the file, the scenario and the fix."""
 
 
