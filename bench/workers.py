@@ -49,7 +49,8 @@ def save(arrays: dict[str, Any], path: str | None) -> None:
     if path:
         import numpy as np
 
-        np.savez(path, **{k: np.asarray(v) for k, v in arrays.items()})
+        data: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}  # names are array names only
+        np.savez(path, **data)
 
 
 class TimedChannel:
@@ -181,6 +182,8 @@ def w_controller_fmu(args: dict[str, Any]) -> dict[str, Any]:
         values = dict(system.parameters["controller"])
         rec = np.load(args["inputs"])
         inputs, tau_ref = rec["inputs"], rec["tau"]
+        if comp.path is None:
+            raise RuntimeError(f"{QC_SSP}: the controller component has no FMU file")
         model = read_model(comp.path)
         out = {}
         for api in ("raw", "fmpy"):

@@ -19,6 +19,7 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:
@@ -43,7 +44,8 @@ def evaluate(scenarios, actuators, baseline: str, ctrl=None, plant=None, passive
     jobs = jobs_for(scenarios, (baseline,), actuators, ctrl, plant)
     results = run_jobs(jobs) + (passive_results or [])
     table = assemble_heldout(results, scenarios, actuators, ("passive", baseline))
-    scores, rows = [], {}
+    scores: list[float] = []
+    rows: dict[str, Any] = {}
     for key, blk in table.items():
         b = blk.get(baseline)
         if b is None or "error" in b:
@@ -67,6 +69,7 @@ def main(argv=None) -> int:
     actuators = sset.actuators
     passive = run_jobs(jobs_for(scenarios, ("passive",), actuators))
     out: dict = {"set": str(TUNING_SET.relative_to(REPO)), "what": args.what, "candidates": []}
+    cands: list[tuple[str, dict[str, Any] | None, dict[str, Any] | None]]
     if args.what == "passive":
         grid = [{"damping_scale": s} for s in (0.35, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0)]
         cands = [("passive_damped", None, g) for g in grid]
@@ -80,7 +83,7 @@ def main(argv=None) -> int:
         cands = [("alq_anchored", {"reference_form": "anchored", "velocity_gain": a, "velocity_cutoff": b,
                                    "lq_weight": c, "anchor_cutoff": d, "headroom": 0.9}, None)
                  for a, b, c, d in itertools.product(kv, fv, lq, fa)]
-    best = None
+    best: dict[str, Any] | None = None
     for baseline, ctrl, plant in cands:
         if baseline == "passive_damped":  # damping is a plant parameter of the zero-torque vehicle
             score, rows = evaluate(scenarios, actuators[:1], baseline, None, plant, passive)
@@ -91,6 +94,8 @@ def main(argv=None) -> int:
         print(f"{score:8.2f}  {ctrl or plant}", flush=True)
         if best is None or score > best["score"]:
             best = entry
+    if best is None:
+        raise SystemExit("no candidate was evaluated")
     out["best"] = best
     print("best:", best["score"], best["ctrl"] or best["plant"])
     for k, v in best["rows"].items():

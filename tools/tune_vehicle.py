@@ -364,8 +364,8 @@ def critical_p(runner: Runner, points: dict[str, dict[str, Any]], lo: float = 1.
                 p = math.sqrt(b[0] * b[1])
                 items.append((f"pcrit|{name}|{p!r}", case_spec(("bump", V25, 3.0, {}), controller_set({**pt, "P": p}))))
         for key, run in runner.map(items).items():
-            _, name, p = key.split("|")
-            bounds[name][1 if unstable(run) else 0] = float(p)
+            _, name, p_text = key.split("|")
+            bounds[name][1 if unstable(run) else 0] = float(p_text)
     return {name: math.sqrt(b[0] * b[1]) for name, b in bounds.items()}
 
 
@@ -393,7 +393,8 @@ def log_row(row: dict[str, Any], p_crit: float, tag: str = "") -> None:
 # stages
 
 
-def search(runner: Runner, passive: dict[str, Any]) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, float]]:
+def search(runner: Runner, passive: dict[str, Any]
+           ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[float, float]]:
     """The coordinate search of the module docstring; returns the chosen row, all rows and P_crit per lq_weight."""
     lams = SEARCH[0][1]
     pc_points = {f"{lam:g}": {**START, "lq_weight": lam} for lam in lams}
@@ -402,7 +403,7 @@ def search(runner: Runner, passive: dict[str, Any]) -> tuple[dict[str, Any], lis
         log(f"   P_crit(lq_weight = {lam:g}) = {val:.1f} Hz (observer_pole 15, hf_cutoff 20)")
     current = dict(START)
     all_rows: list[dict[str, Any]] = []
-    best_row = None
+    best_row: dict[str, Any] | None = None
     for name, values in SEARCH:
         log(f"   -- {name}")
         pts = [{**current, name: v} for v in values]
@@ -428,6 +429,8 @@ def search(runner: Runner, passive: dict[str, Any]) -> tuple[dict[str, Any], lis
     feasible = [r for r in rows if not feasibility(r, _pc(p_crit, r["point"]))]
     if feasible:
         best_row = min(feasible, key=lambda r: r["point"]["lpf_cutoff"])
+    if best_row is None:
+        raise SystemExit("the search evaluated no point")
     log(f"   -> lpf_cutoff = {best_row['point']['lpf_cutoff']:g}")
     return best_row, all_rows, p_crit
 
@@ -460,7 +463,7 @@ def robustness(runner: Runner, chosen: dict[str, Any], full: bool) -> list[dict[
     for pname, plant in plants.items():
         for n in ("bump_25", "sine_25", "sine_70") if full else ("bump_25",):
             tests.append((f"{pname} {n}", CASES[n], g, {"plant": plant}, n == "bump_25"))
-    roads = {
+    roads: dict[str, tuple[str, float, float, dict[str, Any]]] = {
         "bump h=0.12": ("bump", V25, 8.0, {"h": 0.12}), "dip h=-0.08": ("bump", V25, 8.0, {"h": -0.08}),
         "ramp down h=-0.04": ("ramp", V25, 12.0, {"h": -0.04}), "ramp h=0.04 20 s": ("ramp", V25, 20.0, {}),
         "sine h=0.10 25 km/h": ("sine", V25, 12.0, {"h": 0.10}),

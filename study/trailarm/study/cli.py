@@ -10,14 +10,15 @@ import signal
 import sys
 import traceback
 from pathlib import Path
+from typing import Any
 
 from trailarm.errors import TrailarmError
 from trailarm.study.errors import UsageError
 from trailarm.study.paths import BUILD, OUT
 
 
-def _parse_params(items: list[str]) -> dict[str, str]:
-    params: dict[str, str] = {}
+def _parse_params(items: list[str]) -> dict[str, object]:
+    params: dict[str, object] = {}
     for item in items or []:
         if "=" not in item:
             raise UsageError(f"--param {item!r}: expected component.variable=value, e.g. controller.mode=passive")
@@ -59,7 +60,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             system = load_system(args.system, allow_external=args.allow_external, keep_temp=args.keep_temp)
             recorder = Recorder(args.record or None, decimation=args.decimation,
                                 path=args.output if args.output else None)
-            observers = [recorder]
+            observers: list[Any] = [recorder]
             if not args.quiet:
                 observers.append(ProgressBar(enabled=True if args.progress else None))
             master = Master(system, algorithm=args.algorithm, step_size=args.step, params=params,
@@ -92,7 +93,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if guard.signum is not None:
         print(f"interrupted by {signal.Signals(guard.signum).name} at t = {results.time[-1]:.6g} s: the results "
               f"up to there were kept (status {results.status!r})", file=sys.stderr)
-        return guard.exit_code
+        return int(guard.exit_code if guard.exit_code is not None else 128 + guard.signum)
     if results.status != "completed":
         print(f"trailarm simulate: error: {results.error}", file=sys.stderr)
         return 1
@@ -140,11 +141,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from trailarm.study.report import report
 
-    kwargs = {"params": _parse_params(args.param)} if args.param else {}
     return report(out_dir=_check_out_dir(Path(args.out)), cases=args.case, actuators=args.actuator,
-                  plots=not args.no_plots,
+                  plots=not args.no_plots, params=_parse_params(args.param) if args.param else None,
                   heldout=False if args.no_heldout else None,
-                  swap=False if args.no_swap else None, **kwargs)
+                  swap=False if args.no_swap else None)
 
 
 def _add_package_flags(p: argparse.ArgumentParser) -> None:

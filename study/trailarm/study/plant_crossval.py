@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -295,7 +296,7 @@ def jacobian_modes() -> list[dict]:
 
     v = Vehicle()
     x0 = v.x
-    f0 = v.rhs(0.0, x0, [0.0] * 4)
+    f0 = v.rhs(0.0, x0.tolist(), [0.0] * 4)
     n = len(x0)
     Jm = np.empty((n, n))
     for k in range(n):
@@ -304,7 +305,7 @@ def jacobian_modes() -> list[dict]:
         xp[k] += e
         xm = x0.copy()
         xm[k] -= e
-        Jm[:, k] = (v.rhs(0.0, xp, [0.0] * 4) - v.rhs(0.0, xm, [0.0] * 4)) / (2.0 * e)
+        Jm[:, k] = (v.rhs(0.0, xp.tolist(), [0.0] * 4) - v.rhs(0.0, xm.tolist(), [0.0] * 4)) / (2.0 * e)
     del f0
     lam, V = np.linalg.eig(Jm)
     modes = []
@@ -346,7 +347,7 @@ def mode_comparison(amplitude: float = 300.0, duration: float = 3.0) -> dict:
     dict
         ``{"ours": {mode: {f_hz, zeta}}, "exudyn": {...}, "ours_jacobian": {...}, "settings": {...}}``.
     """
-    result = {"settings": {"amplitude_Nm": amplitude, "pulse_s": 0.02, "duration_s": duration,
+    result: dict[str, Any] = {"settings": {"amplitude_Nm": amplitude, "pulse_s": 0.02, "duration_s": duration,
                            "patterns": list(_PULSES) + list(_ROAD_PULSES), "method": "ERA, order 18, 200 Hz"}}
     for kind in ("ours", "exudyn"):
         resp, dt = free_responses(kind, amplitude=amplitude, duration=duration)

@@ -103,7 +103,7 @@ def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int 
     finally:
         if bar is not None:
             bar.close()
-    return results
+    return [r for r in results if r is not None]  # on_result fills every slot or raises
 
 
 def _case_result(case_name: str, actuator: str, mode: str, out_dir: Path, result: dict) -> dict:

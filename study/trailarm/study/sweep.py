@@ -105,7 +105,7 @@ class Engine:
         self.workers = workers
         self.scheduler = scheduler
         self.client = client
-        self.cluster = None
+        self.cluster: Any = None
         self._own = client is None
         self.started_s = 0.0
 
@@ -282,7 +282,7 @@ def write_table(base: Path, columns: list[str], rows: list[dict[str, Any]]) -> N
 
 
 def metric_columns(spec: Spec) -> list[str]:
-    return [f"{m.name}.{k}" for m in spec.metrics for k in RIDE_METRIC_KEYS]
+    return [f"{m.name}.{k}" for m in spec.metric_list() for k in RIDE_METRIC_KEYS]
 
 
 def _value(v: Any) -> Any:
@@ -314,7 +314,10 @@ def pair_rows(spec: Spec, runs: list[Run], rows: list[dict]) -> tuple[list[str],
     key; the baseline is the pair key's first grid value."""
     from trailarm.study.ride import reduction_pct
 
-    base_value = spec.grid[spec.pair][0]
+    pair = spec.pair
+    if pair is None:
+        return [], []
+    base_value = spec.grid[pair][0]
     pair_cols = set(runs[0].pair_columns) if runs else set()
     varied = [c for c in dict.fromkeys(c for r in runs for c in r.varied) if c not in pair_cols]
     mcols = metric_columns(spec)
@@ -322,14 +325,14 @@ def pair_rows(spec: Spec, runs: list[Run], rows: list[dict]) -> tuple[list[str],
                *[f"{c}.reduction_pct" for c in mcols]]
     by_group: dict[tuple, dict[str, dict]] = {}
     for run, row in zip(runs, rows, strict=True):
-        by_group.setdefault(run.group, {})[repr(run.pair_value)] = row
+        by_group.setdefault(run.group or (), {})[repr(run.pair_value)] = row
     out = []
     for run, _row in zip(runs, rows, strict=True):
         if run.pair_value != base_value:
             continue
-        group = by_group[run.group]
+        group = by_group[run.group or ()]
         base = group[repr(base_value)]
-        for value in spec.grid[spec.pair][1:]:
+        for value in spec.grid[pair][1:]:
             other = group.get(repr(value))
             entry = {c: run.varied[c] for c in varied}
             entry.update(baseline=str(base_value), compared=str(value), baseline_run=base["run_id"],
@@ -337,8 +340,8 @@ def pair_rows(spec: Spec, runs: list[Run], rows: list[dict]) -> tuple[list[str],
             ok = other is not None and base["status"] == "completed" and other["status"] == "completed"
             entry["status"] = "completed" if ok else "incomplete"
             for c in mcols:
-                entry[f"{c}.reduction_pct"] = (_value(reduction_pct(base[c], other[c]))
-                                              if ok and base[c] is not None and other[c] is not None else None)
+                both = ok and other is not None and base[c] is not None and other[c] is not None
+                entry[f"{c}.reduction_pct"] = _value(reduction_pct(base[c], other[c])) if both and other else None
             out.append(entry)
     return columns, out
 
@@ -392,7 +395,7 @@ def prepare(spec_or_path: Spec | str | Path) -> tuple[Spec, list[Run], str, list
         system.close()
     sha = file_sha256(spec.system)
     rev = code_revision()
-    measured = {"metrics": [[m.name, m.output, m.weighting, m.k] for m in spec.metrics], "record": spec.record}
+    measured = {"metrics": [[m.name, m.output, m.weighting, m.k] for m in spec.metric_list()], "record": spec.record}
     keys = [run_key(sha, r.params, r.stop_time or spec.stop_time, rev, measured, r.algorithm) for r in runs]
     return spec, runs, sha, keys
 
@@ -400,7 +403,7 @@ def prepare(spec_or_path: Spec | str | Path) -> tuple[Spec, list[Run], str, list
 def _job(spec: Spec, run: Run, sha: str, key: str) -> dict[str, Any]:
     return {"run_id": key[:16], "key": key, "ssp_path": str(spec.system), "ssp_sha": sha, "params": run.params,
             "stop_time": run.stop_time or spec.stop_time, "algorithm": run.algorithm, "timeout": spec.timeout,
-            "metrics": [(m.name, m.output, m.weighting, m.k) for m in spec.metrics],
+            "metrics": [(m.name, m.output, m.weighting, m.k) for m in spec.metric_list()],
             "record": "all" if spec.record is True else (spec.record or False)}
 
 
@@ -420,8 +423,8 @@ def run_sweep(spec_or_path: Spec | str | Path, out: str | Path, workers: int | N
             continue
         row = journal.get(key)
         done = row is not None and row["status"] in FINISHED and not force
-        if done and spec.record and row["status"] == "completed" and not (out / "runs" / f"{key[:16]}.csv").is_file():
-            done = False
+        if done and row is not None and spec.record and row["status"] == "completed":
+            done = (out / "runs" / f"{key[:16]}.csv").is_file()  # a recorded run whose CSV is gone runs again
         if not done:
             todo.append(i)
             queued.add(key)
@@ -566,7 +569,7 @@ def plot_sweep(out: str | Path) -> list[Path]:
     if random_study and ycols:
         fig, ax = plt.subplots(figsize=(7, 4))
         every = [r[y] for y in ycols for r in rows if r[y] is not None]
-        bins = np.linspace(min(every), max(every), 31) if every else 10
+        bins: int | list[float] = np.linspace(min(every), max(every), 31).tolist() if every else 10
         for y in ycols:
             ax.hist([r[y] for r in rows if r[y] is not None], bins=bins, alpha=0.5, label=y.removesuffix(suffix))
         ax.set_xlabel(label)

@@ -31,7 +31,12 @@ import tempfile
 import threading
 import time as _time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+from trailarm.study.errors import RunFailedError
+
+if TYPE_CHECKING:
+    from multiprocessing.connection import Connection
 
 #: time a fresh runner process gets to import, unpack the SSP and extract the FMUs before its run's timeout starts
 LOAD_BUDGET_S = 300.0
@@ -89,7 +94,7 @@ class Runner:
 
     def __init__(self) -> None:
         self.proc: subprocess.Popen | None = None
-        self.conn = None
+        self.conn: tuple[Connection, Connection] | None = None
         self.workdir: Path | None = None  # the runner's TMPDIR: its unpacked SSPs and FMUs, its log
         self.log_path: Path | None = None
         self.runs = 0
@@ -116,6 +121,12 @@ class Runner:
         self.conn = (Connection(to_child_w, readable=False), Connection(from_child_r, writable=False))
         self.runs = 0
 
+    def pipes(self) -> tuple[Connection, Connection]:
+        """(to the runner, from the runner) of the started runner process."""
+        if self.conn is None:
+            raise RunFailedError("the sweep runner process is not running (it was stopped or never started)")
+        return self.conn
+
     def stop(self, kill: bool = False) -> None:
         """End the runner process (politely, or SIGKILL) and remove its log."""
         proc, self.proc = self.proc, None
@@ -124,7 +135,7 @@ class Runner:
                 try:
                     if kill:
                         proc.kill()
-                    else:
+                    elif self.conn is not None:
                         self.conn[0].send(None)
                 except (OSError, ValueError):
                     proc.kill()
@@ -155,7 +166,7 @@ class Runner:
             if self.proc is None or self.proc.poll() is not None:
                 self.stop()
                 self._start()
-            send, recv = self.conn
+            send, recv = self.pipes()
             send.send({"warm": True})
             if not recv.poll(LOAD_BUDGET_S):
                 self.stop(kill=True)
@@ -173,7 +184,7 @@ class Runner:
         if self.proc is None or self.proc.poll() is not None:
             self.stop()
             self._start()
-        send, recv = self.conn
+        send, recv = self.pipes()
         timeout = request.get("timeout")
         try:
             send.send(request)

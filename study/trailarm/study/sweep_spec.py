@@ -81,6 +81,10 @@ class Spec:
     cases: dict[str, list[Case]] = field(default_factory=dict)  # axis -> its named cases, in file order
     raw: dict[str, Any] = field(default_factory=dict)
 
+    def metric_list(self) -> list[Metric]:
+        """The metrics evaluated per run: the spec's, or the report's ride set (:func:`default_metrics`)."""
+        return self.metrics if self.metrics is not None else default_metrics()
+
 
 @dataclass(frozen=True)
 class Case:
@@ -262,8 +266,8 @@ def parse_spec(data: dict[str, Any], path: Path | None = None, base: Path | None
             if weighting not in WEIGHTINGS:
                 raise SpecError(f"{where}.weighting {weighting!r} is not an ISO 2631-1 weighting; one of "
                                 f"{', '.join(WEIGHTINGS)}")
-            k = _number(m.get("k", 1.0), f"{where}.k", positive=True)
-            spec.metrics.append(Metric(name, _name(m["output"], f"{where}.output"), weighting, k))
+            factor = _number(m.get("k", 1.0), f"{where}.k", positive=True)
+            spec.metrics.append(Metric(name, _name(m["output"], f"{where}.output"), weighting, factor))
 
     pair = data.get("pair")
     if pair is not None:
@@ -364,7 +368,7 @@ def check_against(spec: Spec, system) -> None:
     from trailarm.cosim.ssp import SspError
 
     where = str(spec.path or "spec")
-    keys = [("params", k) for k in spec.params] + [("grid", k) for k in spec.grid]
+    keys: list[tuple[str, Any]] = [("params", k) for k in spec.params] + [("grid", k) for k in spec.grid]
     keys += [("random", k) for k in spec.random]
     keys += [(f"case {c.name!r}", (c, k)) for cs in spec.cases.values() for c in cs for k in c.params]
     for table, key in keys:

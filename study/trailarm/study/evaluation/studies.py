@@ -172,7 +172,7 @@ def adaptation_study(gammas: Sequence[float] = (0.0, 1e3, 1e4, 1e5), stop_time: 
     from trailarm.plant.roads import make_road as _mk
     from trailarm.study.ride import ride_metrics
 
-    variations = {"nominal": {}, "precharge_m20": {"gas_precharge_scale": 0.8},
+    variations: dict[str, dict[str, Any]] = {"nominal": {}, "precharge_m20": {"gas_precharge_scale": 0.8},
                   "payload_p25": {"payload_mass": 565.0}, "damping_x2": {"damping_scale": 2.0},
                   "tyre_m20": {"tyre_stiffness_scale": 0.8}}
     road = _mk("iso8608", road_class="C", speed=12.5, seed=9)
