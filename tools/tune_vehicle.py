@@ -58,7 +58,7 @@ REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from trailarm.constants import ARM_CORNERS, BASE_STEP, V_PAPER_HIGH, V_PAPER_LOW  # noqa: E402
+from trailarm.constants import ARM_CORNERS, BASE_STEP, UNLIMITED, V_PAPER_HIGH, V_PAPER_LOW  # noqa: E402
 
 V25, V70 = V_PAPER_LOW, V_PAPER_HIGH
 #: [JL] paper cases: name -> (road kind, speed [m/s], stop time [s], road parameters) (cosim/report.py CASES)
@@ -442,7 +442,7 @@ def _pc(p_crit: dict[float, float], pt: dict[str, Any]) -> float:
         return math.inf
     a20 = 1.0 - math.exp(-2.0 * math.pi * 20.0e-3)
     hf = float(pt["hf_cutoff"])
-    a = 1.0 - math.exp(-2.0 * math.pi * hf * 1e-3) if math.isfinite(hf) and hf < 1e29 else 1.0
+    a = 1.0 - math.exp(-2.0 * math.pi * hf * BASE_STEP) if math.isfinite(hf) and hf < UNLIMITED else 1.0
     return base * (a20 / (2.0 - a20)) / (a / (2.0 - a))  # |H_guard(z = -1)| = a / (2 - a)
 
 

@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from trailarm.constants import BASE_STEP
+
 __all__ = ["static_comparison", "static_torque_comparison", "mode_comparison", "passive_comparison", "era_modes",
            "jacobian_modes", "free_responses", "make_plant", "TARGETS", "MODE_NAMES", "TORQUE_CASES"]
 
@@ -168,7 +170,7 @@ def free_responses(kind: str, amplitude: float = 300.0, pulse: float = 0.02, dur
     dt : float
         Sample step [s] (1e-3).
     """
-    dt = 1e-3
+    dt = BASE_STEP
     n_pulse = int(round(pulse / dt))
     n_free = int(round(duration / dt))
     out = []
@@ -378,10 +380,10 @@ def passive_run(kind: str, case_name: str, stop_time: float | None = None, road_
     T = case.stop_time if stop_time is None else float(stop_time)
     road = make_road(case.road_kind, h=0.04, mode=road_mode, speed=case.speed)
     plant = make_plant(kind, road=road, speed=case.speed)
-    n = int(round(T / 1e-3))
+    n = int(round(T / BASE_STEP))
     cols = {out: [plant.outputs[out]] for out, _, _ in SIGNALS.values()}
     for k in range(n):
-        plant.step(k * 1e-3, 1e-3, [0.0, 0.0, 0.0, 0.0])
+        plant.step(k * BASE_STEP, BASE_STEP, [0.0, 0.0, 0.0, 0.0])
         for out in cols:
             cols[out].append(plant.outputs[out])
     rms, pk = {}, {}

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from trailarm.constants import ARM_CORNERS
+from trailarm.constants import ARM_CORNERS, BASE_STEP
 from trailarm.study.cases import ACTUATORS, SIGNALS
 from trailarm.study.evaluation.baselines import BASELINES
 from trailarm.study.evaluation.run import Job, jobs_for, quarter_car_case, run_jobs, run_jobs_engine, simulate
@@ -80,7 +80,7 @@ def offset_study(baselines: Sequence[str] = ("alq", "alq_anchored"), offsets: Se
     |tau| of the four arms over the last 2 s)."""
     flat = Scenario("flat", "offset", {"kind": "flat", "speed_kmh": 30.0}, stop_time)
     out: dict[str, Any] = {}
-    tail = int(2.0 / 1e-3)
+    tail = int(2.0 / BASE_STEP)
     for b in baselines:
         ref = simulate(flat, b, actuator)
         z0 = float(np.mean(ref["heave"][-tail:]))
