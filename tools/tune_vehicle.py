@@ -6,7 +6,7 @@ Run from the repository root::
     .venv/bin/python tools/tune_vehicle.py --full     # + one-at-a-time table and extended robustness, 6-8 min
     .venv/bin/python tools/tune_vehicle.py --workers 1 --json out/tune_vehicle.json
 
-Everything runs in-process (:func:`cosim.inprocess.run_vehicle`, bit-for-bit the FMU co-simulation of
+Everything runs in-process (:func:`trailarm.study.inprocess.run_vehicle`, bit-for-bit the FMU co-simulation of
 ``build/ssp/vehicle.ssp``) with the default plant and ONE controller parameter set for every case (front and middle
 channels get the same values; theta0 is the build's computed per-axle initial model).
 
@@ -45,12 +45,10 @@ ssp/vehicle/resources/controller_{front,mid}.ssv carry the chosen set.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys
 import time
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -58,7 +56,8 @@ REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from trailarm.constants import ARM_CORNERS, BASE_STEP, UNLIMITED, V_PAPER_HIGH, V_PAPER_LOW  # noqa: E402
+from tools.vehicle_runs import SIGNALS, Runner, case_road  # noqa: E402
+from trailarm.constants import BASE_STEP, UNLIMITED, V_PAPER_HIGH, V_PAPER_LOW  # noqa: E402
 
 V25, V70 = V_PAPER_LOW, V_PAPER_HIGH
 #: [JL] paper cases: name -> (road kind, speed [m/s], stop time [s], road parameters) (cosim/report.py CASES)
@@ -77,15 +76,8 @@ SEVERE: dict[str, tuple[str, float, float, dict[str, Any]]] = {
 #: [JL] weighted-RMS reduction ranges [%] (control-spec §6)
 PAPER_LOWER: dict[str, float] = {"bump_25": 46.71, "ramp_25": 39.41, "sine_25": 28.36, "sine_70": 48.57}
 PAPER_UPPER: dict[str, float] = {"bump_25": 59.05, "ramp_25": 65.09, "sine_25": 54.87, "sine_70": 73.97}
-#: ride signals (cosim/report.py SIGNALS): name -> (vehicle output, ISO 2631 weighting, multiplying factor)
-SIGNALS: dict[str, tuple[str, str, float]] = {
-    "heave": ("acc_heave", "Wk", 1.0),
-    "pitch": ("acc_pitch", "We", 0.40),
-    "driver": ("acc_driver", "Wk", 1.0),
-}
 TAU_LIMITED = 5.0e3  # N m, the "practical" actuator (plant-spec §4.2)
 NYQUIST_UNSTABLE = 1.0e4  # N m: Nyquist-frequency torque amplitude of the 500 Hz limit cycle (nominal runs < 3e3)
-TAIL = 2.0  # s, window for the limit-cycle check
 
 # Selection rule constants (module docstring, docs/tuning.md).
 GAIN_MARGIN = 4.0
@@ -101,117 +93,6 @@ SEARCH: list[tuple[str, tuple[float, ...]]] = [
     ("hf_cutoff", (20.0, 40.0)),
 ]
 FC_CANDIDATES = (0.1, 0.15, 0.2)  # Hz, tried in this order at the chosen P (lowest feasible wins)
-
-
-# --------------------------------------------------------------------------------------------------------------
-# one closed-loop run (top level: runs in worker processes)
-
-
-def _road(kind: str, speed: float, kw: dict[str, Any]):
-    from trailarm.plant.roads import BumpRoad, FlatRoad, ISO8608Road, RampRoad, SineRoad
-
-    if kind == "flat":
-        return FlatRoad()
-    if kind == "iso":
-        return ISO8608Road(speed=speed, **kw)
-    cls = {"bump": BumpRoad, "ramp": RampRoad, "sine": SineRoad}[kind]
-    return cls(**{"h": 0.04, "mode": "space", "speed": speed, **kw})
-
-
-def _vehicle_params(tau_max: float, variation: dict[str, Any]):
-    """Default ``VehicleParams`` with ``tau_max`` and a variation ``{field: value | {subfield: value}}``."""
-    from trailarm.plant.vehicle_params import VehicleParams
-
-    vp = VehicleParams(tau_max=tau_max)
-    changes = {name: dataclasses.replace(getattr(vp, name), **value) if isinstance(value, dict) else value
-               for name, value in variation.items()}
-    return dataclasses.replace(vp, **changes) if changes else vp
-
-
-def nyquist_amplitude(tau, window: int = 20) -> float:
-    """Largest amplitude of the 500 Hz (Nyquist) component of a 1 kHz torque signal over ``window``-sample windows.
-
-    The alternating mean of the second difference: ``|mean((-1)^k (tau_k - 2 tau_{k-1} + tau_{k-2}))| / 4`` equals
-    A for ``A (-1)^k`` and is ~ tau''' dt^3 / 8 for a smooth signal (a few N m even for 100 kN m torque pulses).
-    """
-    import numpy as np
-
-    d2 = tau[2:] - 2.0 * tau[1:-1] + tau[:-2]
-    alt = d2 * np.where(np.arange(d2.size) % 2 == 0, 1.0, -1.0)
-    if alt.size < window:
-        return 0.0
-    return float(np.abs(np.convolve(alt, np.full(window, 1.0 / window), mode="valid")).max() / 4.0)
-
-
-def simulate(spec: dict[str, Any]) -> dict[str, Any]:
-    """One vehicle run. ``spec``: kind, speed, T, road (kwargs), front/mid (AlqController overrides), mode,
-    tau_max, plant (VehicleParams variation).
-
-    Returns the weighted RMS and peak of each ride signal, arm range, peak torque, the 500 Hz torque amplitude,
-    tail (last 2 s) torque and arm peak-to-peak, and the heave displacement range; ``{"error": ...}`` if it raised.
-    """
-    import numpy as np
-
-    from trailarm.study.inprocess import run_vehicle, vehicle_channel_values
-    from trailarm.study.ride import ride_metrics
-
-    try:
-        tau_max = float(spec.get("tau_max", math.inf))
-        values = {}
-        for c in ARM_CORNERS:
-            over = dict(spec.get("front" if c.startswith("F") else "mid") or {})
-            if math.isfinite(tau_max):
-                over["tau_max"] = tau_max
-            values[c] = vehicle_channel_values(c, over)
-        out = run_vehicle(_road(spec["kind"], spec["speed"], spec.get("road", {})), spec["T"], speed=spec["speed"],
-                          channel_values=values, mode=spec.get("mode"),
-                          vehicle_params=_vehicle_params(tau_max, spec.get("plant", {})))
-    except Exception as exc:  # a plant guard or a controller refusal: report it, do not stop the sweep
-        return {"error": f"{type(exc).__name__}: {exc}"}
-    r: dict[str, Any] = {}
-    n_tail = int(round(TAIL * 1000))
-    for sig, (name, weighting, k) in SIGNALS.items():
-        m = ride_metrics(out[name], 1000.0, weighting, k=k)
-        r[sig] = float(m["weighted_rms"])
-        r[f"{sig}_peak"] = float(m["peak"])
-    arms = [out[f"a_{c}"] for c in ARM_CORNERS]
-    taus = [out[f"tau_app_{c}"] for c in ARM_CORNERS]
-    r["arm_min"] = float(min(a.min() for a in arms))
-    r["arm_max"] = float(max(a.max() for a in arms))
-    r["tau_max"] = float(max(np.abs(t).max() for t in taus))
-    r["tau_nyquist"] = float(max(nyquist_amplitude(t) for t in taus))
-    r["tau_tail"] = float(max(np.abs(t[-n_tail:]).max() for t in taus))
-    r["arm_tail_pp"] = float(max(np.ptp(a[-n_tail:]) for a in arms))
-    r["heave_min"] = float(out["heave"].min())
-    r["heave_max"] = float(out["heave"].max())
-    return r
-
-
-def _run(item: tuple[str, dict[str, Any]]) -> tuple[str, dict[str, Any]]:
-    key, spec = item
-    return key, simulate(spec)
-
-
-class Runner:
-    """Run keyed specs on a process pool (``workers`` spawned processes); results are cached by key."""
-
-    def __init__(self, workers: int) -> None:
-        self.pool = get_context("spawn").Pool(workers) if workers > 1 else None
-        self.cache: dict[str, dict[str, Any]] = {}
-        self.n_runs = 0
-
-    def map(self, items: list[tuple[str, dict[str, Any]]]) -> dict[str, dict[str, Any]]:
-        todo = [(k, s) for k, s in dict(items).items() if k not in self.cache]
-        self.n_runs += len(todo)
-        if todo:
-            done = map(_run, todo) if self.pool is None else self.pool.imap_unordered(_run, todo)
-            self.cache.update(done)
-        return {k: self.cache[k] for k, _ in items}
-
-    def close(self) -> None:
-        if self.pool is not None:
-            self.pool.close()
-            self.pool.join()
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -547,7 +428,7 @@ def quarter_car(chosen: dict[str, Any]) -> list[dict[str, Any]]:
     sets = {"AlqParams defaults": {}, "vehicle set": controller_set(chosen["point"])}
     rows = []
     for n, (kind, v, t_end, road_kw) in CASES.items():
-        road = _road(kind, v, road_kw)
+        road = case_road(kind, v, road_kw)
         p, _ = loop(road, t_end, math.inf, "passive")
         wp = ride_metrics(p, 1000.0, "Wk")["weighted_rms"]
         for tau_max in (math.inf, TAU_LIMITED):
