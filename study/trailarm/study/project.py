@@ -14,11 +14,9 @@ from pathlib import Path
 
 from lxml import etree
 
+from trailarm.cosim.ssp import SSD_NS, SSV_NS
 from trailarm.study.errors import MissingInputError, UsageError
 from trailarm.study.paths import SSP_SOURCES
-
-SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 
 
 def corner_quarter_car(wheel_load: float):
