@@ -140,7 +140,6 @@ def _case_result(case_name: str, actuator: str, mode: str, out_dir: Path, result
 def assemble(results: list[dict]) -> dict:
     """The ride_report.json structure (issue #5): cases -> actuator -> signal -> metric -> passive/active/%."""
     from trailarm.study.ride import reduction_pct
-    from trailarm.version import revision
 
     by_key = {(r["case"], r["actuator"], r["mode"]): r for r in results}
     report: dict = {"revision": revision(), "cases": {}, "runs": {}, "summary": {}, "paper": {},
