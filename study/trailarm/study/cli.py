@@ -54,6 +54,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     params = _parse_params(args.param)
     if args.stop_time is not None and not math.isfinite(args.stop_time):
         raise UsageError(f"--stop-time {args.stop_time!r} is not finite; give the stop time in seconds, e.g. 5")
+    if args.decimation < 1:
+        raise UsageError(f"--decimation {args.decimation}: the decimation must be an integer >= 1 (1 = record every "
+                         f"step)")
     system = recorder = None
     with StopOnSignals() as guard:
         try:
@@ -66,7 +69,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             master = Master(system, algorithm=args.algorithm, step_size=args.step, params=params,
                             observers=observers, keep_temp=args.keep_temp,
                             log=lambda m: print(m, file=sys.stderr) if m.startswith("kept ") else None)
-            recorder.on_prepare(master)  # check and lock the output now: before any FMU is loaded
+            try:
+                recorder.on_prepare(master)  # check and lock the output now: before any FMU is loaded
+            except KeyError as exc:  # a --record name the system does not have (the message names it and the fix)
+                raise UsageError(f"--record: {exc.args[0]}") from None
             for loop in master.algebraic_loops:
                 _warn(f"algebraic loop {' -> '.join([*loop, loop[0]])}: it is iterated at initialization and sees "
                       f"one step of delay while stepping")
