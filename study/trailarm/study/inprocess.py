@@ -17,8 +17,9 @@ the SSP's connections) and computes its torque; the plant then steps over [t_n, 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from functools import lru_cache
+from operator import attrgetter
 from types import SimpleNamespace
 from typing import Any
 
@@ -183,11 +184,13 @@ class QuarterCarLoop:
         """Step ``n_steps`` times; returns the ``record`` columns (``plant.<attribute>`` / ``controller.<attribute>``,
         ``n_steps + 1`` samples each). ``actuation_delay`` holds each command that many more steps (1 = Jacobi)."""
         qc, ch, measured = self.plant, self.channel, self.measured
-        getters = [(qc if name.startswith("plant.") else ch, name.split(".", 1)[1]) for name in record]
-        buf = np.empty((n_steps + 1, len(getters)))
+        plant_cols = [name for name in record if name.startswith("plant.")]
+        ctrl_cols = [name for name in record if not name.startswith("plant.")]
+        plant_get, ctrl_get = _getter(plant_cols), _getter(ctrl_cols)
+        buf = np.empty((n_steps + 1, len(record)))
 
-        def row() -> list[float]:
-            return [getattr(obj, attr) for obj, attr in getters]
+        def row() -> tuple[float, ...]:
+            return plant_get(qc) + ctrl_get(ch)
 
         pending = [ch.tau_cmd] * actuation_delay
         nan = math.nan
@@ -200,7 +203,18 @@ class QuarterCarLoop:
                 tau = pending.pop(0)
             qstep(n * h, h, tau)
             buf[n + 1] = row()
-        return {name: buf[:, i] for i, name in enumerate(record)}
+        return {name: buf[:, i] for i, name in enumerate(plant_cols + ctrl_cols)}
+
+
+def _getter(names: Sequence[str]) -> Callable[[Any], tuple[float, ...]]:
+    """A function returning the attributes ``<owner>.<attribute>`` of ``names`` of one object, as a tuple."""
+    attrs = [name.split(".", 1)[1] for name in names]
+    if not attrs:
+        return lambda obj: ()
+    if len(attrs) == 1:
+        get_one = attrgetter(attrs[0])
+        return lambda obj: (get_one(obj),)
+    return attrgetter(*attrs)
 
 
 def n_steps_of(stop_time: float, h: float = BASE_STEP) -> int:
