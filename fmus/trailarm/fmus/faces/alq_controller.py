@@ -16,12 +16,15 @@ The controller runtime is numpy-only (no scipy), so the FMU also loads in C host
 from __future__ import annotations
 
 import math
+from typing import Any
 
-from AlqController_impl.controller.channel import AlqChannel
-from AlqController_impl.controller.params import AlqParams
-from AlqController_impl.exit_guard import install as install_exit_guard
-from AlqController_impl.layer import UNLIMITED, TrailarmSlave, fmi_limit
 from pythonfmu import DefaultExperiment
+
+from ...constants import UNLIMITED
+from ...controller.channel import AlqChannel
+from ...controller.params import AlqParams
+from ..exit_guard import install as install_exit_guard
+from ..layer import TrailarmSlave, fmi_limit
 
 TUNING = {
     "r_min": ("rad", "lower arm-angle reference limit (also the r_min observer of eq. 2)"),
@@ -127,7 +130,7 @@ class AlqController(TrailarmSlave):
         self.channel = None
 
     def _params(self) -> AlqParams:
-        values = self.read_parameter_table(TUNING)
+        values: dict[str, Any] = self.read_parameter_table(TUNING)
         theta0 = tuple(float(getattr(self, f"theta0_{name}")) for name in MODEL)
         tau_max = fmi_limit(self.tau_max)
         values["anchor_cutoff"] = fmi_limit(self.anchor_cutoff)
