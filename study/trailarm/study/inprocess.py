@@ -35,7 +35,7 @@ CHANNEL_ACC = {"FL": "acc_driver", "FR": "acc_driver", "ML": "acc_hull_mid", "MR
 CHANNEL_ACC_MEAS = {"FL": "acc_meas_driver", "FR": "acc_meas_driver", "ML": "acc_meas_hull_mid",
                     "MR": "acc_meas_hull_mid"}
 _FMU_ONLY = {"use_measured_torque"}
-#: start values of the plant FMUs' road parameters (fmus/plant_vars.add_road_parameters)
+#: start values of the plant FMUs' road parameters (trailarm.fmus.faces.plant_vars.add_road_parameters)
 ROAD_DEFAULTS: dict[str, Any] = {"road_kind": "bump", "road_mode": "time", "road_h": 0.04, "road_speed": V_PAPER_LOW,
                                  "road_t0": 0.0, "road_sides": "both", "road_class": "C", "road_seed": 0,
                                  "road_lateral": "identical"}
@@ -79,8 +79,8 @@ def alq_params(values: Mapping[str, Any]) -> Any:
 
 def road_from_values(values: Mapping[str, Any], vehicle: bool = False) -> Any:
     """The road a plant FMU builds from its road parameter values (missing ones take the FMU's start values); None
-    for a flat (or external) road. The FMU faces' own function (``fmus/plant_vars.make_road_from``) does the work."""
-    from trailarm.fmus.plant_vars import ROAD_KINDS, VEHICLE_ROAD_KINDS, make_road_from
+    for a flat (or external) road. The FMU faces' own function (``trailarm.fmus.faces.plant_vars.make_road_from``) does the work."""
+    from trailarm.fmus.faces.plant_vars import ROAD_KINDS, VEHICLE_ROAD_KINDS, make_road_from
     from trailarm.plant.roads import make_road
 
     road = SimpleNamespace(**{**ROAD_DEFAULTS, **{k: v for k, v in values.items() if k.startswith("road_")}})
