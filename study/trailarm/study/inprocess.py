@@ -79,7 +79,8 @@ def alq_params(values: Mapping[str, Any]) -> Any:
 
 def road_from_values(values: Mapping[str, Any], vehicle: bool = False) -> Any:
     """The road a plant FMU builds from its road parameter values (missing ones take the FMU's start values); None
-    for a flat (or external) road. The FMU faces' own function (``trailarm.fmus.faces.plant_vars.make_road_from``) does the work."""
+    for a flat (or external) road. The FMU faces' own function
+    (``trailarm.fmus.faces.plant_vars.make_road_from``) does the work."""
     from trailarm.fmus.faces.plant_vars import ROAD_KINDS, VEHICLE_ROAD_KINDS, make_road_from
     from trailarm.plant.roads import make_road
 
