@@ -21,18 +21,21 @@ from typing import Any
 
 import numpy as np
 
+from trailarm.study.errors import MissingInputError, UsageError
+
 
 def _load(path: str | Path, what: str):
     from trailarm.cosim.recorder import Results
 
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"{what} {path} does not exist; give a results CSV written by trailarm simulate/reference")
+        raise MissingInputError(f"{what} {path} does not exist; give a results CSV written by trailarm "
+                                f"simulate/reference")
     res = Results.from_csv(path)
     try:
         res.time  # noqa: B018 (loads the CSV)
     except Exception as exc:
-        raise ValueError(f"{what} {path} is not a results CSV (time column, then component.variable columns): "
+        raise UsageError(f"{what} {path} is not a results CSV (time column, then component.variable columns): "
                          f"{exc}") from None
     return res
 
@@ -41,15 +44,15 @@ def compare_results(result: Any, reference: Any, signals: list[str] | None = Non
     """The error table of ``result`` against ``reference`` (objects with ``time``, ``names``, ``[name]``)."""
     names = list(signals) if signals else [n for n in result.names if n in set(reference.names)]
     if not names:
-        raise ValueError(f"no common signals: the result has {', '.join(result.names[:8]) or 'none'}, the reference "
+        raise UsageError(f"no common signals: the result has {', '.join(result.names[:8]) or 'none'}, the reference "
                          f"{', '.join(reference.names[:8]) or 'none'}; pass --signals")
     for n in names:
         for res, what in ((result, "result"), (reference, "reference")):
             if n not in res.names:
-                raise ValueError(f"--signals {n}: not in the {what} (it has {', '.join(res.names[:12])})")
+                raise UsageError(f"--signals {n}: not in the {what} (it has {', '.join(res.names[:12])})")
     t, tr = np.asarray(result.time, float), np.asarray(reference.time, float)
     if t[0] < tr[0] - 1e-9 or t[-1] > tr[-1] + 1e-9:
-        raise ValueError(f"the result spans [{t[0]:g}, {t[-1]:g}] s, beyond the reference's [{tr[0]:g}, "
+        raise UsageError(f"the result spans [{t[0]:g}, {t[-1]:g}] s, beyond the reference's [{tr[0]:g}, "
                          f"{tr[-1]:g}] s; make the reference at least as long")
     idx = np.searchsorted(tr, t - 1e-9)
     idx = np.clip(idx, 0, len(tr) - 1)
@@ -82,7 +85,7 @@ def table(report: dict[str, Any]) -> str:
 def compare_main(result: str, reference: str, signals: list[str] | None, tol: float | None,
                  json_out: str | None) -> int:
     if tol is not None and not (math.isfinite(tol) and tol >= 0):
-        raise ValueError(f"--tol {tol!r}: give a finite tolerance >= 0 on the range-normalised max error")
+        raise UsageError(f"--tol {tol!r}: give a finite tolerance >= 0 on the range-normalised max error")
     report = compare_results(_load(result, "RESULT"), _load(reference, "REF"), signals)
     report.update(result=str(result), reference=str(reference), tol=tol)
     passed = tol is None or report["nmax"] <= tol

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from trailarm.study.errors import UsageError
 from trailarm.study.testsystems import NAMES, SYSTEMS, exact, write_test_ssp
 
 ALGORITHMS: dict[str, tuple[str, dict[str, Any]]] = {
@@ -171,10 +172,10 @@ def run_bench(out_dir: Path, quick: bool = False, systems: list[str] | None = No
     algorithms = list(algorithms or ALGORITHMS)
     for s in systems:
         if s not in NAMES:
-            raise ValueError(f"--systems {s}: not a test system ({', '.join(NAMES)})")
+            raise UsageError(f"--systems {s}: not a test system ({', '.join(NAMES)})")
     for a in algorithms:
         if a not in ALGORITHMS:
-            raise ValueError(f"--algorithms {a}: not one of {', '.join(ALGORITHMS)}")
+            raise UsageError(f"--algorithms {a}: not one of {', '.join(ALGORITHMS)}")
     use_libcosim = libcosim_available() if libcosim is None else libcosim
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -9,6 +9,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from trailarm.study.errors import UsageError
+
 ALGORITHM_CHOICES = ["gauss-seidel", "jacobi", "iterative"]
 
 
@@ -48,7 +50,7 @@ def algorithm_options(args: argparse.Namespace) -> dict[str, Any]:
     if opts and getattr(args, "algorithm", None) != "iterative":
         iterative_only = [k for k in ("rtol", "atol", "max_iterations", "relaxation") if k in opts]
         if iterative_only:
-            raise ValueError(f"--{iterative_only[0].replace('_', '-')} applies to --algorithm iterative only")
+            raise UsageError(f"--{iterative_only[0].replace('_', '-')} applies to --algorithm iterative only")
     return opts
 
 
@@ -56,12 +58,12 @@ def cmd_reference(args: argparse.Namespace) -> int:
     from trailarm.study.reference import make_reference
 
     if args.stop_time is not None and not math.isfinite(args.stop_time):
-        raise ValueError(f"--stop-time {args.stop_time!r} is not finite; give the stop time in seconds")
+        raise UsageError(f"--stop-time {args.stop_time!r} is not finite; give the stop time in seconds")
     out = Path(args.output)
     if out.exists() and out.is_dir():
-        raise ValueError(f"--output {out} is a folder; give a CSV file name, e.g. ref.csv")
+        raise UsageError(f"--output {out} is a folder; give a CSV file name, e.g. ref.csv")
     if not out.parent.is_dir():
-        raise ValueError(f"--output {out}: the folder {out.parent} does not exist")
+        raise UsageError(f"--output {out}: the folder {out.parent} does not exist")
     res, how = make_reference(args.system, args.stop_time, args.parse_params(args.param), method=args.method,
                               step=args.step, refine=args.refine, record=args.record or None)
     res.to_csv(out)

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from trailarm.study.errors import RunFailedError, UsageError
 from trailarm.study.testsystems import NAMES as TEST_SYSTEMS
 from trailarm.study.testsystems import exact
 
@@ -55,16 +56,16 @@ def make_reference(path: str | Path, stop_time: float | None = None, params: dic
     from trailarm.cosim.ssp import SspError, load_system
 
     if method not in METHODS:
-        raise ValueError(f"--method {method!r} is not one of {', '.join(METHODS)}")
+        raise UsageError(f"--method {method!r} is not one of {', '.join(METHODS)}")
     if not (isinstance(refine, int) and refine >= 1):
-        raise ValueError(f"--refine {refine!r}: must be an integer >= 1")
+        raise UsageError(f"--refine {refine!r}: must be an integer >= 1")
     overrides: dict[str, object] = dict(params or {})
     system = load_system(path)
     try:
         h = float(step if step is not None else (system.step_size or 1e-3))
         stop = float(stop_time if stop_time is not None else (system.stop_time or math.nan))
         if not (math.isfinite(stop) and stop > system.start_time):
-            raise ValueError(f"--stop-time {stop_time!r}: give a finite stop time in seconds after the start "
+            raise UsageError(f"--stop-time {stop_time!r}: give a finite stop time in seconds after the start "
                              f"time (the SSD has none)")
         test, project = _test_kind(system), _project_kind(system)
         if method == "auto":
@@ -75,16 +76,16 @@ def make_reference(path: str | Path, stop_time: float | None = None, params: dic
         how: dict[str, Any] = {"method": method, "source": str(path), "step_size": h, "stop_time": float(t[-1])}
         if method == "exact":
             if not test:
-                raise ValueError(f"{path}: --method exact needs one of the master test systems "
+                raise UsageError(f"{path}: --method exact needs one of the master test systems "
                                  f"({', '.join(TEST_SYSTEMS)}); this is {system.name!r}")
             if overrides:
-                raise ValueError("--method exact uses the test system's own parameters; drop --param or use "
+                raise UsageError("--method exact uses the test system's own parameters; drop --param or use "
                                  "--method iterative")
             data = exact(test, t)
             how["description"] = f"closed-form solution of test system {test} (trailarm.study.testsystems)"
         elif method == "in-process":
             if abs(h - 1e-3) > 1e-12:
-                raise ValueError(f"--step {h!r}: the in-process reference runs the controller at its 1 kHz (h = "
+                raise UsageError(f"--step {h!r}: the in-process reference runs the controller at its 1 kHz (h = "
                                  f"0.001 s); drop --step (compare matches a coarser result on the 1 ms grid)")
             data = _in_process(project, system, overrides, stop, h, path)
             how["description"] = (f"{project} stepped in-process without FMI (trailarm.study.inprocess): the "
@@ -98,11 +99,11 @@ def make_reference(path: str | Path, stop_time: float | None = None, params: dic
                             algorithm_options=opts) as master:
                     res = master.run(stop)
             except SspError as exc:
-                raise ValueError(f"cannot make an iterative reference: {exc}") from None
+                raise UsageError(f"cannot make an iterative reference: {exc}") from None
             if res.status != "completed":
                 hint = (f" (the run used h/{refine} = {fine!r} s: an FMU with a fixed sample rate cannot be refined; "
                         f"--refine 1 iterates at the system's own step)") if refine > 1 else ""
-                raise RuntimeError(f"the iterative reference run stopped: {res.error}{hint}")
+                raise RunFailedError(f"the iterative reference run stopped: {res.error}{hint}")
             how.update(description=f"converged iterative run (Aitken, rtol 1e-10, atol 1e-12) at h/{refine} = "
                                    f"{fine!r} s, recorded every {refine} steps", fine_step=fine,
                        algorithm_stats=res.meta.get("algorithm_stats"))
@@ -111,7 +112,7 @@ def make_reference(path: str | Path, stop_time: float | None = None, params: dic
         if record:
             missing = [n for n in record if n not in data]
             if missing:
-                raise ValueError(f"--record {', '.join(missing)}: the {method} reference has only "
+                raise UsageError(f"--record {', '.join(missing)}: the {method} reference has only "
                                  f"{', '.join(data)}")
             data = {n: data[n] for n in record}
         units: dict[str, str | None] = {n: None for n in data}
@@ -133,7 +134,7 @@ def _in_process(project: str | None, system: Any, params: dict[str, object], sto
             cname, var_name = key.split(".", 1)
             var = system.components[cname].model.variables.get(var_name) if cname in system.components else None
             if var is None:
-                raise ValueError(f"--param {key}: no variable {var_name!r} in component {cname!r}")
+                raise UsageError(f"--param {key}: no variable {var_name!r} in component {cname!r}")
             text = str(text)
             overrides[key] = float(text) if var.type == "Real" else int(text) if var.type == "Integer" else text
         out = run_quarter_car(stop, h, overrides=overrides)
@@ -143,10 +144,10 @@ def _in_process(project: str | None, system: Any, params: dict[str, object], sto
         from trailarm.plant.roads import BumpRoad
 
         if params:
-            raise ValueError("the in-process vehicle reference runs vehicle.ssp's default case only; drop --param")
+            raise UsageError("the in-process vehicle reference runs vehicle.ssp's default case only; drop --param")
         out = run_vehicle(BumpRoad(h=0.04), stop_time=stop, h=h, speed=25 / 3.6)
         return {f"vehicle.{n}": v for n, v in out.items() if n != "time"}
-    raise ValueError(f"{path}: --method in-process knows the project's quarter_car and vehicle systems only; use "
+    raise UsageError(f"{path}: --method in-process knows the project's quarter_car and vehicle systems only; use "
                      f"--method iterative")
 
 

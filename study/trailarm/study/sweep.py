@@ -31,12 +31,14 @@ import os
 import subprocess
 import sys
 import time as _time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from trailarm.study.errors import RunFailedError, UsageError
 from trailarm.study.ride import RIDE_METRIC_KEYS
+from trailarm.study.sweep_plots import iter_rows, plot_sweep, read_table  # noqa: F401 (public here too)
 from trailarm.study.sweep_spec import Run, Spec, SpecError, check_against, expand, load_spec
 
 #: no dashboard, and the scheduler's HTTP routes on a free port (not 8787, which another cluster may hold)
@@ -104,7 +106,7 @@ class Engine:
         self.workers = workers
         self.scheduler = scheduler
         self.client = client
-        self.cluster = None
+        self.cluster: Any = None
         self._own = client is None
         self.started_s = 0.0
 
@@ -126,13 +128,13 @@ class Engine:
             try:
                 self.client = Client(self.scheduler, timeout="20s")
             except (OSError, TimeoutError) as exc:
-                raise RuntimeError(f"cannot reach the Dask scheduler {self.scheduler}: {exc}; start one with "
+                raise RunFailedError(f"cannot reach the Dask scheduler {self.scheduler}: {exc}; start one with "
                                    f"`dask scheduler` and workers with `dask worker {self.scheduler} --nthreads 1` "
                                    f"(docs/sweeps.md)") from None
         else:
             n = int(self.workers or os.cpu_count() or 1)
             if n < 1:
-                raise ValueError(f"--workers must be >= 1 (got {n})")
+                raise UsageError(f"--workers must be >= 1 (got {n})")
             # one thread per worker process: pythonfmu FMUs share one interpreter per process (fmi-notes §1.3)
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                         silence_logs=logging.ERROR, scheduler_kwargs=LOCAL_SCHEDULER)
@@ -281,7 +283,7 @@ def write_table(base: Path, columns: list[str], rows: list[dict[str, Any]]) -> N
 
 
 def metric_columns(spec: Spec) -> list[str]:
-    return [f"{m.name}.{k}" for m in spec.metrics for k in RIDE_METRIC_KEYS]
+    return [f"{m.name}.{k}" for m in spec.metric_list() for k in RIDE_METRIC_KEYS]
 
 
 def _value(v: Any) -> Any:
@@ -313,7 +315,10 @@ def pair_rows(spec: Spec, runs: list[Run], rows: list[dict]) -> tuple[list[str],
     key; the baseline is the pair key's first grid value."""
     from trailarm.study.ride import reduction_pct
 
-    base_value = spec.grid[spec.pair][0]
+    pair = spec.pair
+    if pair is None:
+        return [], []
+    base_value = spec.grid[pair][0]
     pair_cols = set(runs[0].pair_columns) if runs else set()
     varied = [c for c in dict.fromkeys(c for r in runs for c in r.varied) if c not in pair_cols]
     mcols = metric_columns(spec)
@@ -321,14 +326,14 @@ def pair_rows(spec: Spec, runs: list[Run], rows: list[dict]) -> tuple[list[str],
                *[f"{c}.reduction_pct" for c in mcols]]
     by_group: dict[tuple, dict[str, dict]] = {}
     for run, row in zip(runs, rows, strict=True):
-        by_group.setdefault(run.group, {})[repr(run.pair_value)] = row
+        by_group.setdefault(run.group or (), {})[repr(run.pair_value)] = row
     out = []
     for run, _row in zip(runs, rows, strict=True):
         if run.pair_value != base_value:
             continue
-        group = by_group[run.group]
+        group = by_group[run.group or ()]
         base = group[repr(base_value)]
-        for value in spec.grid[spec.pair][1:]:
+        for value in spec.grid[pair][1:]:
             other = group.get(repr(value))
             entry = {c: run.varied[c] for c in varied}
             entry.update(baseline=str(base_value), compared=str(value), baseline_run=base["run_id"],
@@ -336,8 +341,8 @@ def pair_rows(spec: Spec, runs: list[Run], rows: list[dict]) -> tuple[list[str],
             ok = other is not None and base["status"] == "completed" and other["status"] == "completed"
             entry["status"] = "completed" if ok else "incomplete"
             for c in mcols:
-                entry[f"{c}.reduction_pct"] = (_value(reduction_pct(base[c], other[c]))
-                                              if ok and base[c] is not None and other[c] is not None else None)
+                both = ok and other is not None and base[c] is not None and other[c] is not None
+                entry[f"{c}.reduction_pct"] = _value(reduction_pct(base[c], other[c])) if both and other else None
             out.append(entry)
     return columns, out
 
@@ -391,7 +396,7 @@ def prepare(spec_or_path: Spec | str | Path) -> tuple[Spec, list[Run], str, list
         system.close()
     sha = file_sha256(spec.system)
     rev = code_revision()
-    measured = {"metrics": [[m.name, m.output, m.weighting, m.k] for m in spec.metrics], "record": spec.record}
+    measured = {"metrics": [[m.name, m.output, m.weighting, m.k] for m in spec.metric_list()], "record": spec.record}
     keys = [run_key(sha, r.params, r.stop_time or spec.stop_time, rev, measured, r.algorithm) for r in runs]
     return spec, runs, sha, keys
 
@@ -399,7 +404,7 @@ def prepare(spec_or_path: Spec | str | Path) -> tuple[Spec, list[Run], str, list
 def _job(spec: Spec, run: Run, sha: str, key: str) -> dict[str, Any]:
     return {"run_id": key[:16], "key": key, "ssp_path": str(spec.system), "ssp_sha": sha, "params": run.params,
             "stop_time": run.stop_time or spec.stop_time, "algorithm": run.algorithm, "timeout": spec.timeout,
-            "metrics": [(m.name, m.output, m.weighting, m.k) for m in spec.metrics],
+            "metrics": [(m.name, m.output, m.weighting, m.k) for m in spec.metric_list()],
             "record": "all" if spec.record is True else (spec.record or False)}
 
 
@@ -419,8 +424,8 @@ def run_sweep(spec_or_path: Spec | str | Path, out: str | Path, workers: int | N
             continue
         row = journal.get(key)
         done = row is not None and row["status"] in FINISHED and not force
-        if done and spec.record and row["status"] == "completed" and not (out / "runs" / f"{key[:16]}.csv").is_file():
-            done = False
+        if done and row is not None and spec.record and row["status"] == "completed":
+            done = (out / "runs" / f"{key[:16]}.csv").is_file()  # a recorded run whose CSV is gone runs again
         if not done:
             todo.append(i)
             queued.add(key)
@@ -499,87 +504,6 @@ def run_sweep(spec_or_path: Spec | str | Path, out: str | Path, workers: int | N
     return doc
 
 
-# ---------------------------------------------------------------------------------------------- plots
-def _read_table(path: Path) -> tuple[list[str], list[dict]]:
-    import pyarrow.parquet as pq
-
-    table = pq.read_table(path)
-    return table.column_names, table.to_pylist()
-
-
-def plot_sweep(out: str | Path) -> list[Path]:
-    """``trailarm sweep --plot DIR``: reduction against each varied parameter (paired studies), metric or reduction
-    distributions (random studies); PNGs in ``DIR/plots``."""
-    import matplotlib
-    import numpy as np
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out)
-    if not (out / "results.parquet").is_file() or not (out / "sweep.json").is_file():
-        raise FileNotFoundError(f"{out} holds no sweep results (results.parquet, sweep.json); run `trailarm sweep "
-                                f"SPEC.toml --out {out}` first")
-    doc = json.loads((out / "sweep.json").read_text())
-    spec_raw = doc.get("spec", {})
-    random_study = bool(spec_raw.get("random"))
-    paired = (out / "pairs.parquet").is_file() and spec_raw.get("pair")
-    cols, rows = _read_table(out / ("pairs.parquet" if paired else "results.parquet"))
-    rows = [r for r in rows if r.get("status") == "completed"]
-    suffix = ".weighted_rms.reduction_pct" if paired else ".weighted_rms"
-    ycols = [c for c in cols if c.endswith(suffix)]
-    fixed = {"run_id", "index", "status", "error", "wall_time", "worker", "baseline", "compared", "baseline_run",
-             "compared_run"}
-    params = [c for c in cols if c not in fixed and not c.startswith(tuple(y.split(".")[0] + "." for y in ycols))]
-    written: list[Path] = []
-    (out / "plots").mkdir(parents=True, exist_ok=True)
-    label = "reduction of weighted RMS [%]" if paired else "weighted RMS"
-    distinct: dict[tuple, str] = {}  # one column per glob: the expanded names hold the same values
-    for p in params:
-        distinct.setdefault(tuple(r.get(p) for r in rows), p)
-    params = list(distinct.values())
-    numeric = [p for p in params if rows and all(isinstance(r.get(p), int | float) and not isinstance(r.get(p), bool)
-                                                 for r in rows)]
-    for p in numeric:
-        fig, ax = plt.subplots(figsize=(7, 4))
-        others = [q for q in params if q != p]
-        groups: dict[tuple, list[dict]] = {}
-        for r in rows:
-            groups.setdefault(tuple(f"{q}={r[q]:g}" if isinstance(r[q], float) else f"{q}={r[q]}" for q in others
-                                    if not random_study), []).append(r)
-        for y in ycols:
-            for g, members in groups.items():
-                members = sorted(members, key=lambda r: r[p])
-                name = y.removesuffix(suffix) + (f" ({', '.join(g)})" if g and len(groups) > 1 else "")
-                style = "o" if random_study else "o-"
-                ax.plot([r[p] for r in members], [r[y] for r in members], style, ms=3, label=name)
-        ax.set_xlabel(p)
-        ax.set_ylabel(label)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        path = out / "plots" / f"vs_{p.replace('*', 'x')}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
-    if random_study and ycols:
-        fig, ax = plt.subplots(figsize=(7, 4))
-        every = [r[y] for y in ycols for r in rows if r[y] is not None]
-        bins = np.linspace(min(every), max(every), 31) if every else 10
-        for y in ycols:
-            ax.hist([r[y] for r in rows if r[y] is not None], bins=bins, alpha=0.5, label=y.removesuffix(suffix))
-        ax.set_xlabel(label)
-        ax.set_ylabel("runs")
-        ax.set_title(f"{len(rows)} completed {'pairs' if paired else 'runs'}")
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        path = out / "plots" / "distribution.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
-    return written
-
-
 def sweep_main(spec: str | None, out: str | None, workers: int | None, scheduler: str | None, force: bool,
                plot: str | None, quiet: bool = False) -> int:
     """The ``trailarm sweep`` command."""
@@ -588,14 +512,9 @@ def sweep_main(spec: str | None, out: str | None, workers: int | None, scheduler
         print(f"wrote {len(written)} plots in {Path(plot) / 'plots'}")
         return 0
     if not spec or not out:
-        raise ValueError("give SPEC.toml and --out DIR (or --plot DIR)")
+        raise UsageError("give SPEC.toml and --out DIR (or --plot DIR)")
     if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be >= 1 (got {workers})")
+        raise UsageError(f"--workers must be >= 1 (got {workers})")
     doc = run_sweep(spec, out, workers=workers, scheduler=scheduler, force=force, progress=not quiet)
     bad = {k: v for k, v in doc.get("counts", {}).items() if k != "completed"}
     return 1 if bad else 0
-
-
-def iter_rows(out: str | Path) -> Iterable[dict]:
-    """The rows of ``DIR/results.parquet`` as dicts."""
-    return _read_table(Path(out) / "results.parquet")[1]

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from trailarm.study.errors import UsageError
+
 #: oscillator parameters (SI): masses [kg], stiffnesses [N/m], damping [N.s/m], initial displacement of body 1 [m]
 OSCILLATOR = {"m1": 1.0, "k1": 4.0, "d1": 0.1, "m2": 0.5, "kc": 10.0, "dc": 0.2, "x10": 0.1}
 #: loop parameters: gains and the sine sources s_i = b_i sin(omega_i t + phase_i) + c_i
@@ -89,7 +91,7 @@ def exact(name: str, t: np.ndarray) -> dict[str, np.ndarray]:
         return exact_loop(t)
     if name in ("twomass_fd", "twomass_dd"):
         return exact_oscillator(t)
-    raise KeyError(f"no test system {name!r} (known: {', '.join(NAMES)})")
+    raise UsageError(f"no test system {name!r} (known: {', '.join(NAMES)})")
 
 
 def _system(name: str, fmus: dict[str, Path], step: float):
@@ -117,7 +119,7 @@ def _system(name: str, fmus: dict[str, Path], step: float):
         conns = ["g1.y -> g2.u", "g2.y -> g1.u"]
         outputs = {"g1": ["y"], "g2": ["y"]}
     else:
-        raise KeyError(f"no test system {name!r} (known: {', '.join(NAMES)})")
+        raise UsageError(f"no test system {name!r} (known: {', '.join(NAMES)})")
     system = System(name=name, step_size=step, stop_time=STOP_TIME,
                     description=SYSTEMS[name].description + " (issue 20 master test system; exact solution in "
                                                             "trailarm.study.testsystems)")
