@@ -85,7 +85,7 @@ def cmd_master_bench(args: argparse.Namespace) -> int:
     return master_bench_main(args.out, args.quick, args.systems, args.algorithms, libcosim)
 
 
-def add_master_commands(sub: Any, parse_params: Callable[[list[str]], dict[str, str]]) -> None:
+def add_master_commands(sub: Any, parse_params: Callable[[list[str]], dict[str, object]]) -> None:
     """Add ``reference``, ``compare`` and ``master-bench``; ``parse_params`` reads ``--param`` lists (cli.py's)."""
     p = sub.add_parser("reference", help="a reference solution of an SSP (exact, in-process, or a converged "
                                          "iterative run at a fine step): CSV + JSON sidecar saying how it was made")

@@ -47,7 +47,7 @@ def _test_kind(system: Any) -> str | None:
     return None
 
 
-def make_reference(path: str | Path, stop_time: float | None = None, params: dict[str, str] | None = None,
+def make_reference(path: str | Path, stop_time: float | None = None, params: dict[str, object] | None = None,
                    method: str = "auto", step: float | None = None, refine: int = 10,
                    record: list[str] | None = None) -> tuple[Any, dict[str, Any]]:
     """Compute the reference of the SSP at ``path``; returns (:class:`~cosim.recorder.Results`, how it was made)."""
