@@ -552,6 +552,34 @@ def test_every_table_row_has_a_test():
     assert ids - verified_at_merge <= TESTED <= ids, (sorted(ids - verified_at_merge - TESTED), sorted(TESTED - ids))
 
 
+@row("R37")
+def test_master_algorithm_commands_refuse_bad_input_and_report_failures(tmp_path, capsys):
+    from trailarm.fmus.testsys_build import build_test_fmu
+    from trailarm.study.testsystems import write_test_ssp
+
+    fmus = {"TsMass": build_test_fmu("TsMass", tmp_path / "fmus", rollback=False),
+            "TsLoopGain": build_test_fmu("TsLoopGain", tmp_path / "fmus")}
+    norollback = write_test_ssp("twomass_fd", fmus, tmp_path / "norollback.ssp")
+    rc, _, err = cli("simulate", norollback, "--algorithm", "iterative", "--quiet", capsys=capsys)
+    assert rc == 2
+    assert_says(err, "component 'body1' (FMU TsMassNoRollback", 'canGetAndSetFMUstate="false"',
+                "use --algorithm gauss-seidel or jacobi")
+    loop = write_test_ssp("algebraic_loop", fmus, tmp_path / "loop.ssp")
+    out = tmp_path / "r.csv"
+    proc = cli_proc("simulate", loop, "--algorithm", "iterative", "--max-iterations", "3", "--quiet", "--output", out)
+    assert proc.returncode == 1 and json.loads(Path(f"{out}.json").read_text())["status"] == "stopped"
+    assert_says(proc.stderr, "did not converge in 3 iterations", "raise --max-iterations", "--relaxation aitken")
+    rc, _, err = cli("compare", out, tmp_path / "missing.csv", capsys=capsys)
+    assert rc == 2
+    assert_says(err, "missing.csv does not exist")
+    rc, _, err = cli("compare", out, out, "--signals", "g1.nope", capsys=capsys)
+    assert rc == 2
+    assert_says(err, "--signals g1.nope: not in the result")
+    rc, _, err = cli("reference", QC_SSP, "--step", "0.002", "--output", tmp_path / "ref.csv", capsys=capsys)
+    assert rc == 2 and not (tmp_path / "ref.csv").exists()
+    assert_says(err, "runs the controller at its 1 kHz")
+
+
 # ---------------------------------------------------------------------------------------------- 3. envelope
 @row("R34")
 def test_a_plant_leaving_its_envelope_warns_once_into_the_sidecar(tmp_path):
