@@ -16,3 +16,31 @@ lxml, fmpy, tqdm and the root modules every layer may use (:mod:`trailarm.errors
 ``TrailarmError``; :mod:`trailarm.version`: the revision in the results' sidecar). ``tests/test_architecture.py``
 checks it.
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+#: public name -> the module that defines it (imported on first use: ``import trailarm.cosim.ssp`` stays cheap)
+_EXPORTS = {
+    **dict.fromkeys(("Master", "simulate", "StopOnSignals", "Interrupted"), "trailarm.cosim.master"),
+    **dict.fromkeys(("System", "SspError", "load_system"), "trailarm.cosim.ssp"),
+    **dict.fromkeys(("Recorder", "Results", "ProgressBar"), "trailarm.cosim.recorder"),
+    **dict.fromkeys(("CosimError", "FmuFormatError"), "trailarm.cosim.fmi"),
+}
+
+if TYPE_CHECKING:
+    from trailarm.cosim.fmi import CosimError, FmuFormatError
+    from trailarm.cosim.master import Interrupted, Master, StopOnSignals, simulate
+    from trailarm.cosim.recorder import ProgressBar, Recorder, Results
+    from trailarm.cosim.ssp import SspError, System, load_system
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'trailarm.cosim' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)
