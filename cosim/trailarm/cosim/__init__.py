@@ -36,7 +36,8 @@ if TYPE_CHECKING:
     from trailarm.cosim.recorder import ProgressBar, Recorder, Results
     from trailarm.cosim.ssp import SspError, System, load_system
 
-__all__ = sorted(_EXPORTS)
+__all__ = ["CosimError", "FmuFormatError", "Interrupted", "Master", "ProgressBar", "Recorder", "Results", "SspError",
+           "StopOnSignals", "System", "load_system", "simulate"]
 
 
 def __getattr__(name: str) -> Any:
