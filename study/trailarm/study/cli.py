@@ -1,4 +1,4 @@
-"""Command line interface: ``trailarm build | simulate | info | demo | report | sweep`` (also ``python -m
+"""Command line interface: ``trailarm build | simulate | info | demo | report | sweep | margins`` (also ``python -m
 trailarm``)."""
 
 from __future__ import annotations
@@ -221,6 +221,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", default=None, metavar="DIR", help="plot the results in DIR (no runs)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("margins", help="stability margins of each ALQ channel of an SSP (loop at the torque input)")
+    p.add_argument("ssp", help="build/ssp/*.ssp, or 'defaults' (the controller FMU's own defaults)")
+    p.add_argument("--plot", default=None, metavar="DIR", help="write a Bode/Nyquist PNG per channel into DIR")
+    p.add_argument("--json", default=None, metavar="FILE", help="also write the rows as JSON")
+    p.add_argument("--nominal-only", action="store_true", help="the nominal plant only (no held-out variations)")
+    p.set_defaults(func=lambda a: __import__("trailarm.study.margins", fromlist=["main"]).main(
+        a.ssp, a.plot, a.json, not a.nominal_only))
     return parser
 
 

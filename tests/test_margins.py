@@ -1,0 +1,163 @@
+"""Margin analysis of the ALQ loop at the torque input (issue 18 item 1; study/trailarm/study/margins.py).
+
+References: the channel's own time-domain run (the linearised channel must predict it), plant.realism.Actuator
+(the actuator model), the nonlinear QuarterCar (the discrete plant model; the closed-loop stability verdict).
+The last tests hold the shipped settings to the issue-18 targets.
+"""
+
+from __future__ import annotations
+
+import math
+import zipfile
+
+import numpy as np
+import pytest
+
+from trailarm.plant.params import QuarterCarParams
+from trailarm.plant.quarter_car import QuarterCar, static_equilibrium
+from trailarm.plant.realism import Actuator, Realism
+from trailarm.plant.roads import make_road
+from trailarm.study import margins as M
+
+
+def _simulate_lti(sys, u):
+    a, b, c, d = sys
+    x = np.zeros(a.shape[0])
+    out = []
+    for uk in u:
+        uk = np.atleast_1d(uk)
+        out.append(c @ x + d @ uk)
+        x = a @ x + b @ uk
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def qc_setting():
+    return next(s for s in M.shipped_settings() if s.name == "quarter car")
+
+
+def test_channel_lti_predicts_the_channel(qc_setting):
+    """The Jacobian model reproduces the real channel's response to small random inputs (gamma = 0, no limit)."""
+    from dataclasses import replace
+
+    from trailarm.controller.channel import AlqChannel
+
+    p = replace(qc_setting.params, gamma=0.0)
+    y0 = static_equilibrium(qc_setting.plant, 0.0)[0]
+    lti = M.channel_lti(p, y0)
+    rng = np.random.default_rng(3)
+    n = 400
+    du = np.column_stack([1e-4 * rng.standard_normal(n), 1e-2 * rng.standard_normal(n), 5.0 * rng.standard_normal(n)])
+    ch = AlqChannel(p)
+    ch.reset(y0)
+    tau0 = []
+    for _ in range(n):  # the unperturbed run (the operating point need not be an equilibrium)
+        tau0.append(ch.step(y0, 0.0, p.tau0))
+    ch.reset(y0)
+    tau = [ch.step(y0 + d[0], d[1], p.tau0 + d[2]) for d in du]
+    pred = _simulate_lti(lti, du)[:, 0]
+    resp = np.array(tau) - np.array(tau0)
+    assert np.max(np.abs(pred - resp)) < 1e-5 * np.max(np.abs(resp))
+
+
+def test_actuator_model_is_the_plants_actuator():
+    rng = np.random.default_rng(1)
+    u = 1e3 * rng.standard_normal(300)
+    for lag, delay in ((0.015, 0), (0.0, 3), (0.03, 2), (0.0, 0)):
+        act = Actuator(1, Realism(actuator_lag=lag, actuator_delay=delay * 1e-3))
+        ref = np.array([act.apply([float(x)], 1e-3)[0] for x in u])
+        got = _simulate_lti(M.actuator_lti(lag, delay), u)[:, 0]
+        assert np.allclose(got, ref, rtol=0, atol=1e-9 * np.max(np.abs(ref))), (lag, delay)
+
+
+def test_plant_model_matches_the_nonlinear_quarter_car():
+    """Small torque pulse on the flat road: the ZOH model's arm angle and body acceleration follow the plant."""
+    qp = QuarterCarParams()
+    qc = QuarterCar(qp)
+    a0, acc0 = qc.arm_angle, qc.acc_body
+    u = np.zeros(1500)
+    u[10:60] = 20.0  # N m: strut speeds ~1e-4 m/s, the c1 (strict) linearisation holds
+    ys, accs = [], []
+    for k, uk in enumerate(u):
+        ys.append(qc.arm_angle - a0)
+        accs.append(qc.acc_body - acc0)
+        qc.step(k * 1e-3, 1e-3, float(uk))
+    pred = _simulate_lti(M.plant_lti(qp, None), u)
+    for got, col in ((np.array(ys), 0), (np.array(accs), 1)):
+        err = np.max(np.abs(pred[:, col] - got)) / np.max(np.abs(got))
+        assert err < 0.03, (col, err)
+
+
+def _closed_loop_torque(setting, lag: float) -> np.ndarray:
+    from trailarm.controller.channel import AlqChannel
+
+    qc = QuarterCar(setting.plant, road=make_road("bump", h=0.005, mode="time", speed=25 / 3.6),
+                    realism=Realism(actuator_lag=lag))
+    ch = AlqChannel(setting.params)
+    ch.reset(qc.arm_angle)
+    taus = []
+    for k in range(2500):
+        tau = ch.step(qc.arm_angle, qc.acc_body, qc.tau_applied)
+        qc.step(k * 1e-3, 1e-3, tau)
+        taus.append(tau)
+    return np.abs(np.array(taus))
+
+
+def test_critical_lag_predicts_the_nonlinear_loop(qc_setting):
+    """Below the predicted critical lag the nonlinear quarter-car loop settles, above it the torque grows."""
+    y0 = static_equilibrium(qc_setting.plant, 0.0)[0]
+    m = M.loop_margins(M.channel_lti(qc_setting.params, y0), M.plant_lti(qc_setting.plant, 0.05),
+                       lag_grid=np.array([0.005]))
+    assert 0.0 < m.lag_crit_s < 0.004
+    below = _closed_loop_torque(qc_setting, 0.7 * m.lag_crit_s)
+    above = _closed_loop_torque(qc_setting, 1.6 * m.lag_crit_s)
+    assert below[-500:].max() < 0.2 * below[:500].max()  # decays
+    assert above[-500:].max() > 5.0 * below[:500].max()  # grows until the nonlinearity bounds it
+
+
+def test_rate_limit_equivalent_and_margins_consistent(qc_setting):
+    y0 = static_equilibrium(qc_setting.plant, 0.0)[0]
+    ctrl = M.channel_lti(qc_setting.params, y0)
+    m = M.loop_margins(ctrl, M.plant_lti(qc_setting.plant, 0.15), lag_grid=np.array([0.01]))
+    assert m.rate_min == pytest.approx(M.TAU_REF / m.lag_crit_s)
+    # the exact whole-step delay margin brackets the frequency-domain one
+    assert m.delay_margin_steps * 1e-3 <= m.delay_margin_s + 1e-3
+    assert m.delay_margin_s <= (m.delay_margin_steps + 1) * 1e-3 + 2e-4
+
+
+def test_bad_input_names_the_fix(tmp_path):
+    with pytest.raises(M.MarginsError, match="trailarm build"):
+        M.channel_settings(tmp_path / "missing.ssp")
+    bad = tmp_path / "x.ssp"
+    bad.write_text("not a zip")
+    with pytest.raises(M.MarginsError, match="not an SSP archive"):
+        M.channel_settings(bad)
+    empty = tmp_path / "e.ssp"
+    with zipfile.ZipFile(empty, "w") as zf:
+        zf.writestr("SystemStructure.ssd", "<x/>")
+    with pytest.raises(M.MarginsError, match="controller"):
+        M.channel_settings(empty)
+
+
+# ----------------------------------------------------------------------------------- shipped settings vs targets
+@pytest.fixture(scope="module")
+def shipped_rows():
+    return {s.name: M.analyse(s, strut_speeds=(0.05, 0.5)) for s in M.shipped_settings()}
+
+
+def test_shipped_settings_do_not_regress(shipped_rows):
+    """Regression floor at today's values (issue 18 measured them): stable with the ideal actuator, GM >= 10 dB,
+    PM >= 15 deg, a critical lag of at least 0.3 ms, on the strut-speed range."""
+    for name, rows in shipped_rows.items():
+        for r in rows:
+            assert r["stable"], (name, r["v_hat"])
+            assert r["gain_margin_db"] >= 10.0, (name, r)
+            assert r["phase_margin_deg"] >= 15.0, (name, r)
+            assert r["lag_crit_s"] >= 3e-4, (name, r)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 18: no shipped channel setting meets the margin targets yet "
+                   "(docs/evaluation.md 'Margins'); strict: this fails once one does, then drop the mark")
+def test_shipped_settings_meet_the_issue_18_targets(shipped_rows):
+    misses = {(name, r["v_hat"]): r["misses"] for name, rows in shipped_rows.items() for r in rows if r["misses"]}
+    assert not misses, misses
