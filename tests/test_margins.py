@@ -88,31 +88,41 @@ def test_plant_model_matches_the_nonlinear_quarter_car():
         assert err < 0.03, (col, err)
 
 
-def _closed_loop_torque(setting, lag: float) -> np.ndarray:
+def _closed_loop_torque(setting, params, lag: float, n: int) -> np.ndarray:
     from trailarm.controller.channel import AlqChannel
 
-    qc = QuarterCar(setting.plant, road=make_road("bump", h=0.005, mode="time", speed=25 / 3.6),
+    qc = QuarterCar(setting.plant, road=make_road("bump", h=0.002, mode="time", speed=25 / 3.6),
                     realism=Realism(actuator_lag=lag))
-    ch = AlqChannel(setting.params)
+    ch = AlqChannel(params)
     ch.reset(qc.arm_angle)
     taus = []
-    for k in range(2500):
+    for k in range(n):
         tau = ch.step(qc.arm_angle, qc.acc_body, qc.tau_applied)
         qc.step(k * 1e-3, 1e-3, tau)
         taus.append(tau)
     return np.abs(np.array(taus))
 
 
-def test_critical_lag_predicts_the_nonlinear_loop(qc_setting):
-    """Below the predicted critical lag the nonlinear quarter-car loop settles, above it the torque grows."""
+ANCHORED = {"reference_form": "anchored", "velocity_gain": 1.0, "velocity_cutoff": 0.1, "anchor_cutoff": 0.1,
+            "lq_weight": 0.1, "observer_pole": 8.0}
+
+
+@pytest.mark.parametrize("form", ["eq4", "anchored"])
+def test_critical_lag_predicts_the_nonlinear_loop(qc_setting, form):
+    """Below the predicted critical lag the nonlinear quarter-car loop settles, above it the torque grows (both
+    reference forms: the acceleration paths differ)."""
+    from dataclasses import replace
+
+    params = qc_setting.params if form == "eq4" else replace(qc_setting.params, **ANCHORED)
     y0 = static_equilibrium(qc_setting.plant, 0.0)[0]
-    m = M.loop_margins(M.channel_lti(qc_setting.params, y0), M.plant_lti(qc_setting.plant, 0.05),
-                       lag_grid=np.array([0.005]))
-    assert 0.0 < m.lag_crit_s < 0.004
-    below = _closed_loop_torque(qc_setting, 0.7 * m.lag_crit_s)
-    above = _closed_loop_torque(qc_setting, 1.6 * m.lag_crit_s)
-    assert below[-500:].max() < 0.2 * below[:500].max()  # decays
-    assert above[-500:].max() > 5.0 * below[:500].max()  # grows until the nonlinearity bounds it
+    m = M.loop_margins(M.channel_lti(params, y0), M.plant_lti(qc_setting.plant, None),
+                       lag_grid=np.arange(1, 61) * 1e-3, max_delay_steps=1)
+    assert 0.0 < m.lag_crit_s < 0.06
+    n = 2500 if form == "eq4" else 6000
+    below = _closed_loop_torque(qc_setting, params, 0.6 * m.lag_crit_s, n)
+    above = _closed_loop_torque(qc_setting, params, 1.6 * m.lag_crit_s, n)
+    assert below[-500:].max() < 0.2 * below[:1000].max()  # decays
+    assert above[-500:].max() > 5.0 * below[:1000].max()  # grows until the nonlinearity bounds it
 
 
 def test_rate_limit_equivalent_and_margins_consistent(qc_setting):

@@ -142,6 +142,8 @@ def channel_lti(params, arm_angle: float, eps: float = 1e-6) -> tuple[np.ndarray
     ch = AlqChannel(p)
     ch.reset(arm_angle)
     ch.params = p_forced
+    for _ in range(3):  # past the first sample (the anchored filters take their first reading as the offset)
+        ch.step(arm_angle, 0.0, p.tau0)
     base = ch.get_state()
     base = type(base)(p_forced, copy.deepcopy(base.data))
     paths = _state_paths(base.data)
