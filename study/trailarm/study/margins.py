@@ -48,7 +48,7 @@ from trailarm.errors import TrailarmError
 
 __all__ = [
     "TARGETS", "STRUT_SPEEDS", "PLANT_VARIATIONS", "ChannelSetting", "LoopMargins", "MarginsError",
-    "channel_lti", "plant_lti", "actuator_lti", "open_loop", "closed_loop_matrix", "loop_margins",
+    "channel_lti", "channel_path", "plant_lti", "actuator_lti", "open_loop", "closed_loop_matrix", "loop_margins",
     "channel_settings", "shipped_settings", "analyse", "format_table", "plot_loops",
 ]
 
@@ -174,6 +174,18 @@ def channel_lti(params, arm_angle: float, eps: float = 1e-6) -> tuple[np.ndarray
         (xp, tp), (xm, tm) = run(base.data, u0 + du), run(base.data, u0 - du)
         b[:, j] = (xp - xm) / (2 * scales[j])
         d[0, j] = (tp - tm) / (2 * scales[j])
+    return a, b, c, d
+
+
+def channel_path(ctrl, keep: str):
+    """The channel model with one measurement path only: ``keep = "arm"`` (arm angle + read-back torque; the
+    acceleration input cut) or ``"acc"`` (acceleration + read-back torque; the arm angle cut). For the
+    decomposition of a loop (e.g. the arm-path-only screening of tools/servo_screen)."""
+    a, b, c, d = ctrl
+    cut = {"arm": 1, "acc": 0}[keep]
+    b, d = b.copy(), d.copy()
+    b[:, cut] = 0.0
+    d[:, cut] = 0.0
     return a, b, c, d
 
 
@@ -625,13 +637,41 @@ def plot_loops(settings: list[ChannelSetting], out_dir: Path, v_hats=(0.05, 0.15
     return paths
 
 
-def main(ssp: str, plot_dir: str | None = None, as_json: str | None = None, variations: bool = True) -> int:
+def with_overrides(settings: list[ChannelSetting], overrides: dict[str, str] | None) -> list[ChannelSetting]:
+    """The settings with controller parameters replaced (``name -> value`` text, typed like the AlqParams field)."""
+    if not overrides:
+        return settings
+    from dataclasses import fields
+
+    out = []
+    for s in settings:
+        types = {f.name: type(getattr(s.params, f.name)) for f in fields(s.params)}
+        kw: dict[str, Any] = {}
+        for name, text in overrides.items():
+            if name not in types:
+                raise MarginsError(f"margins: --param {name}: not a controller parameter (AlqParams field); "
+                                   f"e.g. lq_weight, observer_pole, reference_form")
+            kind = types[name]
+            try:
+                kw[name] = text if kind is str else (int(text) if kind is int else float(text))
+            except ValueError as exc:
+                raise MarginsError(f"margins: --param {name}={text!r}: not a {kind.__name__}") from exc
+        try:
+            out.append(replace(s, params=replace(s.params, **kw)))
+        except (TypeError, ValueError) as exc:
+            raise MarginsError(f"margins: --param: invalid controller parameters for {s.name} ({exc})") from exc
+    return out
+
+
+def main(ssp: str, plot_dir: str | None = None, as_json: str | None = None, variations: bool = True,
+         overrides: dict[str, str] | None = None) -> int:
     """``trailarm margins SSP``: the table (+ plots, + JSON); exit 1 when a setting misses a target."""
-    settings = channel_settings(ssp)
+    settings = with_overrides(channel_settings(ssp), overrides)
     rows = []
     for s in settings:
         rows += analyse(s, variations=PLANT_VARIATIONS if variations else None)
-    print(f"loop at the torque input, linearised corner quarter car, 1 ms step; channel = {ssp}")
+    print(f"loop at the torque input, linearised corner quarter car, 1 ms step; channel = {ssp}"
+          + (f" with {overrides}" if overrides else ""))
     print(f"targets: GM >= {TARGETS['gain_margin_db']:g} dB, PM >= {TARGETS['phase_margin_deg']:g} deg, "
           f"DM >= {1e3 * TARGETS['delay_margin_s']:g} ms, stable for lags 0-{1e3 * TARGETS['lag_s']:g} ms")
     print(format_table(rows))
