@@ -7,7 +7,6 @@ The last tests hold the shipped settings to the issue-18 targets.
 
 from __future__ import annotations
 
-import math
 import zipfile
 
 import numpy as np
