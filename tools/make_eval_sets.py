@@ -72,6 +72,20 @@ def tuning() -> list[dict]:
         scenario("payload_p10_iso_C_v30_s104", "plant", iso("C", 30.0, 104), 6.0,
                  {"payload_mass": 1356.0, "payload_x": 0.25}),
     ]
+    # issue 18: actuator dynamics to tune on (values disjoint from the held-out 5/15/30 ms lags, 50/200 kN.m/s
+    # rates and 1/5 ms delays; tuning roads and seeds)
+    b, d = bump(0.03, 40.0), iso("D", 40.0, 101)
+    out += [
+        scenario("lag_008_iso_D_v40_s101", "actuator", d, 6.0, {"actuator_lag": 0.008}),
+        scenario("lag_020_bump_h030_v40", "actuator", b, 6.0, {"actuator_lag": 0.020}),
+        scenario("lag_040_iso_D_v40_s101", "actuator", d, 6.0, {"actuator_lag": 0.040}),
+        scenario("rate_100k_bump_h030_v40", "actuator", b, 6.0, {"actuator_rate_max": 100000.0}),
+        scenario("rate_300k_iso_D_v40_s101", "actuator", d, 6.0, {"actuator_rate_max": 300000.0}),
+        scenario("delay_002_bump_h030_v40", "actuator", b, 6.0, {"actuator_delay": 0.002}),
+        scenario("delay_003_iso_D_v40_s101", "actuator", d, 6.0, {"actuator_delay": 0.003}),
+        scenario("real_012_150k_002_bump_h030_v40", "actuator", b, 6.0,
+                 {"actuator_lag": 0.012, "actuator_rate_max": 150000.0, "actuator_delay": 0.002}),
+    ]
     return out
 
 
