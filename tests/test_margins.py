@@ -170,3 +170,27 @@ def test_shipped_settings_do_not_regress(shipped_rows):
 def test_shipped_settings_meet_the_issue_18_targets(shipped_rows):
     misses = {(name, r["v_hat"]): r["misses"] for name, rows in shipped_rows.items() for r in rows if r["misses"]}
     assert not misses, misses
+
+
+def test_cli_on_the_packed_ssp_matches_the_sources(capsys):
+    """`trailarm margins build/ssp/vehicle.ssp` reads the packed parameter sets (with the build's computed θ0) and
+    gives the margins of the same channels as the SSP sources + computed θ0; exit 1 (targets missed today)."""
+    import subprocess
+    import sys
+
+    from tests.isolated import BUILD_SSP, REPO
+    from trailarm.study.cli import main
+
+    ssp = BUILD_SSP / "vehicle.ssp"
+    if not ssp.is_file():
+        subprocess.run([sys.executable, "-m", "trailarm", "build"], check=True, cwd=REPO)
+    packed = {s.name: s for s in M.channel_settings(ssp)}
+    sources = {s.name: s for s in M.shipped_settings()}
+    assert set(packed) == {"vehicle front", "vehicle middle"}
+    for name, s in packed.items():
+        assert s.params == sources[name].params
+    rc = main(["margins", str(ssp), "--nominal-only"])
+    out = capsys.readouterr().out
+    assert rc == 1
+    assert out.count("vehicle front") == len(M.STRUT_SPEEDS) and "MISSED" in out
+    assert main(["margins", str(ssp), "--param", "no_such=1"]) == 2
