@@ -21,8 +21,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+
+from trailarm.constants import BASE_STEP
 
 __all__ = ["static_comparison", "static_torque_comparison", "mode_comparison", "passive_comparison", "era_modes",
            "jacobian_modes", "free_responses", "make_plant", "TARGETS", "MODE_NAMES", "TORQUE_CASES"]
@@ -167,7 +170,7 @@ def free_responses(kind: str, amplitude: float = 300.0, pulse: float = 0.02, dur
     dt : float
         Sample step [s] (1e-3).
     """
-    dt = 1e-3
+    dt = BASE_STEP
     n_pulse = int(round(pulse / dt))
     n_free = int(round(duration / dt))
     out = []
@@ -295,7 +298,7 @@ def jacobian_modes() -> list[dict]:
 
     v = Vehicle()
     x0 = v.x
-    f0 = v.rhs(0.0, x0, [0.0] * 4)
+    f0 = v.rhs(0.0, x0.tolist(), [0.0] * 4)
     n = len(x0)
     Jm = np.empty((n, n))
     for k in range(n):
@@ -304,7 +307,7 @@ def jacobian_modes() -> list[dict]:
         xp[k] += e
         xm = x0.copy()
         xm[k] -= e
-        Jm[:, k] = (v.rhs(0.0, xp, [0.0] * 4) - v.rhs(0.0, xm, [0.0] * 4)) / (2.0 * e)
+        Jm[:, k] = (v.rhs(0.0, xp.tolist(), [0.0] * 4) - v.rhs(0.0, xm.tolist(), [0.0] * 4)) / (2.0 * e)
     del f0
     lam, V = np.linalg.eig(Jm)
     modes = []
@@ -346,7 +349,7 @@ def mode_comparison(amplitude: float = 300.0, duration: float = 3.0) -> dict:
     dict
         ``{"ours": {mode: {f_hz, zeta}}, "exudyn": {...}, "ours_jacobian": {...}, "settings": {...}}``.
     """
-    result = {"settings": {"amplitude_Nm": amplitude, "pulse_s": 0.02, "duration_s": duration,
+    result: dict[str, Any] = {"settings": {"amplitude_Nm": amplitude, "pulse_s": 0.02, "duration_s": duration,
                            "patterns": list(_PULSES) + list(_ROAD_PULSES), "method": "ERA, order 18, 200 Hz"}}
     for kind in ("ours", "exudyn"):
         resp, dt = free_responses(kind, amplitude=amplitude, duration=duration)
@@ -377,10 +380,10 @@ def passive_run(kind: str, case_name: str, stop_time: float | None = None, road_
     T = case.stop_time if stop_time is None else float(stop_time)
     road = make_road(case.road_kind, h=0.04, mode=road_mode, speed=case.speed)
     plant = make_plant(kind, road=road, speed=case.speed)
-    n = int(round(T / 1e-3))
+    n = int(round(T / BASE_STEP))
     cols = {out: [plant.outputs[out]] for out, _, _ in SIGNALS.values()}
     for k in range(n):
-        plant.step(k * 1e-3, 1e-3, [0.0, 0.0, 0.0, 0.0])
+        plant.step(k * BASE_STEP, BASE_STEP, [0.0, 0.0, 0.0, 0.0])
         for out in cols:
             cols[out].append(plant.outputs[out])
     rms, pk = {}, {}
