@@ -33,7 +33,6 @@ one is reported) with the ideal and the nominal real actuator (lag 15 ms, delay 
 from __future__ import annotations
 
 import copy
-import io
 import json
 import math
 import zipfile
@@ -66,7 +65,7 @@ PLANT_VARIATIONS: dict[str, dict[str, float]] = {
     "tyre x0.8": {"tyre_stiffness_scale": 0.8}, "tyre x1.2": {"tyre_stiffness_scale": 1.2},
 }
 #: nominal real actuator of issue 18 item 7 (5 kN m, lag 15 ms, rate 200 kN m/s, delay 1 ms)
-NOMINAL_ACTUATOR = {"lag": 0.015, "delay_steps": 1}
+NOMINAL_ACTUATOR: tuple[float, int] = (0.015, 1)  # (lag [s], delay [steps])
 TAU_REF = 5000.0  # [N m] torque limit that turns a rate limit into an equivalent lag tau/R
 
 
@@ -446,7 +445,7 @@ def loop_margins(ctrl, plant, dt: float = DT, lag_grid: np.ndarray | None = None
                 hi = mid
         t_crit = lo
     rate_min = TAU_REF / t_crit if t_crit > 0 else math.inf
-    oln = open_loop(ctrl, plant, actuator_lti(**NOMINAL_ACTUATOR))
+    oln = open_loop(ctrl, plant, actuator_lti(*NOMINAL_ACTUATOR))
     return LoopMargins(stable, gm, pm, wc / (2 * math.pi), dm, dsteps, t_crit, rate_min, _slowest_pole(ol0, dt),
                        _slowest_pole(oln, dt), _max_abs_eig(oln) < 1.0, unstable)
 
@@ -466,101 +465,83 @@ def _vary(qc, variation: dict[str, float]):
     from trailarm.plant.quarter_car import vary_quarter_car
     from trailarm.plant.realism import Realism
 
-    v = dict(variation)
+    v: dict[str, Any] = dict(variation)
     frac = v.pop("payload_frac", 0.0)
     if frac:
         v["payload_mass"] = frac * qc.M_q
     return vary_quarter_car(qc, Realism(**v)) if v else qc
 
 
-def _read_ssp(path: Path) -> dict[str, dict[str, Any]]:
-    from lxml import etree
+#: controller component of an SSP -> (label, which corner quarter car); FR/MR are the mirror images of FL/ML
+_CHANNELS = {"controller": ("quarter car", "quarter_car"), "ctrl_FL": ("vehicle front", "front"),
+             "ctrl_ML": ("vehicle middle", "mid")}
 
-    from trailarm.study.inprocess import read_ssv
 
-    path = Path(path)
+def _corner(which: str):
+    from trailarm.plant.params import QuarterCarParams
+    from trailarm.plant.vehicle_params import VehicleParams, static_wheel_loads
+    from trailarm.study.project import corner_quarter_car
+
+    if which == "quarter_car":
+        return QuarterCarParams()
+    front, mid, _ = static_wheel_loads(VehicleParams())
+    return corner_quarter_car(front if which == "front" else mid)
+
+
+def _ssp_values(path: Path) -> dict[str, dict[str, Any]]:
+    """Controller component -> its bound parameter values, read by the master's SSP reader (no FMU opened)."""
+    from trailarm.cosim.ssp import load_system
+
     if not path.is_file():
         raise MarginsError(f"margins: {path} is not a file; build the SSP packages with `trailarm build` "
                            "(build/ssp/vehicle.ssp, quarter_car.ssp, vehicle_native.ssp)")
+    if not zipfile.is_zipfile(path):
+        raise MarginsError(f"margins: {path} is not an SSP archive (zip); pass a build/ssp/*.ssp file")
     try:
-        zf = zipfile.ZipFile(path)
-    except zipfile.BadZipFile as exc:
-        raise MarginsError(f"margins: {path} is not an SSP archive (zip); pass a build/ssp/*.ssp file") from exc
-    out = {}
-    with zf:
-        for name in zf.namelist():
-            base = name.rsplit("/", 1)[-1]
-            if name.startswith("resources/") and base.startswith("controller") and base.endswith(".ssv"):
-                tmp = io.BytesIO(zf.read(name))
-                try:
-                    etree.parse(tmp)
-                except etree.XMLSyntaxError as exc:
-                    raise MarginsError(f"margins: {path}:{name} is not valid XML ({exc})") from exc
-                out[base] = _ssv_from_bytes(zf.read(name), read_ssv)
-    if not out:
-        raise MarginsError(f"margins: {path} has no resources/controller*.ssv parameter set; pass a build/ssp/*.ssp "
-                           "file made by `trailarm build`")
-    return out
-
-
-def _ssv_from_bytes(data: bytes, read_ssv) -> dict[str, Any]:
-    import tempfile
-
-    with tempfile.NamedTemporaryFile(suffix=".ssv") as f:
-        f.write(data)
-        f.flush()
-        return read_ssv(Path(f.name))
+        loaded = load_system(path, validate=False)
+    except Exception as exc:  # the reader's own error names the problem
+        raise MarginsError(f"margins: {path}: cannot read the SSP ({exc})") from exc
+    try:
+        return {name: {p: pv.value for b in comp.bindings for p, pv in b.values.items()}
+                for name, comp in loaded.components.items() if name in _CHANNELS}
+    finally:
+        loaded.close()
 
 
 def channel_settings(ssp: Path | str) -> list[ChannelSetting]:
-    """The channel settings an SSP package ships (its controller .ssv files, with the computed θ0) and their
-    corners; ``"defaults"``: the AlqController(Native) FMU's own defaults on the default quarter car."""
+    """The channel settings an SSP package ships (its controller parameter bindings, with the build's computed θ0)
+    and their corners; ``"defaults"``: the AlqController(Native) FMU's own defaults on the default quarter car."""
     from trailarm.controller.params import AlqParams
-    from trailarm.plant.params import QuarterCarParams
-    from trailarm.plant.vehicle_params import VehicleParams, static_wheel_loads
     from trailarm.study.inprocess import alq_params
-    from trailarm.study.project import corner_quarter_car
 
     if str(ssp) == "defaults":
-        return [ChannelSetting("FMU defaults", AlqParams(), QuarterCarParams(), "body acceleration")]
-    front, mid, _ = static_wheel_loads(VehicleParams())
-    corners = {"controller.ssv": ("quarter car", QuarterCarParams(), "body acceleration"),
-               "controller_front.ssv": ("vehicle front", corner_quarter_car(front),
-                                        "driver acceleration ~ corner body acceleration"),
-               "controller_mid.ssv": ("vehicle middle", corner_quarter_car(mid),
-                                      "mid-hull acceleration ~ corner body acceleration")}
+        return [ChannelSetting("FMU defaults", AlqParams(), _corner("quarter_car"), "body acceleration")]
+    found = _ssp_values(Path(ssp))
+    if not found:
+        raise MarginsError(f"margins: {ssp} has no ALQ controller component ({', '.join(_CHANNELS)}); pass a "
+                           "build/ssp/*.ssp file made by `trailarm build`")
     out = []
-    for name, values in sorted(_read_ssp(Path(ssp)).items()):
-        if name not in corners:
-            raise MarginsError(f"margins: {ssp}: unknown controller parameter set {name}; known: {sorted(corners)}")
-        label, qc, note = corners[name]
+    for comp, values in found.items():
+        label, which = _CHANNELS[comp]
         try:
             params = alq_params(values)
         except (TypeError, ValueError) as exc:
-            raise MarginsError(f"margins: {ssp}:{name}: invalid controller parameters ({exc})") from exc
-        out.append(ChannelSetting(label, params, qc, note))
-    return out
+            raise MarginsError(f"margins: {ssp}:{comp}: invalid controller parameters ({exc})") from exc
+        out.append(ChannelSetting(label, params, _corner(which), "body acceleration"))
+    return sorted(out, key=lambda s: s.name)
 
 
 def shipped_settings() -> list[ChannelSetting]:
     """Every channel setting the project ships, from the SSP sources and the build's computed θ0 (no build
     needed): quarter car, vehicle front and middle (also those of vehicle_native.ssp) and the FMU defaults."""
-    from trailarm.plant.params import QuarterCarParams
-    from trailarm.plant.vehicle_params import VehicleParams, static_wheel_loads
-    from trailarm.study.inprocess import alq_params, read_ssv
-    from trailarm.study.paths import SSP_SOURCES
-    from trailarm.study.project import computed_parameters, corner_quarter_car
+    from trailarm.study.inprocess import alq_params, quarter_car_values, vehicle_channel_values
 
-    comp = computed_parameters()
-    front, mid, _ = static_wheel_loads(VehicleParams())
-    out = []
-    for system, name, label, qc in (("quarter_car", "controller.ssv", "quarter car", QuarterCarParams()),
-                                    ("vehicle", "controller_front.ssv", "vehicle front", corner_quarter_car(front)),
-                                    ("vehicle", "controller_mid.ssv", "vehicle middle", corner_quarter_car(mid))):
-        values = read_ssv(SSP_SOURCES / system / "resources" / name)
-        values.update(comp[system][name])
-        out.append(ChannelSetting(label, alq_params(values), qc, "body acceleration"))
-    return out + channel_settings("defaults")
+    return [ChannelSetting("quarter car", alq_params(quarter_car_values()[1]), _corner("quarter_car"),
+                           "body acceleration"),
+            ChannelSetting("vehicle front", alq_params(vehicle_channel_values("FL")), _corner("front"),
+                           "driver acceleration ~ corner body acceleration"),
+            ChannelSetting("vehicle middle", alq_params(vehicle_channel_values("ML")), _corner("mid"),
+                           "mid-hull acceleration ~ corner body acceleration")] + channel_settings("defaults")
 
 
 def analyse(setting: ChannelSetting, strut_speeds=STRUT_SPEEDS, variations: dict | None = None) -> list[dict]:
