@@ -6,8 +6,8 @@ observer bank, integrator, reference filters and estimator filters, and its thre
 the applied torque it reads back) are perturbed by central differences of one ``step``. With ``gamma = 0`` (the
 shipped vehicle default; for γ > 0, as in quarter_car.ssp, this is the frozen-θ̂ loop at θ0) and ``tau_max = inf``
 the channel is affine on its interpolation segment (eq. 2) up to the tanh of eq. 4 / the anchored velocity, so the
-Jacobian is its exact discrete-time state-space model (rounding only). The reference switch is forced every sample (in operation ``r`` moves every sample, so ``F`` fires every
-step; controller-review §2).
+Jacobian is its exact discrete-time state-space model (rounding only). The reference switch is forced every
+sample (in operation ``r`` moves every sample, so ``F`` fires every step; controller-review §2).
 
 Plant: the corner's full quarter-car linearisation (``plant.quarter_car.linearize``: body and arm, tyre, the
 wheel-hop mode and the arm-locked zero pair), the strut damping linearised by describing function over a range of
