@@ -194,3 +194,23 @@ def test_cli_on_the_packed_ssp_matches_the_sources(capsys):
     assert rc == 1
     assert out.count("vehicle front") == len(M.STRUT_SPEEDS) and "MISSED" in out
     assert main(["margins", str(ssp), "--param", "no_such=1"]) == 2
+
+
+def test_whole_vehicle_critical_lag_predicts_the_vehicle(qc_setting):
+    """The whole-vehicle linearisation (9 DOF, four channels) places the shipped setting's critical lag between
+    two in-process vehicle runs that settle and that grow (ideal torque, 5 mm bump; not a set scenario)."""
+    from trailarm.study.evaluation.run import simulate
+    from trailarm.study.evaluation.scenarios import Scenario
+
+    sets = {s.name: s for s in M.shipped_settings()}
+    m = M.vehicle_margins(sets["vehicle front"].params, sets["vehicle middle"].params, 0.05, "FL",
+                          lag_grid=np.arange(1, 11) * 1e-3)
+    assert m.stable and 0.0 < m.lag_crit_s < 0.01
+    peaks = {}
+    for f in (0.6, 1.6):
+        sc = Scenario("margin_check", "actuator", {"kind": "bump", "h": 0.005, "speed_kmh": 25.0}, 4.0,
+                      {"actuator_lag": round(f * m.lag_crit_s, 5)})
+        tau = np.abs(simulate(sc, "lq_fixed", "ideal")["tau_app_FL"])
+        peaks[f] = (tau[:1000].max(), tau[-1000:].max())
+    assert peaks[0.6][1] < 0.2 * peaks[0.6][0]
+    assert peaks[1.6][1] > 5.0 * peaks[0.6][0]

@@ -240,8 +240,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--nominal-only", action="store_true", help="the nominal plant only (no held-out variations)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="override a controller parameter of every channel (e.g. lq_weight=0.3); repeatable")
+    p.add_argument("--vehicle", action="store_true",
+                   help="also the whole linearised vehicle (vehicle SSPs; ~10 s per linearisation)")
     p.set_defaults(func=lambda a: __import__("trailarm.study.margins", fromlist=["main"]).main(
-        a.ssp, a.plot, a.json, not a.nominal_only, dict(x.split("=", 1) for x in a.param if "=" in x)))
+        a.ssp, a.plot, a.json, not a.nominal_only, dict(x.split("=", 1) for x in a.param if "=" in x), a.vehicle))
     return parser
 
 

@@ -47,7 +47,7 @@ from trailarm.errors import TrailarmError
 
 __all__ = [
     "TARGETS", "STRUT_SPEEDS", "PLANT_VARIATIONS", "ChannelSetting", "LoopMargins", "MarginsError",
-    "channel_lti", "channel_path", "plant_lti", "actuator_lti", "open_loop", "closed_loop_matrix", "loop_margins",
+    "channel_lti", "channel_path", "plant_lti", "vehicle_lti", "vehicle_open_loop", "vehicle_margins", "margins_of", "actuator_lti", "open_loop", "closed_loop_matrix", "loop_margins",
     "channel_settings", "shipped_settings", "analyse", "format_table", "plot_loops",
 ]
 
@@ -305,6 +305,105 @@ def _slowest_pole(ol, dt: float = DT) -> complex:
     return complex(s[np.argmax(s.real)])
 
 
+VEHICLE_CORNERS = ("FL", "FR", "ML", "MR")
+
+
+def vehicle_lti(v_hat: float | None = None, vehicle_params=None, eps: float = 1e-7):
+    """Discrete model of the whole 9-DOF vehicle (plant.vehicle.Vehicle, ideal actuator) about its static state, by
+    central differences of one 1 ms ``step``: inputs the four torques (FL, FR, ML, MR), states the vehicle's 18
+    plus the 12 outputs the channels read at t_k (``a_c``, the channel's acceleration -- driver for the front,
+    mid hull for the middle -- and ``tau_app_c`` per corner), which the step computes from (x_k, u_k). Strut damping:
+    ``v_hat`` None = bleed c1 only; else every strut's orifice damping replaced by its describing-function value
+    ``c1 + 8/(3 pi) (c2_bump + c2_reb)/2 v_hat``. Returns ``(A, B, C, D, arm_angles)``; C selects the 12 outputs."""
+    from trailarm.plant.vehicle import Vehicle
+    from trailarm.plant.vehicle_params import VehicleParams
+    from trailarm.study.inprocess import CHANNEL_ACC
+
+    vp = VehicleParams() if vehicle_params is None else vehicle_params
+    if v_hat is not None:
+        st = vp.strut
+        c_eq = st.c1 + 8.0 / (3.0 * math.pi) * 0.5 * (st.c2_bump + st.c2_reb) * v_hat
+        vp = replace(vp, strut=replace(st, c1=c_eq, c2_bump=0.0, c2_reb=0.0))
+    veh = Vehicle(vp)
+    base = veh.get_state()
+    names = [n for c in VEHICLE_CORNERS for n in (f"a_{c}", CHANNEL_ACC[c], f"tau_app_{c}")]
+    x0 = np.array(base[0])
+    nx, ny, nu = x0.size, len(names), 4
+
+    def run(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        veh.set_state((tuple(float(v) for v in x),) + tuple(base[1:]))
+        veh.step(0.0, DT, [float(v) for v in u])
+        st = veh.get_state()
+        return np.r_[np.array(st[0]), [st[3][n] for n in names]]
+
+    a = np.zeros((nx + ny, nx + ny))
+    b = np.zeros((nx + ny, nu))
+    u0 = np.zeros(nu)
+    for j in range(nx):
+        dx = np.zeros(nx)
+        dx[j] = eps * max(1.0, abs(x0[j]))
+        a[:, j] = (run(x0 + dx, u0) - run(x0 - dx, u0)) / (2 * dx[j])
+    for j in range(nu):
+        du = np.zeros(nu)
+        du[j] = 1.0
+        b[:, j] = (run(x0, u0 + du) - run(x0, u0 - du)) / 2.0
+    c = np.zeros((ny, nx + ny))
+    c[:, nx:] = np.eye(ny)
+    angles = {cn: float(base[3][f"a_{cn}"]) for cn in VEHICLE_CORNERS}
+    return a, b, c, np.zeros((ny, nu)), angles
+
+
+def vehicle_open_loop(ctrls: dict[str, tuple], plant, act, broken: str = "FL"):
+    """The vehicle with its four channels, broken at the torque command of corner ``broken`` (the other three
+    closed); actuator ``act`` on every corner. Same sign convention as :func:`open_loop`."""
+    ap, bp, cp, _ = plant[:4]
+    aa, ba, ca, da = act
+    na, npl = aa.shape[0], ap.shape[0]
+    ncs = [ctrls[c][0].shape[0] for c in VEHICLE_CORNERS]
+    n = 4 * na + npl + sum(ncs)
+    A = np.zeros((n, n))
+    B = np.zeros((n, 1))
+    C = np.zeros((1, n))
+    ip = slice(4 * na, 4 * na + npl)
+    offs, o = [], 4 * na + npl
+    for k in ncs:
+        offs.append(slice(o, o + k))
+        o += k
+    for i, cn in enumerate(VEHICLE_CORNERS):
+        ia = slice(i * na, (i + 1) * na)
+        ac_, bc_, cc_, dc_ = ctrls[cn]
+        ic = offs[i]
+        rows = cp[3 * i:3 * i + 3, :]  # this corner's (arm angle, acceleration, applied torque)
+        A[ia, ia] = aa
+        # applied torque of corner i = ca xa + da u_i -> plant input column i
+        A[ip, ia] += np.outer(bp[:, i], ca[0])
+        A[ic, ip] = bc_ @ rows
+        A[ic, ic] = ac_
+        cmd = np.zeros(n)  # channel i's command as a row over the state
+        cmd[ip] = (dc_ @ rows)[0]
+        cmd[ic] = cc_[0]
+        if cn == broken:
+            B[ia, 0] = ba[:, 0]
+            B[ip, 0] += bp[:, i] * da[0, 0]
+            C[0] = -cmd
+        else:
+            A[ia, :] += np.outer(ba[:, 0], cmd)
+            A[ip, :] += np.outer(bp[:, i] * da[0, 0], cmd)
+    A[ip, ip] += ap
+    return A, B, C, np.zeros((1, 1))
+
+
+def vehicle_margins(front_params, mid_params, v_hat: float | None = 0.15, broken: str = "FL",
+                    lag_grid: np.ndarray | None = None) -> LoopMargins:
+    """Margins at the torque input of corner ``broken`` on the linearised whole vehicle, the other three channels
+    closed (front channels ``front_params``, middle ``mid_params``)."""
+    plant = vehicle_lti(v_hat)
+    angles = plant[4]
+    ctrls = {c: channel_lti(front_params if c.startswith("F") else mid_params, angles[c]) for c in VEHICLE_CORNERS}
+    return margins_of(lambda lag, d: vehicle_open_loop(ctrls, plant, actuator_lti(lag, d), broken),
+                      lag_grid=lag_grid)
+
+
 # ------------------------------------------------------------------------------------------ margins
 @dataclass
 class LoopMargins:
@@ -393,9 +492,15 @@ def _gain_margin_db(ol, k_max: float = 1e3) -> float:
 def loop_margins(ctrl, plant, dt: float = DT, lag_grid: np.ndarray | None = None,
                  max_delay_steps: int = 60) -> LoopMargins:
     """Margins of the loop ``ctrl`` x ``plant`` (module docstring)."""
-    ol0 = open_loop(ctrl, plant, actuator_lti())
+    return margins_of(lambda lag, d: open_loop(ctrl, plant, actuator_lti(lag, d)), dt, lag_grid, max_delay_steps)
+
+
+def margins_of(make_ol, dt: float = DT, lag_grid: np.ndarray | None = None,
+               max_delay_steps: int = 60) -> LoopMargins:
+    """Margins of the loop ``make_ol(lag, delay_steps)`` (the open loop with that actuator; module docstring)."""
+    ol0 = make_ol(0.0, 0)
     stable = _max_abs_eig(ol0) < 1.0
-    w = 2 * math.pi * np.logspace(-2, math.log10(0.499 / dt), 6000)
+    w = 2 * math.pi * np.logspace(-2, math.log10(0.499 / dt), 6000 if ol0[0].shape[0] <= 60 else 2000)
     g = _freq_response(ol0, w, dt)
     mag = np.abs(g)
     ph = np.unwrap(np.angle(g))
@@ -423,13 +528,13 @@ def loop_margins(ctrl, plant, dt: float = DT, lag_grid: np.ndarray | None = None
     dsteps = 0
     if stable:
         for d in range(1, max_delay_steps + 1):
-            if _max_abs_eig(open_loop(ctrl, plant, actuator_lti(0.0, d))) >= 1.0:
+            if _max_abs_eig(make_ol(0.0, d)) >= 1.0:
                 break
             dsteps = d
     # lags
     if lag_grid is None:
         lag_grid = np.arange(1, 101) * 1e-3
-    unstable = [float(t) for t in lag_grid if _max_abs_eig(open_loop(ctrl, plant, actuator_lti(float(t)))) >= 1.0]
+    unstable = [float(t) for t in lag_grid if _max_abs_eig(make_ol(float(t), 0)) >= 1.0]
     if not stable:
         t_crit = 0.0
     elif not unstable:
@@ -439,13 +544,13 @@ def loop_margins(ctrl, plant, dt: float = DT, lag_grid: np.ndarray | None = None
         lo = max([0.0] + [t for t in lag_grid if t < hi])
         for _ in range(30):
             mid = 0.5 * (lo + hi)
-            if _max_abs_eig(open_loop(ctrl, plant, actuator_lti(mid))) < 1.0:
+            if _max_abs_eig(make_ol(mid, 0)) < 1.0:
                 lo = mid
             else:
                 hi = mid
         t_crit = lo
     rate_min = TAU_REF / t_crit if t_crit > 0 else math.inf
-    oln = open_loop(ctrl, plant, actuator_lti(*NOMINAL_ACTUATOR))
+    oln = make_ol(*NOMINAL_ACTUATOR)
     return LoopMargins(stable, gm, pm, wc / (2 * math.pi), dm, dsteps, t_crit, rate_min, _slowest_pole(ol0, dt),
                        _slowest_pole(oln, dt), _max_abs_eig(oln) < 1.0, unstable)
 
@@ -645,7 +750,7 @@ def with_overrides(settings: list[ChannelSetting], overrides: dict[str, str] | N
 
 
 def main(ssp: str, plot_dir: str | None = None, as_json: str | None = None, variations: bool = True,
-         overrides: dict[str, str] | None = None) -> int:
+         overrides: dict[str, str] | None = None, vehicle: bool = False) -> int:
     """``trailarm margins SSP``: the table (+ plots, + JSON); exit 1 when a setting misses a target."""
     settings = with_overrides(channel_settings(ssp), overrides)
     rows = []
@@ -656,6 +761,20 @@ def main(ssp: str, plot_dir: str | None = None, as_json: str | None = None, vari
     print(f"targets: GM >= {TARGETS['gain_margin_db']:g} dB, PM >= {TARGETS['phase_margin_deg']:g} deg, "
           f"DM >= {1e3 * TARGETS['delay_margin_s']:g} ms, stable for lags 0-{1e3 * TARGETS['lag_s']:g} ms")
     print(format_table(rows))
+    if vehicle:
+        byname = {s.name: s for s in settings}
+        if not {"vehicle front", "vehicle middle"} <= set(byname):
+            raise MarginsError(f"margins --vehicle: {ssp} has no vehicle front and middle channels (a vehicle SSP)")
+        vrows = []
+        for corner in ("FL", "ML"):
+            for v in STRUT_SPEEDS[::2]:
+                m = vehicle_margins(byname["vehicle front"].params, byname["vehicle middle"].params, v, corner)
+                vrows.append({"channel": f"vehicle {corner}", "variation": "whole vehicle", "v_hat": v,
+                              **m.as_dict(), "misses": m.meets()})
+        print("\nwhole linearised vehicle (9 DOF), loop at one corner's torque input with the other three closed; "
+              "the lag acts on all four actuators:")
+        print(format_table(vrows))
+        rows += vrows
     if plot_dir:
         for p in plot_loops(settings, Path(plot_dir)):
             print(f"wrote {p}")
