@@ -47,7 +47,8 @@ from trailarm.errors import TrailarmError
 
 __all__ = [
     "TARGETS", "STRUT_SPEEDS", "PLANT_VARIATIONS", "ChannelSetting", "LoopMargins", "MarginsError",
-    "channel_lti", "channel_path", "plant_lti", "vehicle_lti", "vehicle_open_loop", "vehicle_margins", "margins_of", "actuator_lti", "open_loop", "closed_loop_matrix", "loop_margins",
+    "channel_lti", "channel_path", "plant_lti", "vehicle_lti", "vehicle_open_loop", "vehicle_margins", "margins_of",
+    "actuator_lti", "open_loop", "closed_loop_matrix", "loop_margins", "with_overrides",
     "channel_settings", "shipped_settings", "analyse", "format_table", "plot_loops",
 ]
 
