@@ -214,3 +214,13 @@ def test_whole_vehicle_critical_lag_predicts_the_vehicle(qc_setting):
         peaks[f] = (tau[:1000].max(), tau[-1000:].max())
     assert peaks[0.6][1] < 0.2 * peaks[0.6][0]
     assert peaks[1.6][1] > 5.0 * peaks[0.6][0]
+
+
+def test_the_documented_stable_setting_meets_the_targets_on_the_nominal_corners():
+    """docs/controller-fmu.md recommends reference_form = anchored, lq_weight = 1 for a real actuator: it must meet
+    every issue-18 margin target on the nominal front and middle corners at every strut speed (0.05-0.5 m/s)."""
+    sets = M.with_overrides([s for s in M.shipped_settings() if s.name.startswith("vehicle")],
+                            {"reference_form": "anchored", "lq_weight": "1.0", "observer_pole": "15"})
+    for s in sets:
+        for r in M.analyse(s):
+            assert not r["misses"], (s.name, r["v_hat"], r["misses"])
