@@ -628,3 +628,238 @@ def test_a_signal_while_unpacking_removes_the_temp_folder(chain, private_tmp, mo
     assert_says(err, "interrupted by SIGTERM", "nothing was written")
     assert list(private_tmp.iterdir()) == [] and not (private_tmp.parent / "r.csv").exists()
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the CLI restored the handlers
+
+
+# ---------------------------------------------------------------------------------------------- 4. issue 21
+VEHICLE_SSP = REPO / "build" / "ssp" / "vehicle.ssp"
+INT32_MAX = 2 ** 31 - 1
+
+
+def _var(type_: str, **kw):
+    from trailarm.cosim.fmi import Variable
+
+    return Variable(name=kw.pop("name", "x"), vr=0, type=type_, causality="parameter", variability="fixed",
+                    initial=None, start=None, unit=kw.pop("unit", None), description="d", **kw)
+
+
+def test_typecheck_fmi_types_and_declared_ranges():
+    from trailarm.cosim.typecheck import ParameterValueError, check_value, parse_text
+    from trailarm.errors import ParameterError, TrailarmError
+
+    i = _var("Integer", name="n")
+    assert check_value(i, INT32_MAX) == INT32_MAX and check_value(i, -2 ** 31) == -2 ** 31
+    for bad in (2 ** 31, -2 ** 31 - 1, 4294967297, 10 ** 20, True, 1.5, "3"):
+        with pytest.raises(ParameterValueError) as exc:
+            check_value(i, bad)
+        assert repr(bad) in str(exc.value) and "[-2147483648, 2147483647]" in str(exc.value)
+    assert issubclass(ParameterValueError, ParameterError) and issubclass(ParameterValueError, TrailarmError)
+    with pytest.raises(ParameterValueError, match=r"n = '1e20'.*32-bit"):
+        parse_text(i, "1e20")  # named as given, never as the wrapped 1661992959
+    assert parse_text(i, "-7") == -7
+    ranged = _var("Integer", name="n_sub", min=1, max=1000)
+    assert check_value(ranged, 1) == 1 and check_value(ranged, 1000) == 1000  # inclusive
+    for bad in (0, 1001):
+        with pytest.raises(ParameterValueError, match=r"n_sub must be an Integer in \[1, 1000\]"):
+            check_value(ranged, bad)
+    r = _var("Real", name="k", unit="N/m", min=0.0)
+    assert check_value(r, 3) == 3.0 and isinstance(check_value(r, 3), float)
+    for bad in (-1e-300, float("nan"), float("inf"), 10 ** 400):
+        with pytest.raises(ParameterValueError):
+            check_value(r, bad)
+    assert check_value(_var("Real", max=float("inf")), float("inf")) == float("inf")  # the range allows it
+    with pytest.raises(ParameterValueError, match="not finite"):
+        check_value(_var("Real"), float("-inf"))
+    b = _var("Boolean")
+    assert check_value(b, True) is True and check_value(b, 0) is False
+    with pytest.raises(ParameterValueError):
+        check_value(b, 2)
+    s = _var("String")
+    assert check_value(s, "ok") == "ok"
+    with pytest.raises(ParameterValueError, match="NUL"):
+        check_value(s, "a\x00b")
+    e = _var("Enumeration", items=(1, 2, 3))
+    assert check_value(e, 2) == 2
+    with pytest.raises(ParameterValueError, match="one of 1, 2, 3"):
+        check_value(e, 4)
+    import numpy as np
+
+    with pytest.raises(ParameterValueError):
+        check_value(i, np.int64(2 ** 40))
+
+
+@row("R37")
+def test_integer_and_ranged_parameters_are_checked_everywhere_before_loading(tmp_path, make_ssp, capsys):
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.ssp import ParameterBinding, ParameterValue
+
+    out = tmp_path / "o" / "x.csv"
+    for param, given, allowed in (("vehicle.n_sub=1e20", "'1e20'", "[1, 1000]"),
+                                  ("vehicle.n_sub=4294967297", "'4294967297'", "[1, 1000]"),
+                                  ("vehicle.road_seed=4294967338", "'4294967338'", f"[0, {INT32_MAX}]"),
+                                  ("vehicle.sensor_seed=-1", "'-1'", f"[0, {INT32_MAX}]"),
+                                  ("vehicle.tau_max=-5", "'-5'", "[0.0, inf]"),
+                                  ("vehicle.road_h=nan", "'nan'", "finite Real")):
+        rc, _, err = cli("simulate", VEHICLE_SSP, "--param", param, "--output", out, capsys=capsys)
+        assert rc == 2, err
+        assert_says(err, param.split("=")[0], given, allowed)
+    assert not out.parent.exists()
+    # the Python API (ints, numpy ints) and an .ssv binding
+    system = load_system(VEHICLE_SSP)
+    try:
+        import numpy as np
+
+        for value in (4294967297, np.int64(4294967296), 0):
+            with pytest.raises(SspError, match=rf"{int(value)}.*\[1, 1000\]"):
+                Master(system, params={"vehicle.n_sub": value})
+        Master(system, params={"vehicle.n_sub": 1000, "vehicle.road_seed": INT32_MAX})  # the bounds are allowed
+    finally:
+        system.close()
+    ssp = make_ssp({"p": "TstParams"}, [], bindings={"p": [ParameterBinding(
+        {"n": ParameterValue(4294967297, "Integer")})]})
+    with pytest.raises(SspError, match=r"4294967297.*32-bit range.*\[-2147483648, 2147483647\]"):
+        load_system(ssp)
+    # a sweep spec: refused before the output folder is made
+    spec = tmp_path / "seeds.toml"
+    spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\n[grid]\n"vehicle.road_seed" = [0, 4294967296]\n')
+    proc = cli_proc("sweep", spec, "--out", tmp_path / "sw")
+    assert proc.returncode == 2, proc.stderr
+    assert_says(proc.stderr, "seeds.toml", "road_seed", "4294967296", f"[0, {INT32_MAX}]")
+    spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\n[random]\nsamples = 2\nseed = 1\n'
+                    f'"vehicle.road_seed" = {{ integers = [0, 4294967296] }}\n')  # the upper bound of a draw
+    proc = cli_proc("sweep", spec, "--out", tmp_path / "sw")
+    assert proc.returncode == 2 and "4294967296" in proc.stderr, proc.stderr
+    assert not (tmp_path / "sw").exists()
+
+
+def test_project_fmus_declare_the_physical_ranges_of_their_parameters():
+    from trailarm.cosim.fmi import read_model
+
+    fmus = REPO / "build" / "fmus"
+    expect = {"QuarterCar": {"n_sub": (1, 1000), "road_seed": (0, INT32_MAX), "sensor_seed": (0, INT32_MAX),
+                             "tau_max": (0.0, None), "actuator_lag": (0.0, None), "env_acc_max": (0.0, None)},
+              "Vehicle": {"n_sub": (1, 1000), "road_seed": (0, INT32_MAX), "sensor_seed": (0, INT32_MAX),
+                          "tau_max": (0.0, None), "damping_scale": (0.0, None), "road_grade": (-0.5, 0.5),
+                          "road_speed": (0.0, None)},
+              "AlqController": {"gain_update_steps": (1, INT32_MAX), "tau_max": (0.0, None),
+                                "torque_scale": (0.0, None)},
+              "AlqControllerNative": {"gain_update_steps": (1, INT32_MAX), "tau_max": (0.0, None)}}
+    for name, ranges in expect.items():
+        model = read_model(fmus / f"{name}.fmu")
+        for var_name, (lo, hi) in ranges.items():
+            var = model.variables[var_name]
+            assert (var.min, var.max) == (lo, hi), (name, var_name, var.min, var.max)
+        for var in model.variables.values():  # every declared default lies inside its declared range
+            if var.start is not None and var.type in ("Real", "Integer"):
+                assert (var.min is None or var.start >= var.min) and (var.max is None or var.start <= var.max), var
+
+
+def _child_measure(code: str, limit_mb: int = 1024, timeout: float = 120) -> dict:
+    """Run ``code`` in a fresh interpreter under an address-space limit; it prints a JSON line last."""
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (limit_mb * 2 ** 20, limit_mb * 2 ** 20))
+
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=timeout,
+                          preexec_fn=limit)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+MEASURE = """
+import json, resource, sys, time, contextlib, io
+from trailarm.study.cli import main
+err = io.StringIO()
+t0 = time.perf_counter()
+with contextlib.redirect_stderr(err):
+    rc = main(sys.argv[1:] or {args!r})
+dt = time.perf_counter() - t0
+print(json.dumps({{"rc": rc, "s": dt, "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "err": err.getvalue()}}))
+"""
+
+
+@row("R38")
+def test_a_huge_study_is_refused_before_it_is_materialised(tmp_path):
+    values = ", ".join(str(i) for i in range(1, 101))
+    spec = tmp_path / "huge.toml"  # 100**4 = 10**8 runs of a grid
+    spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\n[grid]\n' + "".join(
+        f'"vehicle.{k}" = [{values}]\n' for k in ("road_speed", "road_t0", "acc_bias", "payload_mass")))
+    mc = tmp_path / "mc.toml"  # 10**8 random samples
+    mc.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\n[random]\nsamples = 100000000\nseed = 1\n'
+                  f'"vehicle.road_seed" = {{ integers = [0, 1000000] }}\n')
+    for path, sizes in ((spec, "100 values of 'vehicle.road_speed' x 100 values"), (mc, "100000000 random samples")):
+        out = tmp_path / f"out_{path.stem}"
+        got = _child_measure(MEASURE.format(args=["sweep", str(path), "--out", str(out)]))
+        assert got["rc"] == 2, got
+        assert_says(got["err"], str(path), "100,000,000 runs", sizes, "more than the limit of 100,000",
+                    "--max-runs")
+        assert got["s"] <= 1.0 and got["rss_mb"] <= 200, got  # issue 21 target: <= 1 s, <= 200 MB
+        assert not out.exists()
+    got = _child_measure(MEASURE.format(args=["sweep", str(mc), "--out", str(tmp_path / "x"), "--max-runs", "0"]))
+    assert got["rc"] == 2 and "--max-runs must be >= 1" in got["err"], got
+
+
+def test_a_million_run_study_is_generated_lazily_in_flat_memory(tmp_path):
+    spec = tmp_path / "million.toml"  # 100 grid values x 10,000 samples
+    spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\n[grid]\n"vehicle.road_speed" = '
+                    f'[{", ".join(str(i) for i in range(1, 101))}]\n[random]\nsamples = 10000\nseed = 3\n'
+                    f'"vehicle.road_seed" = {{ integers = [0, 1000000] }}\n'
+                    f'"vehicle.road_class" = {{ choice = ["C", "D"] }}\n')
+    code = f"""
+import json, resource
+from trailarm.cosim.ssp import load_system
+from trailarm.study.sweep_spec import check_size, iter_runs, load_spec
+spec = load_spec({str(spec)!r})
+n = check_size(spec, 10_000_000)
+system = load_system(spec.system)
+count = 0
+last = None
+for run in iter_runs(spec, system):
+    count += 1
+    last = run
+system.close()
+print(json.dumps({{"n": n, "count": count, "last": last.index,
+                  "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
+"""
+    got = _child_measure(code, timeout=300)
+    assert got["n"] == got["count"] == 10 ** 6 and got["last"] == 10 ** 6 - 1, got
+    assert got["rss_mb"] <= 300, got  # issue 21 target: <= 300 MB while generating
+
+
+def test_lazy_draws_equal_one_vector_per_key():
+    import numpy as np
+
+    from trailarm.study.sweep_spec import DRAW_CHUNK, parse_spec
+    from trailarm.study.sweep_spec import draws as draw
+
+    n = 2 * DRAW_CHUNK + 17
+    spec = parse_spec({"system": str(VEHICLE_SSP), "stop_time": 2.0, "random": {
+        "samples": n, "seed": 9, "a.u": {"uniform": [0.0, 2.0]}, "a.n": {"normal": [1.0, 0.5]},
+        "a.i": {"integers": [0, 10 ** 6]}, "a.c": {"choice": ["x", "y", "z"]}}})
+    got = draw(spec)
+    assert len(got) == n
+
+    def vector(key):
+        return np.random.default_rng([9, *key.encode()])
+
+    assert [d["a.u"] for d in got] == vector("a.u").uniform(0.0, 2.0, n).tolist()
+    assert [d["a.n"] for d in got] == vector("a.n").normal(1.0, 0.5, n).tolist()
+    assert [d["a.i"] for d in got] == vector("a.i").integers(0, 10 ** 6, n, endpoint=True).tolist()
+    assert [d["a.c"] for d in got] == [["x", "y", "z"][i] for i in vector("a.c").integers(0, 3, n).tolist()]
+
+
+@row("R39")
+def test_stop_times_knowable_to_fail_are_refused_before_the_cluster_starts(tmp_path):
+    for stop, case, fragments in (
+            ("0.5", "", ("stop_time = 0.5 s is too short for the ride metrics", "stop_time >= 1")),
+            ("1e12", "", ("stop_time = 1000000000000.0 s is 1e+15 steps", "give a smaller stop_time")),
+            ("2.0", '[[case]]\nname = "short"\nstop_time = 0.2\nparams = { "vehicle.road_h" = 0.01 }\n',
+             ("case 'short'.stop_time = 0.2 s is too short",))):
+        spec = tmp_path / "s.toml"
+        spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = {stop}\n{case}')
+        out = tmp_path / "out"
+        proc = cli_proc("sweep", spec, "--out", out)
+        assert proc.returncode == 2, proc.stderr
+        assert_says(proc.stderr, "s.toml", *fragments)
+        assert not out.exists()

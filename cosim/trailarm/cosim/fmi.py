@@ -112,6 +112,9 @@ class Variable:
     start: Any
     unit: str | None
     description: str | None
+    min: float | int | None = None  # declared range (the variable's or its declared type's), None = undeclared
+    max: float | int | None = None
+    items: tuple[int, ...] = ()  # Enumeration: the declared item values
 
 
 @dataclass
@@ -147,6 +150,28 @@ class ModelInfo:
 
 
 _MODEL_CACHE: dict[tuple[str, int, int], ModelInfo] = {}
+
+
+def _declared_range(v: Any) -> dict[str, Any]:
+    """``min``/``max`` of a variable (its own, else its declared type's) and an Enumeration's item values."""
+    dt = getattr(v, "declaredType", None)
+    out: dict[str, Any] = {}
+    for key in ("min", "max"):
+        text = getattr(v, key, None)
+        if text is None and dt is not None:
+            text = getattr(dt, key, None)
+        if text is None:
+            continue
+        try:
+            out[key] = int(text) if v.type in ("Integer", "Enumeration") else float(str(text).replace("INF", "inf"))
+        except ValueError:
+            continue  # an unreadable bound is not enforced (fmpy validate reports it)
+    if v.type == "Enumeration" and dt is not None and getattr(dt, "items", None):
+        try:
+            out["items"] = tuple(int(i.value) for i in dt.items)
+        except (TypeError, ValueError):
+            pass
+    return out
 
 
 def _typed_start(type_: str, text: str | None) -> Any:
@@ -214,7 +239,7 @@ def read_model(path: str | Path) -> ModelInfo:
                 variability=v.variability or ("continuous" if v.type == "Real" else "discrete"), initial=v.initial,
                 start=_typed_start(v.type, v.start),
                 unit=getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None),
-                description=v.description)
+                description=v.description, **_declared_range(v))
         inputs = tuple(v.name for v in variables.values() if v.causality == "input")
         feedthrough: dict[str, tuple[str, ...]] = {}
         for unknown in md.outputs:

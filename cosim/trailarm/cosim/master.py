@@ -81,9 +81,9 @@ from .ssp import (
     check_order,
     coerce,
     load_system,
-    parse_literal,
     settable,
 )
+from .typecheck import ParameterValueError, parse_text
 
 __all__ = ["Master", "CosimError", "Results", "simulate", "gauss_seidel_order", "algebraic_loops",
            "feedthrough_edges", "StopOnSignals", "Interrupted", "MAX_STEPS"]
@@ -387,8 +387,11 @@ class Master:
         if not settable(var):
             raise SspError(f"{where}: '{qualified}' (causality {var.causality}) cannot be set before initialization")
         if isinstance(value, str) and var.type != "String":
-            pv = ParameterValue(parse_literal("Integer" if var.type == "Enumeration" else var.type, value, where),
-                                "Integer" if var.type == "Enumeration" else var.type)
+            try:  # typed and range-checked, the message names the text as given (cosim/typecheck.py)
+                parsed = parse_text(var, value, qualified)
+            except ParameterValueError as exc:
+                raise SspError(f"parameter override {exc}") from None
+            pv = ParameterValue(parsed, "Integer" if var.type == "Enumeration" else var.type)
         elif isinstance(value, ParameterValue):
             pv = value
         else:

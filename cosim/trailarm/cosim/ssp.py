@@ -55,6 +55,7 @@ from .archive import (
     safe_extract,
 )
 from .fmi import FmuFormatError, ModelInfo, Variable, read_model
+from .typecheck import ParameterValueError, check_value
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -907,12 +908,11 @@ def coerce(var: Variable, pv: ParameterValue, where: str) -> Any:
     value, vtype = pv.value, pv.type
     if vtype == "Enumeration":
         vtype = "Integer"
-    if ftype == vtype:
-        if ftype == "Real":
-            return float(value)
-        return value
-    if ftype == "Real" and vtype == "Integer":  # lossless widening
-        return float(value)
+    if ftype == vtype or (ftype == "Real" and vtype == "Integer"):  # same type, or lossless widening
+        try:  # FMI type range and declared min/max (cosim/typecheck.py), before any FMU is loaded
+            return check_value(var, value, given=value)
+        except ParameterValueError as exc:
+            raise SspError(f"{where}: {exc}") from None
     raise SspError(f"{where}: value {value!r} is ssv:{pv.type} but FMU variable {var.name!r} is {var.type}; write "
                    f"<ssv:{var.type} value=\"...\"/>")
 

@@ -37,7 +37,7 @@ PARAMETERS = {
 def add_envelope_parameters(slave) -> None:
     """Register the three envelope limits on a plant FMU slave (fixed parameters)."""
     for name, (unit, text, start) in PARAMETERS.items():
-        slave.add_real(name, "parameter", unit, text, start=start)
+        slave.add_real(name, "parameter", unit, text, start=start, min=0.0)
 
 
 class Envelope:

@@ -124,6 +124,7 @@ class TrailarmSlave(Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._units: dict[str, str] = {}
+        self._ranges: dict[str, tuple[float | None, float | None]] = {}  # declared min/max (modelDescription)
         self._deps: dict[str, list[str]] = {}
         self._n_steps = 0  # communication steps taken since initialization
         self._t0 = 0.0
@@ -148,6 +149,8 @@ class TrailarmSlave(Fmi2Slave):
         start: float | None = None,
         variability: str | None = None,
         depends_on: list[str] | None = None,
+        min: float | None = None,
+        max: float | None = None,
     ) -> None:
         """Register a Real variable backed by the attribute ``name``.
 
@@ -160,15 +163,30 @@ class TrailarmSlave(Fmi2Slave):
         start : start value for inputs and parameters (default: the current attribute value, else 0).
         variability : "fixed" or "tunable" for parameters (default "fixed"); outputs/inputs are "continuous".
         depends_on : for outputs, the inputs it depends on *instantly* (direct feedthrough); default none.
+        min, max : the physical range of a parameter, declared in modelDescription.xml (inclusive); importers (this
+            project's master: cosim/typecheck.py) refuse values outside it before the FMU is loaded.
         """
         if unit not in UNITS:
             raise KeyError(f"unit {unit!r} of FMU variable {name!r} is not in fmus.layer.UNITS; add it there")
         self._register(Real, name, causality, unit, description, start, variability, depends_on, 0.0)
+        self._declare_range(name, min, max)
 
     def add_integer(self, name: str, causality: str, description: str, start: int | None = None,
-                    variability: str | None = None, depends_on: list[str] | None = None) -> None:
-        """Register an Integer variable (parameters fixed by default, outputs discrete)."""
+                    variability: str | None = None, depends_on: list[str] | None = None,
+                    min: int | None = None, max: int | None = None) -> None:
+        """Register an Integer variable (parameters fixed by default, outputs discrete); ``min``/``max`` as
+        :meth:`add_real` (an Integer is a 32-bit C int: the range never exceeds it)."""
         self._register(Integer, name, causality, None, description, start, variability, depends_on, 0)
+        self._declare_range(name, min, max)
+
+    def _declare_range(self, name: str, lo: float | None, hi: float | None) -> None:
+        if lo is None and hi is None:
+            return
+        start = getattr(self, name)
+        if (lo is not None and start < lo) or (hi is not None and start > hi) or (
+                lo is not None and hi is not None and lo > hi):
+            raise ValueError(f"FMU variable {name!r}: start {start!r} outside its declared range [{lo}, {hi}]")
+        self._ranges[name] = (lo, hi)
 
     def add_boolean(self, name: str, causality: str, description: str, start: bool | None = None,
                     variability: str | None = None, depends_on: list[str] | None = None) -> None:
@@ -401,6 +419,11 @@ class TrailarmSlave(Fmi2Slave):
             root.insert(pos, unit_defs)
 
         for sv in root.find("ModelVariables"):
+            lo, hi = self._ranges.get(sv.get("name"), (None, None))
+            typed = sv.find("Real") if sv.find("Real") is not None else sv.find("Integer")
+            for key, bound in (("min", lo), ("max", hi)):
+                if bound is not None and typed is not None:
+                    typed.set(key, repr(float(bound)) if typed.tag == "Real" else str(int(bound)))
             real = sv.find("Real")
             if real is None:
                 continue

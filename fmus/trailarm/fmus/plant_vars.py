@@ -52,6 +52,14 @@ VEHICLE_ROAD_KINDS = ("bump", "ramp", "sine", "iso8608", "flat")
 SIDES = {"both": (True, True), "left": (True, False), "right": (False, True)}
 
 
+#: seeds are FMI Integers (32-bit C int): 0 .. 2**31 - 1
+SEED_MAX = 2 ** 31 - 1
+#: declared min/max of the realism parameters (plant.realism.Realism checks the open bounds, e.g. scales > 0)
+REALISM_RANGES = {"acc_noise_rms": (0.0, None), "angle_resolution": (0.0, None), "actuator_lag": (0.0, None),
+                  "actuator_delay": (0.0, None), "actuator_rate_max": (0.0, None), "gas_precharge_scale": (0.0, None),
+                  "damping_scale": (0.0, None), "tyre_stiffness_scale": (0.0, None), "road_grade": (-0.5, 0.5)}
+
+
 def add_road_parameters(slave, default_kind: str, kinds: tuple[str, ...], v_ref: float) -> None:
     """Register the road-selection parameters on a plant FMU (road_kind, road_mode, road_h, road_speed, ...)."""
     slave.add_string("road_kind", f"road under the wheels: {', '.join(kinds)}", start=default_kind)
@@ -59,12 +67,13 @@ def add_road_parameters(slave, default_kind: str, kinds: tuple[str, ...], v_ref:
                      "spatial profile they describe at 25 km/h", start="time")
     slave.add_real("road_h", "parameter", "m", "bump height / ramp final height / sine peak-to-peak", start=0.04)
     slave.add_real("road_speed", "parameter", "m/s", "vehicle speed (axle delays, space mode, ISO 8608)",
-                   start=v_ref)
+                   start=v_ref, min=0.0)
     slave.add_real("road_t0", "parameter", "s", "time at which the (front) wheel reaches the road feature",
                    start=0.0)
     slave.add_string("road_sides", "wheel tracks carrying the bump/ramp/sine: both, left, right", start="both")
     slave.add_string("road_class", "ISO 8608 class A..H (road_kind = iso8608)", start="C")
-    slave.add_integer("road_seed", "parameter", "seed of the ISO 8608 random phases", start=0)
+    slave.add_integer("road_seed", "parameter", "seed of the ISO 8608 random phases", start=0, min=0,
+                      max=SEED_MAX)
     slave.add_string("road_lateral", "ISO 8608 left/right tracks: identical or independent", start="identical")
 
 
@@ -111,9 +120,11 @@ def add_realism_parameters(slave, units: dict, descriptions: dict, names, unlimi
                 "actuator_rate_max": unlimited}
     for name in names:
         if name == "sensor_seed":
-            slave.add_integer(name, "parameter", descriptions[name], start=0)
+            slave.add_integer(name, "parameter", descriptions[name], start=0, min=0, max=SEED_MAX)
         else:
-            slave.add_real(name, "parameter", units[name], descriptions[name], start=defaults.get(name, 0.0))
+            lo, hi = REALISM_RANGES.get(name, (None, None))
+            slave.add_real(name, "parameter", units[name], descriptions[name], start=defaults.get(name, 0.0),
+                           min=lo, max=hi)
 
 
 def read_realism(slave, realism_cls, names, fmi_limit):

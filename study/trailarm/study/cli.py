@@ -152,7 +152,8 @@ def _add_package_flags(p: argparse.ArgumentParser) -> None:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from trailarm.study.sweep import sweep_main
 
-    return sweep_main(args.spec, args.out, args.workers, args.scheduler, args.force, args.plot, args.quiet)
+    return sweep_main(args.spec, args.out, args.workers, args.scheduler, args.force, args.plot, args.quiet,
+                      max_runs=args.max_runs)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -220,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="run again the runs that are already finished")
     p.add_argument("--plot", default=None, metavar="DIR", help="plot the results in DIR (no runs)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--max-runs", type=int, default=100_000, metavar="N",
+                   help="refuse a study of more than N runs before expanding it (default 100000)")
     p.set_defaults(func=cmd_sweep)
     return parser
 

@@ -37,7 +37,17 @@ from pathlib import Path
 from typing import Any
 
 from trailarm.study.ride import RIDE_METRIC_KEYS
-from trailarm.study.sweep_spec import Run, Spec, SpecError, check_against, expand, load_spec
+from trailarm.study.sweep_spec import (
+    MAX_RUNS,
+    Run,
+    Spec,
+    SpecError,
+    check_against,
+    check_durations,
+    check_size,
+    expand,
+    load_spec,
+)
 
 #: no dashboard, and the scheduler's HTTP routes on a free port (not 8787, which another cluster may hold)
 LOCAL_SCHEDULER = {"dashboard": False, "dashboard_address": ":0"}
@@ -372,11 +382,16 @@ def _write_series(path: Path, series: dict[str, Any]) -> None:
 
 
 # ---------------------------------------------------------------------------------------------- the sweep
-def prepare(spec_or_path: Spec | str | Path) -> tuple[Spec, list[Run], str, list[str]]:
-    """Load and check the spec against its system; the runs, the SSP hash and each run's key."""
+def prepare(spec_or_path: Spec | str | Path, max_runs: int = MAX_RUNS) -> tuple[Spec, list[Run], str, list[str]]:
+    """Load and check the spec against its system; the runs, the SSP hash and each run's key.
+
+    The run count is checked against ``max_runs`` before the system is loaded or any run materialised; the stop
+    times against the metrics' minimum record and the step budget before any run starts."""
+    from trailarm.cosim.master import Master
     from trailarm.cosim.ssp import SspError, load_system
 
     spec = spec_or_path if isinstance(spec_or_path, Spec) else load_spec(spec_or_path)
+    check_size(spec, max_runs)
     if not spec.system.is_file():
         raise SpecError(f"{spec.path or 'spec'}: system {str(spec.system)!r} is not a file (build it with "
                         f"`trailarm build`, or fix the path; a relative path is relative to the spec file)")
@@ -386,6 +401,11 @@ def prepare(spec_or_path: Spec | str | Path) -> tuple[Spec, list[Run], str, list
         raise SpecError(f"{spec.path or 'spec'}: system: {exc}") from None
     try:
         check_against(spec, system)
+        try:
+            probe = Master(system)  # the step size and start time (loads no FMU)
+        except SspError as exc:
+            raise SpecError(f"{spec.path or 'spec'}: system: {exc}") from None
+        check_durations(spec, probe.step_size, probe.start_time)
         runs = expand(spec, system)
     finally:
         system.close()
@@ -405,10 +425,10 @@ def _job(spec: Spec, run: Run, sha: str, key: str) -> dict[str, Any]:
 
 def run_sweep(spec_or_path: Spec | str | Path, out: str | Path, workers: int | None = None,
               scheduler: str | None = None, force: bool = False, progress: bool = True, client: Any = None,
-              log: Callable[[str], None] = print) -> dict[str, Any]:
+              log: Callable[[str], None] = print, max_runs: int = MAX_RUNS) -> dict[str, Any]:
     """Run a study; returns the ``sweep.json`` document. See the module docstring."""
     t_start = _time.perf_counter()
-    spec, runs, sha, keys = prepare(spec_or_path)
+    spec, runs, sha, keys = prepare(spec_or_path, max_runs)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     journal_path = out / "journal.jsonl"
@@ -581,7 +601,7 @@ def plot_sweep(out: str | Path) -> list[Path]:
 
 
 def sweep_main(spec: str | None, out: str | None, workers: int | None, scheduler: str | None, force: bool,
-               plot: str | None, quiet: bool = False) -> int:
+               plot: str | None, quiet: bool = False, max_runs: int = MAX_RUNS) -> int:
     """The ``trailarm sweep`` command."""
     if plot:
         written = plot_sweep(plot)
@@ -591,7 +611,10 @@ def sweep_main(spec: str | None, out: str | None, workers: int | None, scheduler
         raise ValueError("give SPEC.toml and --out DIR (or --plot DIR)")
     if workers is not None and workers < 1:
         raise ValueError(f"--workers must be >= 1 (got {workers})")
-    doc = run_sweep(spec, out, workers=workers, scheduler=scheduler, force=force, progress=not quiet)
+    if max_runs < 1:
+        raise ValueError(f"--max-runs must be >= 1 (got {max_runs})")
+    doc = run_sweep(spec, out, workers=workers, scheduler=scheduler, force=force, progress=not quiet,
+                    max_runs=max_runs)
     bad = {k: v for k, v in doc.get("counts", {}).items() if k != "completed"}
     return 1 if bad else 0
 

@@ -34,9 +34,12 @@ import fnmatch
 import itertools
 import math
 import tomllib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from trailarm.errors import TrailarmError
 
 TOP_KEYS = ("system", "stop_time", "params", "grid", "random", "metrics", "pair", "record", "timeout", "description",
             "case")
@@ -45,7 +48,16 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 DISTRIBUTIONS = ("uniform", "normal", "choice", "integers")
 
 
-class SpecError(ValueError):
+#: default bound on the runs of one study (``trailarm sweep --max-runs``): a spec above it is refused before anything
+#: is materialised (issue 21: a 300**4 grid grew to 3.8 GB before a MemoryError)
+MAX_RUNS = 100_000
+#: the shortest record the ride metrics take: MTVV's 1 s running RMS needs round(fs) samples (study/ride.py)
+METRIC_MIN_DURATION_S = 1.0
+#: draws are generated this many samples at a time (the same values as one vector: numpy's streams are sequential)
+DRAW_CHUNK = 4096
+
+
+class SpecError(TrailarmError, ValueError):
     """A study specification that cannot be run; the message names the file, the key and the fix."""
 
 
@@ -423,43 +435,107 @@ def _outputs_hint(system) -> str:
 
 
 def _sample_values(dist: tuple[str, Any]) -> list[Any]:
+    """The values to check of a distribution: every choice, both bounds of uniform/integers, a normal's mean."""
     kind, args = dist
-    return list(args) if kind == "choice" else [args[0]] if kind != "normal" else [float(args[0])]
+    return list(args) if kind in ("choice", "integers", "uniform") else [float(args[0])]
+
+
+def run_count(spec: Spec) -> int:
+    """The number of runs of a spec, computed from its sizes alone (case axes x grid product x random samples)."""
+    n = 1
+    for cases in spec.cases.values():
+        n *= len(cases)
+    for values in spec.grid.values():
+        n *= len(values)
+    if spec.random:
+        n *= spec.samples
+    return n
+
+
+def check_size(spec: Spec, max_runs: int = MAX_RUNS) -> int:
+    """The run count, or :class:`SpecError` if it exceeds ``max_runs`` (nothing is expanded to find out)."""
+    n = run_count(spec)
+    if n > max_runs:
+        sizes = [f"{len(c)} cases ({axis})" for axis, c in spec.cases.items()]
+        sizes += [f"{len(v)} values of {k!r}" for k, v in spec.grid.items()]
+        sizes += [f"{spec.samples} random samples"] if spec.random else []
+        raise SpecError(f"{spec.path or 'spec'}: the study has {n:,} runs ({' x '.join(sizes)}), more than the limit "
+                        f"of {max_runs:,}; shrink the grid or the samples, split the study, or raise --max-runs")
+    return n
+
+
+def check_durations(spec: Spec, step_size: float, start_time: float = 0.0, max_steps: int | None = None) -> None:
+    """Refuse stop times knowable to fail every run: shorter than the metrics need, or over the step budget."""
+    if max_steps is None:
+        from trailarm.cosim.master import MAX_STEPS as max_steps  # noqa: N811
+    stops = [("stop_time", spec.stop_time)] + [(f"case {c.name!r}.stop_time", c.stop_time)
+                                              for cs in spec.cases.values() for c in cs if c.stop_time is not None]
+    for key, stop in stops:
+        span = stop - start_time
+        steps = math.ceil(span / step_size - 1e-9)
+        if span <= 0:
+            raise SpecError(f"{spec.path or 'spec'}: {key} = {stop!r} s is not after the system's start time "
+                            f"{start_time!r} s; give a later stop time")
+        if steps > max_steps:
+            raise SpecError(f"{spec.path or 'spec'}: {key} = {stop!r} s is {steps:.3g} steps of {step_size!r} s, more "
+                            f"than the {max_steps:.0e} one run may take; give a smaller stop_time")
+        if spec.metrics and (steps + 1) < round(METRIC_MIN_DURATION_S / step_size):
+            raise SpecError(f"{spec.path or 'spec'}: {key} = {stop!r} s is too short for the ride metrics (MTVV needs "
+                            f"{METRIC_MIN_DURATION_S:g} s of record, {round(METRIC_MIN_DURATION_S / step_size)} "
+                            f"samples of {step_size!r} s); give stop_time >= {start_time + METRIC_MIN_DURATION_S:g}")
 
 
 def draws(spec: Spec) -> list[dict[str, Any]]:
     """The random draws: ``samples`` dicts key -> value, from ``numpy.random.default_rng(seed)``, keys drawn in
     sorted order, each key as one vector of ``samples`` values (adding a key never changes the others' draws)."""
+    return list(iter_draws(spec))
+
+
+def iter_draws(spec: Spec) -> Iterator[dict[str, Any]]:
+    """:func:`draws` one sample at a time, generated :data:`DRAW_CHUNK` samples at a time (memory flat in
+    ``samples``; the values are those of one vector of ``samples`` draws per key)."""
     import numpy as np
 
     if not spec.random:
-        return [{}]
-    out: list[dict[str, Any]] = [{} for _ in range(spec.samples)]
-    for key in sorted(spec.random):
-        kind, args = spec.random[key]
-        rng = np.random.default_rng([spec.seed, *key.encode()])
-        if kind == "uniform":
-            values = rng.uniform(args[0], args[1], spec.samples).tolist()
-        elif kind == "normal":
-            values = rng.normal(args[0], args[1], spec.samples).tolist()
-        elif kind == "integers":
-            values = rng.integers(args[0], args[1], spec.samples, endpoint=True).tolist()
-        else:
-            values = [args[i] for i in rng.integers(0, len(args), spec.samples).tolist()]
-        for i, v in enumerate(values):
-            out[i][key] = v
-    return out
+        yield {}
+        return
+    keys = sorted(spec.random)
+    rngs = {key: np.random.default_rng([spec.seed, *key.encode()]) for key in keys}
+    done = 0
+    while done < spec.samples:
+        n = min(DRAW_CHUNK, spec.samples - done)
+        columns = []
+        for key in keys:
+            kind, args = spec.random[key]
+            rng = rngs[key]
+            if kind == "uniform":
+                values = rng.uniform(args[0], args[1], n).tolist()
+            elif kind == "normal":
+                values = rng.normal(args[0], args[1], n).tolist()
+            elif kind == "integers":
+                values = rng.integers(args[0], args[1], n, endpoint=True).tolist()
+            else:
+                values = [args[i] for i in rng.integers(0, len(args), n).tolist()]
+            columns.append(values)
+        for i in range(n):
+            yield {key: col[i] for key, col in zip(keys, columns, strict=True)}
+        done += n
 
 
 def expand(spec: Spec, system) -> list[Run]:
     """Every run of the study, in order: grid combinations (first key slowest) x random samples."""
+    return list(iter_runs(spec, system))
+
+
+def iter_runs(spec: Spec, system) -> Iterator[Run]:
+    """:func:`expand` lazily: one :class:`Run` at a time (the draws are regenerated per grid combination, so memory
+    stays flat in the number of runs)."""
     grid_keys = list(spec.grid)
     fixed: dict[str, Any] = {}
     for key, value in spec.params.items():
         for name in expand_key(key, system):
             fixed[name] = value
-    runs: list[Run] = []
-    samples = draws(spec)
+    index = 0
     pair_columns = tuple(expand_key(spec.pair, system)) if spec.pair else ()
     axes = list(spec.cases.values())
     for cases in itertools.product(*axes):  # [[case]] axes (zip within an axis, crossed between axes) first
@@ -473,7 +549,7 @@ def expand(spec: Spec, system) -> list[Run]:
         names = {f"case.{c.axis}": c.name for c in cases}
         for combo in itertools.product(*(spec.grid[k] for k in grid_keys)):
             chosen = dict(zip(grid_keys, combo, strict=True))
-            for sample in samples:
+            for sample in iter_draws(spec):
                 values = {**chosen, **sample}
                 varied: dict[str, Any] = dict(names)
                 for key, value in values.items():
@@ -483,9 +559,9 @@ def expand(spec: Spec, system) -> list[Run]:
                 if spec.pair is not None:
                     pair_value = values[spec.pair]
                     group = tuple(names.items()) + tuple((k, repr(v)) for k, v in values.items() if k != spec.pair)
-                runs.append(Run(len(runs), {**fixed, **case_params, **varied_params(varied)}, varied, group,
-                                pair_value, pair_columns, stop, algorithm))
-    return runs
+                yield Run(index, {**fixed, **case_params, **varied_params(varied)}, varied, group, pair_value,
+                          pair_columns, stop, algorithm)
+                index += 1
 
 
 def varied_params(varied: dict[str, Any]) -> dict[str, Any]:

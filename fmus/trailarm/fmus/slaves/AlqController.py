@@ -92,13 +92,14 @@ class AlqController(TrailarmSlave):
         for (name, (unit, text)), value in zip(MODEL.items(), theta0, strict=True):
             self.add_real(f"theta0_{name}", "parameter", unit, text, start=value)
         self.add_real("anchor_cutoff", "parameter", "Hz", f"anchored reference: low-pass corner of the torque-free "
-                      f"arm-angle anchor; {UNLIMITED:g} = unfiltered", start=defaults.anchor_cutoff)
+                      f"arm-angle anchor; {UNLIMITED:g} = unfiltered", start=defaults.anchor_cutoff,
+                      min=0.0)
         self.add_real("torque_scale", "parameter", "N.m", "torque normalisation; 0 = static torque per rad of theta0",
-                      start=0.0)
+                      start=0.0, min=0.0)
         self.add_real("tau_max", "parameter", "N.m",
-                      f"torque limit +-tau_max; {UNLIMITED:g} = ideal actuator", start=UNLIMITED)
+                      f"torque limit +-tau_max; {UNLIMITED:g} = ideal actuator", start=UNLIMITED, min=0.0)
         self.add_integer("gain_update_steps", "parameter", "LQ gain update period in 1 ms samples",
-                         start=defaults.gain_update_steps)
+                         start=defaults.gain_update_steps, min=1, max=2 ** 31 - 1)
         self.add_boolean("foh", "parameter", "first-order hold of the arm angle in the estimator filters",
                          start=defaults.foh)
         self.add_boolean("use_measured_torque", "parameter", "true: input tau_applied is the measured applied torque "

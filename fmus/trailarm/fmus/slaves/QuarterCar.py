@@ -62,10 +62,11 @@ class QuarterCar(TrailarmSlave):
                       start=0.13)
         self.add_real("tau_max", "parameter", "N.m",
                       f"actuator torque limit +-tau_max; {UNLIMITED:g} = ideal actuator (the paper's simulations)",
-                      start=UNLIMITED)
+                      start=UNLIMITED, min=0.0)
         self.add_real("start_angle", "parameter", "rad",
                       "initial arm angle at rest; equal to a0 = static equilibrium", start=qc.arm.a0)
-        self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1)
+        self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1,
+                         min=1, max=1000)
         add_road_parameters(self, "bump", ROAD_KINDS, V_REF)
         add_envelope_parameters(self)
         add_realism_parameters(self, REALISM_UNITS, REALISM_DESCRIPTIONS, QUARTER_CAR_REALISM, UNLIMITED)

@@ -113,8 +113,9 @@ class Vehicle(TrailarmSlave):
         self.add_parameter_table(vp.tyre, TYRE)
         self.add_parameter_table(vp.rear, REAR)
         self.add_real("tau_max", "parameter", "N.m", f"actuator torque limit +-tau_max of the four arms; {UNLIMITED:g} "
-                      "= ideal actuator (the paper's simulations)", start=UNLIMITED)
-        self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1)
+                      "= ideal actuator (the paper's simulations)", start=UNLIMITED, min=0.0)
+        self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1,
+                         min=1, max=1000)
         add_road_parameters(self, "bump", VEHICLE_ROAD_KINDS, V_REF)
         add_envelope_parameters(self)
         add_realism_parameters(self, REALISM_UNITS, REALISM_DESCRIPTIONS, REALISM_UNITS, UNLIMITED)

@@ -131,8 +131,9 @@ class VehicleExudyn(TrailarmSlave):
         for name, (fname, unit, text) in REAR_GEOMETRY.items():
             self.add_real(name, "parameter", unit, text, start=float(getattr(rg, fname)))
         self.add_real("tau_max", "parameter", "N.m", f"actuator torque limit +-tau_max of the four arms; {UNLIMITED:g} "
-                      "= ideal actuator (the paper's simulations)", start=UNLIMITED)
-        self.add_integer("n_sub", "parameter", "generalized-alpha steps per 1 ms communication step", start=1)
+                      "= ideal actuator (the paper's simulations)", start=UNLIMITED, min=0.0)
+        self.add_integer("n_sub", "parameter", "generalized-alpha steps per 1 ms communication step", start=1,
+                         min=1, max=1000)
         self.add_real("spectral_radius", "parameter", "1", "generalized-alpha spectral radius rho_inf (1 = no "
                       "numerical damping)", start=0.9)
         add_road_parameters(self, "bump", VEHICLE_ROAD_KINDS, V_REF)
