@@ -66,3 +66,61 @@ def test_project_fmu_steps_and_exits_cleanly_in_a_c_host(host, name, tmp_path):
                               env=env, timeout=300)
         assert proc.returncode == 0, f"run {run}: rc {proc.returncode}\n{proc.stdout}\n{proc.stderr[-3000:]}"
         assert "steps=2000 status=OK" in proc.stdout
+
+
+REPEAT = 20  # issue 21: every pythonfmu FMU, absolute and relative FMU folder, 20 runs each
+PYTHONFMU_FMUS = ["AlqController", "QuarterCar", "Vehicle"]
+
+
+def _python_env() -> dict:
+    return {**os.environ, "LD_PRELOAD": str(_libpython()), "PYTHONPATH": sysconfig.get_paths()["purelib"]}
+
+
+@pytest.mark.parametrize(("name", "runs"), [(n, 3) for n in PYTHONFMU_FMUS] + [
+    pytest.param(n, REPEAT, marks=pytest.mark.soak) for n in PYTHONFMU_FMUS])  # 20 x 2 x 3 runs: ~100 s, make soak
+def test_the_exit_guard_registers_with_absolute_and_relative_fmu_folders(host, name, runs, tmp_path):
+    """The guard is found in <id>_pythonfmu.so (behind the status adapter <id>.so): every run from an absolute and
+    from a relative FMU folder exits 0 after all its steps. On this machine the unguarded exit happens to return 0
+    as well (the corruption is silent unless something frees afterwards), so the proof that the guard runs is the
+    valgrind test below."""
+    folder, guid = _unzip(project_fmu(name), tmp_path / name)
+    for where, cwd in ((str(folder), None), (name, str(tmp_path))):
+        for run in range(runs):
+            proc = subprocess.run([str(host), where, name, guid, "20"], capture_output=True, text=True,
+                                  env=_python_env(), cwd=cwd, timeout=120)
+            assert proc.returncode == 0, f"{where} run {run}: rc {proc.returncode}\n{proc.stderr[-3000:]}"
+            assert "steps=20 status=OK" in proc.stdout
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="no valgrind")
+@pytest.mark.parametrize("name", [n if n == "QuarterCar" else pytest.param(n, marks=pytest.mark.soak)
+                                  for n in PYTHONFMU_FMUS])  # ~30 s each under valgrind: two in make soak
+def test_no_invalid_access_at_exit_under_valgrind(host, name, tmp_path):
+    """valgrind memcheck: no invalid read/write in pythonfmu's exit path (finalizePythonInterpreter, the exit
+    handlers, the library destructors). With the guard off (TRAILARM_NO_EXIT_GUARD=1) the same run shows the read
+    into the freed PyState block -- the check can fail."""
+    folder, guid = _unzip(project_fmu(name), tmp_path / name)
+
+    def exit_path_errors(env: dict) -> list[str]:
+        proc = subprocess.run(["valgrind", "--error-exitcode=99", str(host), name, name, guid, "5"],
+                              capture_output=True, text=True, env=env, cwd=str(tmp_path), timeout=600)
+        assert "steps=5 status=OK" in proc.stdout, proc.stderr[-3000:]
+        records = re.split(r"==\d+== \n", proc.stderr)
+        return [r for r in records if re.search(r"Invalid (read|write)", r)
+                and re.search(r"finalizePythonInterpreter|__run_exit_handlers|_dl_fini", r)]
+
+    assert exit_path_errors(_python_env()) == []
+    if name == "QuarterCar":  # the control: the unguarded exit path is caught by the same check
+        assert exit_path_errors({**_python_env(), "TRAILARM_NO_EXIT_GUARD": "1"}) != []
+
+
+def test_vehicle_exudyn_refuses_a_c_host_at_instantiate_instead_of_hanging(host, tmp_path):
+    """Exudyn's pybind11 module deadlocks on the GIL in a non-Python host (it hung in fmi2ExitInitializationMode):
+    the FMU refuses at fmi2Instantiate with the limitation named, within 5 s."""
+    pytest.importorskip("exudyn")
+    folder, guid = _unzip(project_fmu("VehicleExudyn"), tmp_path / "VehicleExudyn")
+    proc = subprocess.run([str(host), str(folder), "VehicleExudyn", guid, "20"], capture_output=True, text=True,
+                          env=_python_env(), timeout=5)
+    assert proc.returncode == 2, proc.stderr[-3000:]
+    assert "fmi2Instantiate returned NULL" in proc.stderr
+    assert "runs only in a Python host" in proc.stderr and "GIL" in proc.stderr

@@ -390,7 +390,7 @@ class Master:
             try:  # typed and range-checked, the message names the text as given (cosim/typecheck.py)
                 parsed = parse_text(var, value, qualified)
             except ParameterValueError as exc:
-                raise SspError(f"parameter override {exc}") from None
+                raise SspError(f"{where}: {exc}") from None
             pv = ParameterValue(parsed, "Integer" if var.type == "Enumeration" else var.type)
         elif isinstance(value, ParameterValue):
             pv = value

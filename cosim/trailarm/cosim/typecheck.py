@@ -145,13 +145,13 @@ def parse_text(var: Any, text: str, name: str | None = None) -> Any:
             try:
                 value = float(s)  # "1e20": an integral number, refused by range, named as given
             except ValueError:
-                raise _refuse(name, text, var, f"{text!r} is not a valid ssv:Integer") from None
+                raise _refuse(name, text, var, f"value {text!r} is not a valid ssv:Integer") from None
         return check_value(var, value, name, text)
     if t == "Real":
         try:
             value = float(s.replace("INF", "inf"))
         except ValueError:
-            raise _refuse(name, text, var, f"{text!r} is not a valid ssv:Real") from None
+            raise _refuse(name, text, var, f"value {text!r} is not a valid ssv:Real") from None
         return check_value(var, value, name, text)
     if t == "Boolean":
         low = s.lower()
@@ -159,5 +159,5 @@ def parse_text(var: Any, text: str, name: str | None = None) -> Any:
             return True
         if low in ("false", "0"):
             return False
-        raise _refuse(name, text, var, f"{text!r} is not a valid ssv:Boolean")
+        raise _refuse(name, text, var, f"value {text!r} is not a valid ssv:Boolean")
     return check_value(var, text, name, text)

@@ -11,12 +11,13 @@ That write corrupts malloc's free lists; the next ``free`` aborts the process ("
 rc 134). With numpy loaded, that next ``free`` always comes: numpy's bundled libgfortran frees its units in its own
 ``_dl_fini`` destructor. Without numpy nothing frees after the corruption and the process exits 0 by luck.
 
-The guard: when an instance is created by a host that is not Python (the call comes from a thread the interpreter
-did not start: ``threading.current_thread()`` is a ``_DummyThread``), register ``finalizePythonInterpreter`` of this
-FMU's own, already loaded library with ``__cxa_atexit``. Handlers run in reverse order of registration, so it runs
-*before* the static destructor: ``pyState`` becomes null (in a C host the interpreter is finalized there, in its own
-thread, as pythonfmu intends), the static destructor then has nothing to free and the later ``pyState = nullptr``
-touches no heap memory. In a Python host (fmpy, this project's master) ``PyState`` never owned the interpreter, so
+The guard: when an instance is created by a host that is not Python (the call comes from a thread the interpreter did
+not start: ``threading.current_thread()`` is a ``_DummyThread``), register ``finalizePythonInterpreter`` of this
+FMU's own, already loaded library (``<id>_pythonfmu.so``, behind the status adapter) with ``__cxa_atexit``. Handlers
+run in reverse order of registration, so it runs *before* the static destructor: ``pyState`` becomes null (in a C
+host the interpreter is finalized there, in its own thread, as pythonfmu intends), the static destructor then has
+nothing to free and the later ``pyState = nullptr`` touches no heap memory.
+In a Python host (fmpy, this project's master) ``PyState`` never owned the interpreter, so
 the handler would only drop the empty ``PyState`` after Python itself has finished; but holding the library open
 for it keeps every unloaded FMU copy mapped (~300 kB per load), so Python hosts are left alone unless
 ``TRAILARM_EXIT_GUARD=1`` asks for the guard (there, the same double destruction happens at ``dlclose`` and usually
@@ -47,15 +48,24 @@ def install(resources: str | Path | None, model_identifier: str) -> bool:
     if not isinstance(threading.current_thread(), threading._DummyThread) and not os.environ.get(
             "TRAILARM_EXIT_GUARD"):
         return False  # a Python host (the call comes from a Python thread): see the module docstring
-    lib = (Path(resources).resolve().parent / "binaries" / "linux64" / f"{model_identifier}.so")
-    key = str(lib)
-    if key in _REGISTERED:
-        return True
+    binaries = Path(resources).resolve().parent / "binaries" / "linux64"
+    # pythonfmu's library: <id>_pythonfmu.so behind the status adapter (fmus/pyfmu_status, which is <id>.so and does
+    # not export finalizePythonInterpreter), <id>.so in an FMU built without the adapter
+    handle = finalize = None
+    for lib in (binaries / f"{model_identifier}_pythonfmu.so", binaries / f"{model_identifier}.so"):
+        key = str(lib)
+        if key in _REGISTERED:
+            return True
+        try:
+            handle = ctypes.CDLL(key, mode=os.RTLD_NOLOAD | os.RTLD_LAZY)  # only the copy the host already loaded
+            finalize = handle.finalizePythonInterpreter
+            break
+        except (OSError, AttributeError):
+            handle = finalize = None
+    if finalize is None:
+        return False
     try:
-        handle = ctypes.CDLL(key, mode=os.RTLD_NOLOAD | os.RTLD_LAZY)  # only the copy the host already loaded
-        finalize = handle.finalizePythonInterpreter
-        libc = ctypes.CDLL(None)
-        cxa_atexit = libc.__cxa_atexit
+        cxa_atexit = ctypes.CDLL(None).__cxa_atexit
     except (OSError, AttributeError):
         return False
     cxa_atexit.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
@@ -65,3 +75,20 @@ def install(resources: str | Path | None, model_identifier: str) -> bool:
     _KEEP.append(handle)
     _REGISTERED.add(key)
     return True
+
+
+def python_host() -> bool:
+    """Whether the FMU was instantiated by a Python host (the call arrives on a thread the interpreter started)."""
+    return not isinstance(threading.current_thread(), threading._DummyThread)
+
+
+class PythonHostRequired(RuntimeError):
+    """Raised in ``__init__`` (so ``fmi2Instantiate`` fails with this message) by an FMU that cannot run outside a
+    Python host."""
+
+
+def require_python_host(model_identifier: str, reason: str) -> None:
+    """Refuse to instantiate in a host that is not Python, naming the limitation (never a hang later)."""
+    if not python_host() and not os.environ.get("TRAILARM_FORCE_C_HOST"):
+        raise PythonHostRequired(f"{model_identifier}.fmu runs only in a Python host (fmpy, the trailarm master): "
+                                 f"{reason}; in a C host use Vehicle.fmu (the project's own plant) instead")

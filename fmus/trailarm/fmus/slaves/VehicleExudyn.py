@@ -21,6 +21,7 @@ from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 from VehicleExudyn_impl.envelope import Envelope, add_envelope_parameters
 from VehicleExudyn_impl.exit_guard import install as install_exit_guard
+from VehicleExudyn_impl.exit_guard import require_python_host
 from VehicleExudyn_impl.layer import UNLIMITED, TrailarmSlave, escape_log, fmi_limit
 from VehicleExudyn_impl.plant.exudyn_vehicle import OUTPUT_UNITS, ExudynVehicle, RearGeometry
 from VehicleExudyn_impl.plant.params import ArmParams, StrutParams, TyreParams
@@ -117,6 +118,8 @@ class VehicleExudyn(TrailarmSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         install_exit_guard(kwargs.get("resources"), "VehicleExudyn")  # pythonfmu 0.7.0 exit-path fix (exit_guard.py)
+        require_python_host("VehicleExudyn", "Exudyn's pybind11 module waits for the GIL that the embedded "
+                            "interpreter of a non-Python host holds, so fmi2ExitInitializationMode would never return")
         vp = VehicleParams()
         rg = RearGeometry()
         self.add_parameter_table(vp, HULL)
