@@ -24,6 +24,7 @@ import ctypes
 import itertools
 import re
 import shutil
+import sys
 import tempfile
 import zipfile
 import zlib
@@ -32,6 +33,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
+
+from trailarm.errors import TrailarmError
 
 #: FMI 2.0 status codes (fmi2Status)
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
@@ -59,6 +62,11 @@ def status_name(status: int) -> str:
 
 class FmuFormatError(ValueError):
     """An ``.fmu`` file that is missing, not a ZIP, or not an FMI 2.0 co-simulation FMU."""
+
+
+class FmuLoadError(FmuFormatError, TrailarmError):
+    """An FMU whose binary the platform loader refuses (broken, truncated, wrong architecture, missing library): bad
+    input, not a bug; the message names the component, the FMU and the loader's message."""
 
 
 class LogRecord(NamedTuple):
@@ -172,6 +180,13 @@ def _declared_range(v: Any) -> dict[str, Any]:
         except (TypeError, ValueError):
             pass
     return out
+
+
+def _platform() -> str:
+    import platform
+
+    return {"linux": "linux64", "win32": "win64", "darwin": "darwin64"}.get(sys.platform, sys.platform) + (
+        "" if platform.machine() in ("x86_64", "AMD64") else f" ({platform.machine()})")
 
 
 def _typed_start(type_: str, text: str | None) -> Any:
@@ -387,8 +402,16 @@ class Instance:
         self.env = next(_ENV_IDS)
         self.messages: deque[LogRecord] = deque(maxlen=log_capacity)
         self.warnings: list[LogRecord] = []  # every fmi2Warning message (first 100), whatever else was logged
-        self.slave = FMU2Slave(guid=self.model.guid, unzipDirectory=str(archive.directory),
-                               modelIdentifier=self.model.model_identifier, instanceName=name)
+        try:
+            self.slave = FMU2Slave(guid=self.model.guid, unzipDirectory=str(archive.directory),
+                                   modelIdentifier=self.model.model_identifier, instanceName=name)
+        except Exception as exc:  # fmpy raises a plain Exception with the loader's (dlerror) text
+            text = " ".join(str(exc).split())
+            if isinstance(exc, OSError) or "shared library" in text or "cannot open" in text:
+                raise FmuLoadError(f"component '{name}' ({Path(self.model.path).name}): the FMU's binary cannot be "
+                                   f"loaded on this platform: {text}; rebuild or re-export the FMU for "
+                                   f"{_platform()}") from None
+            raise
         self.functions = self.slave._functions  # raw ctypes pointers with argtypes set by FMPy
         self.component = None
         self.state = "created"
