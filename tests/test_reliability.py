@@ -863,3 +863,112 @@ def test_stop_times_knowable_to_fail_are_refused_before_the_cluster_starts(tmp_p
         assert proc.returncode == 2, proc.stderr
         assert_says(proc.stderr, "s.toml", *fragments)
         assert not out.exists()
+
+
+@row("R40")
+def test_options_that_would_be_ignored_are_refused(chain, tmp_path, capsys):
+    rc, _, err = cli("simulate", chain, "--param", "p.u=5", "--output", tmp_path / "x.csv", capsys=capsys)
+    assert rc == 2  # p.u is driven by src.y at every step: the override would do nothing
+    assert_says(err, "'p.u' is an input connected to src.y", "would have no effect", "remove the connection")
+    rc, _, err = cli("info", chain, "--param", "p.u=5", capsys=capsys)
+    assert rc == 2 and "connected to src.y" in err
+    rc, _, err = cli("simulate", chain, "--output", "", capsys=capsys)
+    assert rc == 2
+    assert_says(err, "--output '' names no file", "--output out/run.csv")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["system.ssp"]
+
+
+RUN_THEN_SIGTERM = """
+import os, signal, sys
+from trailarm.cosim.master import Master
+from trailarm.study.cli import entry
+real = Master.run
+def run(self, *a, **k):
+    results = real(self, *a, **k)
+    os.kill(os.getpid(), signal.SIGTERM)  # after the last step, before the command returns
+    return results
+Master.run = run
+sys.argv = ["trailarm", *sys.argv[1:]]
+entry()
+"""
+
+
+@row("R41")
+def test_console_failures_and_late_signals_never_fail_a_written_result(chain, tmp_path):
+    for n, redirect in enumerate(("closed", "full")):
+        out = tmp_path / f"r{n}.csv"
+        stdout = open("/dev/full", "w") if redirect == "full" else subprocess.DEVNULL  # noqa: SIM115
+        cmd = [sys.executable, "-m", "trailarm", "simulate", str(chain), "--quiet", "--output", str(out)]
+        if redirect == "closed":  # the shell's >&-: file descriptor 1 not open at all
+            proc = subprocess.run(["sh", "-c", 'exec "$@" >&-', "sh", *cmd], cwd=REPO, stderr=subprocess.PIPE,
+                                  text=True, timeout=120)
+        else:
+            proc = subprocess.run(cmd, cwd=REPO, stdout=stdout, stderr=subprocess.PIPE, text=True, timeout=120)
+            stdout.close()
+        assert proc.returncode == 0, proc.stderr
+        assert "Traceback" not in proc.stderr and "internal error" not in proc.stderr
+        if redirect == "full":
+            assert "warning: the console output could not be written" in proc.stderr
+        assert json.loads(out.with_name(out.name + ".json").read_text())["status"] == "completed"
+    proc = subprocess.run([sys.executable, "-c", RUN_THEN_SIGTERM, "simulate", str(chain), "--quiet", "--output",
+                           str(tmp_path / "late.csv")], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr  # was 143 for a complete result
+    assert "SIGTERM arrived after the last step; the results are complete" in proc.stderr
+    assert json.loads((tmp_path / "late.csv.json").read_text())["status"] == "completed"
+
+
+@row("R42")
+def test_a_broken_fmu_binary_is_bad_input_with_the_loaders_message(chain, tmp_path):
+    with zipfile.ZipFile(chain) as zf:
+        fmu = zf.read("resources/TstPass.fmu")
+    broken = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(fmu)) as src, zipfile.ZipFile(broken, "w") as dst:
+        for name in src.namelist():
+            dst.writestr(name, b"not an ELF file" if name.endswith(".so") else src.read(name))
+    bad = rezip(chain, tmp_path / "bad.ssp", replace={"resources/TstPass.fmu": broken.getvalue()})
+    proc = cli_proc("simulate", bad, "--output", tmp_path / "o.csv")
+    assert proc.returncode == 2, proc.stderr  # was 3, "internal error ... please report it"
+    assert_says(proc.stderr, "component 'p' (TstPass.fmu): the FMU's binary cannot be loaded on this platform",
+                "TstPass.so", "rebuild or re-export the FMU")
+    assert "internal error" not in proc.stderr
+    assert not (tmp_path / "o.csv").exists()
+
+
+@row("R43")
+def test_what_a_killed_run_leaves_is_removed_by_the_next_run_or_clean(chain, tmp_path, private_tmp):
+    out = tmp_path / "r.csv"
+    env = {**os.environ, "TMPDIR": str(private_tmp)}
+
+    def killed_run() -> int:
+        proc = subprocess.Popen([sys.executable, "-m", "trailarm", "simulate", str(chain), "--stop-time", "1000",
+                                 "--quiet", "--output", str(out)], cwd=REPO, env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        wait_for(lambda: any(tmp_path.glob(".r.csv.*.partial")))
+        proc.kill()  # SIGKILL: no cleanup at all
+        proc.wait(timeout=60)
+        leftovers = [p.name for p in [*private_tmp.iterdir(), *tmp_path.glob(".r.csv*")]]
+        assert any(f"pid{proc.pid}_" in n for n in leftovers) and f".r.csv.{proc.pid}.partial" in leftovers, \
+            leftovers  # every temporary name carries the pid
+        assert ".r.csv.lock" in leftovers
+        return proc.pid
+
+    killed_run()
+    proc = cli_proc("simulate", chain, "--quiet", "--output", out, env=env)  # the next run cleans up
+    assert proc.returncode == 0, proc.stderr
+    assert list(private_tmp.iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".r.csv")) == []
+    pid = killed_run()
+    proc = cli_proc("clean", tmp_path, env=env)  # or `trailarm clean`
+    assert proc.returncode == 0, proc.stderr
+    assert f".r.csv.{pid}.partial" in proc.stdout and f"pid{pid}_" in proc.stdout
+    assert list(private_tmp.iterdir()) == [] and not list(tmp_path.glob(".r.csv.*"))
+    live = private_tmp / f"cosim_ssp_pid{os.getpid()}_x"  # a live process's folder is never touched
+    live.mkdir()
+    assert cli_proc("clean", env=env).returncode == 0 and live.is_dir()
+
+
+def test_report_param_typo_leaves_nothing_in_tmpdir(private_tmp):
+    proc = cli_proc("report", "--param", "vehicle.road_hh=1", "--out", private_tmp.parent / "rep",
+                    env={"TMPDIR": str(private_tmp)})
+    assert proc.returncode == 2 and "did you mean 'vehicle.road_h'" in proc.stderr, proc.stderr
+    assert list(private_tmp.iterdir()) == []

@@ -49,8 +49,9 @@ _CHUNK = 1 << 20
 
 
 def private_tempdir(prefix: str) -> Path:
-    """A new temporary folder readable by its owner only (``mkdtemp`` creates it with mode 0700)."""
-    return Path(tempfile.mkdtemp(prefix=prefix))
+    """A new temporary folder readable by its owner only (``mkdtemp`` creates it with mode 0700); its name carries
+    the pid (``<prefix>pid<PID>_...``) so that a later run can remove a killed run's folder (cosim/stale.py)."""
+    return Path(tempfile.mkdtemp(prefix=f"{prefix}pid{os.getpid()}_"))
 
 
 class TempDir:

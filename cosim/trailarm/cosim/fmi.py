@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import ctypes
 import itertools
+import os
 import re
 import shutil
 import sys
@@ -343,7 +344,8 @@ class FmuArchive:
         from .archive import ArchiveError, open_zip, safe_extract
 
         self.model = model
-        self.directory = Path(tempfile.mkdtemp(prefix=f"cosim_{model.model_identifier}_", dir=parent))
+        self.directory = Path(tempfile.mkdtemp(prefix=f"cosim_{model.model_identifier}_pid{os.getpid()}_",
+                                                   dir=parent))  # the pid: cosim/stale.py
         try:
             with open_zip(Path(model.path)) as zf:
                 safe_extract(zf, self.directory, model.path)

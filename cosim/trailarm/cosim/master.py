@@ -386,6 +386,12 @@ class Master:
                            f"{var_name!r}{hint}")
         if not settable(var):
             raise SspError(f"{where}: '{qualified}' (causality {var.causality}) cannot be set before initialization")
+        driver = next((c for c in self.system.connections if (c.end_element, c.end_connector) == (cname, var_name)),
+                      None)
+        if driver is not None:  # the connection would overwrite it at every step: the override would do nothing
+            raise SspError(f"{where}: '{qualified}' is an input connected to {driver.start_element}."
+                           f"{driver.start_connector}, which sets it at every step, so an override would have no "
+                           f"effect; override the source's parameters instead, or remove the connection from the SSD")
         if isinstance(value, str) and var.type != "String":
             try:  # typed and range-checked, the message names the text as given (cosim/typecheck.py)
                 parsed = parse_text(var, value, qualified)

@@ -46,8 +46,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from trailarm.cosim.master import Master, StopOnSignals
     from trailarm.cosim.recorder import ProgressBar, Recorder
     from trailarm.cosim.ssp import load_system
+    from trailarm.cosim.stale import clean as clean_stale
+    from trailarm.errors import TrailarmError
+    from trailarm.study.console import say
 
     params = _parse_params(args.param)
+    if args.output is not None and not args.output.strip():
+        raise TrailarmError("--output '' names no file; give a CSV path, e.g. --output out/run.csv, or leave out "
+                            "--output to run without writing results")
+    clean_stale([Path(args.output).parent] if args.output else [])  # what killed runs left (cosim/stale.py)
     if args.stop_time is not None and not math.isfinite(args.stop_time):
         raise ValueError(f"--stop-time {args.stop_time!r} is not finite; give the stop time in seconds, e.g. 5")
     system = recorder = None
@@ -77,22 +84,38 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                 if args.keep_temp and system.workdir is not None:
                     print(f"kept the unpacked package in {system.workdir}", file=sys.stderr)
                 system.close(keep_temp=args.keep_temp)
+    # the results are written: from here on a console failure (stdout closed or full) is a warning, never the exit
+    # code (study/console.py)
     if args.output:  # the Recorder streamed the CSV and renamed it and its JSON sidecar into place
-        print(f"wrote {args.output} and {args.output}.json (status {results.status})")
+        say(f"wrote {args.output} and {args.output}.json (status {results.status})")
     meta = results.meta
     for text in meta.get("warnings") or []:
-        _warn(text)
+        say(f"warning: {text}", err=True)
     rtf = meta.get("real_time_factor")
-    print(f"{results.status}: {len(results.time)} samples to t = {results.time[-1]:.6g} s, "
-          f"step {meta.get('step_size')} s, {meta.get('algorithm')}, wall {meta.get('wall_time', float('nan')):.3f} s, "
-          f"real-time factor {rtf if rtf is not None else float('nan'):.1f} (simulated time / stepping wall time)")
-    if guard.signum is not None:
-        print(f"interrupted by {signal.Signals(guard.signum).name} at t = {results.time[-1]:.6g} s: the results "
-              f"up to there were kept (status {results.status!r})", file=sys.stderr)
+    say(f"{results.status}: {len(results.time)} samples to t = {results.time[-1]:.6g} s, "
+        f"step {meta.get('step_size')} s, {meta.get('algorithm')}, wall {meta.get('wall_time', float('nan')):.3f} s, "
+        f"real-time factor {rtf if rtf is not None else float('nan'):.1f} (simulated time / stepping wall time)")
+    if guard.signum is not None and results.status != "completed":
+        say(f"interrupted by {signal.Signals(guard.signum).name} at t = {results.time[-1]:.6g} s: the results "
+            f"up to there were kept (status {results.status!r})", err=True)
         return guard.exit_code
+    if guard.signum is not None:  # after the last step: the result is complete, the signal changed nothing
+        say(f"note: {signal.Signals(guard.signum).name} arrived after the last step; the results are complete",
+            err=True)
     if results.status != "completed":
-        print(f"trailarm simulate: error: {results.error}", file=sys.stderr)
+        say(f"trailarm simulate: error: {results.error}", err=True)
         return 1
+    return 0
+
+
+def cmd_clean(args: argparse.Namespace) -> int:
+    """Remove what killed runs left: temp folders of dead processes, their partial files and unheld locks."""
+    from trailarm.cosim.stale import clean
+
+    removed = clean(args.folder)
+    for path in removed:
+        print(f"removed {path}")
+    print(f"{len(removed)} leftover(s) of dead runs removed" if removed else "nothing to clean")
     return 0
 
 
@@ -213,6 +236,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "the full report: representative subset of studies/sets/heldout.toml, every baseline)")
     p.set_defaults(func=cmd_report)
 
+    p = sub.add_parser("clean", help="remove what killed runs left: temporary folders in $TMPDIR, partial files "
+                       "and unheld locks beside outputs (only those of dead processes)")
+    p.add_argument("folder", nargs="*", help="output folders to clean too (partial files and locks)")
+    p.set_defaults(func=cmd_clean)
+
     p = sub.add_parser("sweep", help="a parameter study or Monte Carlo from a TOML spec, on Dask (docs/sweeps.md)")
     p.add_argument("spec", nargs="?", help="SPEC.toml (see studies/)")
     p.add_argument("--out", default=None, help="results folder (results.parquet/.csv, runs/, sweep.json)")
@@ -235,6 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     TRAILARM_DEBUG=1 for the traceback).
     """
     from trailarm.cosim.master import Interrupted
+    from trailarm.errors import TrailarmError
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -246,7 +275,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"trailarm {args.command}: interrupted", file=sys.stderr)
         return 130
-    except (ValueError, LookupError, OSError, RuntimeError) as exc:
+    except (TrailarmError, ValueError, LookupError, OSError, RuntimeError) as exc:
         text = exc.args[0] if isinstance(exc, KeyError) and exc.args else (
             f"{exc.filename}: {exc.strerror}" if isinstance(exc, OSError) and exc.strerror and exc.filename else exc)
         print(f"trailarm {args.command}: error: {text}", file=sys.stderr)
@@ -265,9 +294,10 @@ def entry() -> None:
     pythonfmu 0.7.0's library destructor can corrupt the heap at process exit and abort a finished run
     (docs/performance.md); everything the CLI writes is closed before ``main`` returns.
     """
+    from trailarm.study.console import flush_all
+
     rc = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    flush_all()  # a closed or full console never turns the exit code into a traceback (study/console.py)
     os._exit(rc)
 
 

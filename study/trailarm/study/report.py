@@ -271,9 +271,13 @@ def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] |
         raise FileNotFoundError(f"{VEHICLE_SSP} is missing: run `trailarm build` (make fmus) first")
     if params:  # refuse an unknown name or a bad value now, not after minutes of simulation
         from trailarm.cosim.master import Master
+        from trailarm.cosim.ssp import load_system
 
-        with Master(str(VEHICLE_SSP), params=params):
-            pass
+        system = load_system(VEHICLE_SSP)
+        try:  # the unpacked package is removed whether the check passes or not (no TMPDIR leftover)
+            Master(system, params=params)
+        finally:
+            system.close()
     out_dir = Path(out_dir)
     t0 = _time.perf_counter()
     results = run_all(cases, actuators, out_dir, workers=workers, params=params)
