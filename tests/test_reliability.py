@@ -972,3 +972,118 @@ def test_report_param_typo_leaves_nothing_in_tmpdir(private_tmp):
                     env={"TMPDIR": str(private_tmp)})
     assert proc.returncode == 2 and "did you mean 'vehicle.road_h'" in proc.stderr, proc.stderr
     assert list(private_tmp.iterdir()) == []
+
+
+def _vehicle_spec(path: Path, grid: str = '"vehicle.road_h" = [0.01, 0.02, 0.03]') -> Path:
+    path.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\n[grid]\n{grid}\n')
+    return path
+
+
+class FakeEngine:
+    """Stands in for the Dask engine in-process (no FMU, no cluster): every job completes at once."""
+
+    calls: list[int] = []
+
+    def __init__(self, *a, **k):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        pass
+
+    def describe(self):
+        return {"kind": "fake"}
+
+    def map(self, jobs, on_result, should_stop=lambda: False):
+        FakeEngine.calls.append(len(jobs))
+        for j in range(len(jobs)):
+            on_result(j, {"status": "completed", "error": "", "wall_time": 0.01, "cpu_time": 0.01, "worker": "w",
+                          "metrics": {}})
+
+
+@row("R44")
+def test_sweeps_are_locked_journaled_and_checked_before_the_folder_is_made(tmp_path, monkeypatch):
+    from trailarm.study import sweep as sweep_mod
+    from trailarm.study.sweep_guard import SweepError, SweepLock, repair_journal
+
+    spec = _vehicle_spec(tmp_path / "s.toml")
+    out = tmp_path / "out"
+    for address, says in (("tcp://127.0.0.1:1", "cannot reach the Dask scheduler"),
+                          ("nonsense", "is not a Dask scheduler address")):
+        proc = cli_proc("sweep", spec, "--out", out, "--scheduler", address)
+        assert proc.returncode == 2, proc.stderr
+        assert_says(proc.stderr, says, "tcp://")
+        assert not out.exists()  # was: the folder with sweep.json stuck at "running"
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    proc = cli_proc("sweep", spec, "--out", a_file)
+    assert proc.returncode == 2 and f"--out {a_file} is a file, not a folder" in proc.stderr, proc.stderr
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(b'description = "\xe9t\xe9"\n')
+    proc = cli_proc("sweep", latin, "--out", out)
+    assert proc.returncode == 2 and f"{latin}: not UTF-8 text" in proc.stderr, proc.stderr
+    out.mkdir()
+    with SweepLock(out):  # a sweep running on DIR: the second is refused at once, naming the first
+        proc = cli_proc("sweep", spec, "--out", out)
+    assert proc.returncode == 2, proc.stderr
+    assert_says(proc.stderr, f"--out {out} is being used by another sweep (pid {os.getpid()})", "another --out")
+
+    # journal: complete lines only; a torn tail is cut before appending, no resumed row is lost
+    monkeypatch.setattr(sweep_mod, "Engine", FakeEngine)
+    log: list[str] = []
+    doc = sweep_mod.run_sweep(spec, out, progress=False, log=log.append)
+    journal = out / "journal.jsonl"
+    assert doc["counts"] == {"completed": 3}
+    lines = journal.read_bytes().splitlines(keepends=True)
+    journal.write_bytes(b"".join(lines[:2]) + lines[2][:25])  # killed while writing the third row
+    assert repair_journal(journal.with_name("nothing.jsonl")) == 0
+    doc = sweep_mod.run_sweep(spec, out, progress=False, log=log.append)
+    assert any("removed a torn last line" in m for m in log)
+    rows = [json.loads(line) for line in journal.read_text().splitlines()]  # every line parses
+    assert len(rows) == 3 and doc["to_run"] == 1 and doc["counts"] == {"completed": 3}
+
+    # disk full while journaling: the error names the path, nothing partial is left, the sweep resumes
+    out2 = tmp_path / "out2"
+    real_append = sweep_mod._append
+    calls = []
+
+    def full(path, row):
+        calls.append(1)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        real_append(path, row)
+
+    monkeypatch.setattr(sweep_mod, "_append", full)
+    with pytest.raises(SweepError, match=r"writing .*journal.jsonl failed: No space left on device.*run the same "
+                                         r"sweep again"):
+        sweep_mod.run_sweep(spec, out2, progress=False, log=log.append)
+    assert json.loads((out2 / "sweep.json").read_text())["status"] == "failed"  # not stuck at "running"
+    assert not list(out2.rglob("*.partial")) and not (out2 / ".sweep.lock").exists()
+    monkeypatch.setattr(sweep_mod, "_append", real_append)
+    FakeEngine.calls.clear()
+    doc = sweep_mod.run_sweep(spec, out2, progress=False, log=log.append)
+    assert FakeEngine.calls == [2] and doc["counts"] == {"completed": 3}  # only the unrecorded runs again
+
+    def no_space(path, data):
+        raise sweep_mod.write_failure(path, OSError(28, "No space left on device"))
+
+    monkeypatch.setattr(sweep_mod, "_atomic_write", no_space)
+    with pytest.raises(SweepError, match=r"writing .*out3/sweep.json failed: No space left on device"):
+        sweep_mod.run_sweep(spec, tmp_path / "out3", progress=False, log=log.append)
+
+
+@row("R45")
+def test_a_package_with_two_entries_of_one_name_is_refused(chain, tmp_path, capsys):
+    with zipfile.ZipFile(chain) as zf:
+        entries = [(n, zf.read(n)) for n in zf.namelist()]
+    dup = tmp_path / "dup.ssp"
+    with zipfile.ZipFile(dup, "w") as zf:
+        for name, data in entries:
+            zf.writestr(name, data)
+        with pytest.warns(UserWarning, match="Duplicate name"):
+            zf.writestr("SystemStructure.ssd", b"<other/>")
+    rc, _, err = cli("simulate", dup, "--output", tmp_path / "x.csv", capsys=capsys)
+    assert rc == 2
+    assert_says(err, "dup.ssp", "two entries named 'SystemStructure.ssd'", "repack it with one entry per name")

@@ -93,8 +93,14 @@ def open_zip(path: Path, limits: Limits = DEFAULT_LIMITS) -> zipfile.ZipFile:
         if len(infos) > limits.max_entries:
             raise ArchiveError(f"{path}: the archive has {len(infos)} entries, more than the limit of "
                                f"{limits.max_entries}; this is not an SSP/FMU the tool will unpack")
+        seen: set[str] = set()
         for info in infos:
-            member_name(info.filename, path)
+            name = member_name(info.filename, path)
+            if not info.is_dir():  # two entries of one name: one would be read, the other extracted
+                if name in seen:
+                    raise ArchiveError(f"{path}: the archive has two entries named {name!r}; which one is meant is "
+                                       f"ambiguous: repack it with one entry per name")
+                seen.add(name)
             mode = info.external_attr >> 16
             if mode and (stat.S_ISLNK(mode) or stat.S_ISCHR(mode) or stat.S_ISBLK(mode) or stat.S_ISFIFO(mode)):
                 raise ArchiveError(f"{path}: archive entry {info.filename!r} is a symbolic link or device; only "

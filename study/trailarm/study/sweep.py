@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from trailarm.study.ride import RIDE_METRIC_KEYS
+from trailarm.study.sweep_guard import SweepLock, check_out, check_scheduler, repair_journal, write_failure
 from trailarm.study.sweep_spec import (
     MAX_RUNS,
     Run,
@@ -252,9 +253,13 @@ def _append(path: Path, row: dict[str, Any]) -> None:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    except OSError as exc:  # disk full: no partial file left, the previous version kept
+        tmp.unlink(missing_ok=True)
+        raise write_failure(path, exc) from None
 
 
 def _csv_text(columns: list[str], rows: list[dict[str, Any]]) -> str:
@@ -372,13 +377,17 @@ def _write_series(path: Path, series: dict[str, Any]) -> None:
 
     names = series["names"]
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".partial")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.partial")
     values = np.column_stack([np.asarray(series["data"][n], dtype=np.float64) for n in names]) if names else \
         np.zeros((len(series["time"]), 0))
-    with open(tmp, "w", newline="") as fh:
-        fh.write(",".join(["time", *names]) + "\n")
-        _write_rows(fh, _row_format([series["types"].get(n, "Real") for n in names]), series["time"], values)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w", newline="") as fh:
+            fh.write(",".join(["time", *names]) + "\n")
+            _write_rows(fh, _row_format([series["types"].get(n, "Real") for n in names]), series["time"], values)
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 # ---------------------------------------------------------------------------------------------- the sweep
@@ -426,12 +435,46 @@ def _job(spec: Spec, run: Run, sha: str, key: str) -> dict[str, Any]:
 def run_sweep(spec_or_path: Spec | str | Path, out: str | Path, workers: int | None = None,
               scheduler: str | None = None, force: bool = False, progress: bool = True, client: Any = None,
               log: Callable[[str], None] = print, max_runs: int = MAX_RUNS) -> dict[str, Any]:
-    """Run a study; returns the ``sweep.json`` document. See the module docstring."""
+    """Run a study; returns the ``sweep.json`` document. See the module docstring.
+
+    Everything knowable is checked before the output folder is created (the spec, its size, ``--out``, the
+    scheduler); the sweep holds ``DIR/.sweep.lock`` while it runs (study/sweep_guard.py)."""
     t_start = _time.perf_counter()
-    spec, runs, sha, keys = prepare(spec_or_path, max_runs)
+    prepared = prepare(spec_or_path, max_runs)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    check_out(out)
+    if scheduler and client is None:
+        check_scheduler(scheduler)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise write_failure(out, exc) from None
+    with SweepLock(out):
+        try:
+            return _run_locked(prepared, out, workers, scheduler, force, progress, client, log, t_start)
+        except Exception as exc:  # never leave sweep.json saying "running"
+            _mark_failed(out / "sweep.json", exc)
+            raise
+
+
+def _mark_failed(path: Path, exc: Exception) -> None:
+    try:
+        doc = json.loads(path.read_text())
+        if doc.get("status") == "running":
+            doc.update(status="failed", error=str(exc), finished=datetime.now(UTC).isoformat())
+            _atomic_write(path, json.dumps(doc, indent=2, default=str).encode())
+    except Exception:  # noqa: BLE001 - best effort while another error propagates
+        pass
+
+
+def _run_locked(prepared, out: Path, workers, scheduler, force, progress, client, log, t_start) -> dict[str, Any]:
+    from trailarm.cosim.stale import clean as clean_stale
+
+    spec, runs, sha, keys = prepared
+    clean_stale([out, out / "runs"])  # what a killed sweep left: partial files of dead pids (cosim/stale.py)
     journal_path = out / "journal.jsonl"
+    if repair_journal(journal_path):  # a torn last line: cut it, so the next row starts on a line of its own
+        log(f"sweep: {journal_path}: removed a torn last line (a sweep interrupted while writing)")
     journal = read_journal(journal_path)
     todo, queued = [], set()
     for i, key in enumerate(keys):
@@ -471,14 +514,21 @@ def run_sweep(spec_or_path: Spec | str | Path, out: str | Path, workers: int | N
             key = keys[i]
             series = result.pop("series", None)
             if series is not None:
-                _write_series(out / "runs" / f"{key[:16]}.csv", series)
+                series_path = out / "runs" / f"{key[:16]}.csv"
+                try:
+                    _write_series(series_path, series)
+                except OSError as exc:  # disk full: this run is not finished (a rerun records it), the path named
+                    result = {**result, "status": "lost", "error": str(write_failure(series_path, exc))}
             row = {"key": key, "run_id": key[:16], "index": i, "params": runs[i].varied,
                    "status": result.get("status", "lost"), "error": result.get("error", ""),
                    "wall_time": result.get("wall_time"), "cpu_time": result.get("cpu_time"),
                    "worker": result.get("worker", ""),
                    "metrics": result.get("metrics", {}), "revision": doc["revision"],
                    "finished": datetime.now(UTC).isoformat()}
-            _append(journal_path, row)
+            try:
+                _append(journal_path, row)
+            except OSError as exc:
+                raise write_failure(journal_path, exc) from None
             journal[key] = row
             if row["status"] == "completed" and row["wall_time"] is not None:
                 walls.append(float(row["wall_time"]))
@@ -488,7 +538,10 @@ def run_sweep(spec_or_path: Spec | str | Path, out: str | Path, workers: int | N
                 bar.set_postfix_str(f"failed {failed}", refresh=False)
                 bar.update(1)
             if _time.perf_counter() - last_write[0] > RESULTS_EVERY_S:
-                write_results(out, spec, runs, keys, journal)
+                try:
+                    write_results(out, spec, runs, keys, journal)
+                except OSError as exc:  # the tables are rewritten at the end (and by a resumed sweep)
+                    log(f"warning: {write_failure(out / 'results.parquet', exc)}")
                 last_write[0] = _time.perf_counter()
 
         try:
