@@ -1087,3 +1087,65 @@ def test_a_package_with_two_entries_of_one_name_is_refused(chain, tmp_path, caps
     rc, _, err = cli("simulate", dup, "--output", tmp_path / "x.csv", capsys=capsys)
     assert rc == 2
     assert_says(err, "dup.ssp", "two entries named 'SystemStructure.ssd'", "repack it with one entry per name")
+
+
+DIRECT_HOST = """
+import os, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu, name, value = sys.argv[1], sys.argv[2], int(sys.argv[3])
+md = read_model_description(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+s = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier,
+              instanceName="q")
+s.instantiate(loggingOn=True)
+s.setupExperiment(startTime=0.0)
+s.setInteger([vr[name]], [value])
+s.enterInitializationMode()
+try:
+    s.exitInitializationMode()
+    print("ACCEPTED")
+except Exception as exc:
+    print("REFUSED", exc)
+sys.stdout.flush()
+os._exit(0)
+"""
+
+
+@pytest.mark.parametrize(("fmu", "name"), [("QuarterCar", "n_sub"), ("Vehicle", "road_seed")])
+def test_the_fmus_refuse_values_outside_their_declared_range_from_any_host(fmu, name):
+    """A host that ignores min/max (fmpy's raw calls here) gets fmi2Error at exitInitializationMode, never a run:
+    the check that 1661992959 sub-steps (a wrapped 1e20) cannot hang the FMU."""
+    path = REPO / "build" / "fmus" / f"{fmu}.fmu"
+    for value, verdict in ((1661992959 if name == "n_sub" else -1, "REFUSED"), (1, "ACCEPTED")):
+        proc = subprocess.run([sys.executable, "-c", DIRECT_HOST, str(path), name, str(value)], capture_output=True,
+                              text=True, cwd=REPO, timeout=120)
+        assert verdict in proc.stdout, proc.stdout + proc.stderr
+        if verdict == "REFUSED":
+            assert f"{name} = {value} is outside its declared range" in proc.stdout + proc.stderr
+
+
+@row("R43")
+def test_a_sweep_killed_with_sigkill_leaves_nothing_after_the_resume(tmp_path, private_tmp):
+    spec = tmp_path / "k.toml"
+    spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\nrecord = ["vehicle.acc_driver"]\n[grid]\n'
+                    f'"vehicle.road_h" = [0.01, 0.02, 0.03, 0.04]\n')
+    out = tmp_path / "out"
+    env = {**os.environ, "TMPDIR": str(private_tmp)}
+    cmd = [sys.executable, "-m", "trailarm", "sweep", str(spec), "--out", str(out), "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        wait_for(lambda: (out / "journal.jsonl").is_file() and (out / "journal.jsonl").stat().st_size > 0, 240)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its cluster, without any cleanup
+        proc.wait(timeout=60)
+    cache = private_tmp / f"trailarm-sweep-{os.getuid()}"
+    assert (out / ".sweep.lock").exists() and any(cache.glob("runner-*"))  # what the kill left
+    done = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert json.loads((out / "sweep.json").read_text())["counts"] == {"completed": 4}
+    left = [p for p in [*out.rglob("*"), *private_tmp.rglob("*")]
+            if re.search(r"\.partial$|\.lock$|runner-\d+-|_pid\d+_", p.name) and "dask-scratch-space" not in str(p)]
+    assert left == []  # 0 stale files of dead processes (Dask's own global.lock/purge.lock excepted)
+    assert len((out / "journal.jsonl").read_text().splitlines()) == 4

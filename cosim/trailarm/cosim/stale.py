@@ -29,6 +29,7 @@ except ImportError:  # pragma: no cover - not POSIX
     fcntl = None  # type: ignore[assignment]
 
 TEMP_PATTERN = re.compile(r"^cosim_.+?_pid(\d+)_")
+RUNNER_PATTERN = re.compile(r"^runner-(\d+)-")  # a sweep worker's run folder (study/sweep_runner.py)
 PARTIAL_PATTERN = re.compile(r"^\..+\.(\d+)\.partial$")
 LOCK_PATTERN = re.compile(r"^\..+\.lock$")
 
@@ -58,7 +59,7 @@ def _mine(path: Path) -> bool:
         return False
 
 
-def stale_temp_dirs(tmp: str | Path | None = None) -> list[Path]:
+def stale_temp_dirs(tmp: str | Path | None = None, patterns=(TEMP_PATTERN,)) -> list[Path]:
     """This user's temporary folders of dead processes in ``tmp`` (default: the temporary directory)."""
     folder = Path(tmp or tempfile.gettempdir())
     out = []
@@ -67,7 +68,7 @@ def stale_temp_dirs(tmp: str | Path | None = None) -> list[Path]:
     except OSError:
         return []
     for entry in entries:
-        m = TEMP_PATTERN.match(entry.name)
+        m = next((m for m in (p.match(entry.name) for p in patterns) if m), None)
         if m and _dead(m.group(1)) and entry.is_dir() and not entry.is_symlink() and _mine(entry):
             out.append(entry)
     return sorted(out)
@@ -117,11 +118,16 @@ def clean_folder(folder: str | Path) -> list[Path]:
     return removed
 
 
-def clean(folders: Iterable[str | Path] = (), tmp: str | Path | None = None) -> list[Path]:
-    """Remove every leftover of dead processes: temporary folders in ``tmp``, and partial/lock files in
-    ``folders`` (e.g. the output's folder). Returns what was removed."""
+def clean(folders: Iterable[str | Path] = (), tmp: str | Path | None = None,
+          temp_folders: Iterable[str | Path] = ()) -> list[Path]:
+    """Remove every leftover of dead processes: temporary folders in ``tmp`` (and in ``temp_folders``, e.g. the
+    sweep workers' cache with its ``runner-<pid>-*`` folders), and partial/lock files in ``folders`` (e.g. the
+    output's folder). Returns what was removed."""
     removed = []
-    for path in stale_temp_dirs(tmp):
+    stale = stale_temp_dirs(tmp)
+    for extra in temp_folders:
+        stale += stale_temp_dirs(extra, (TEMP_PATTERN, RUNNER_PATTERN))
+    for path in stale:
         shutil.rmtree(path, ignore_errors=True)
         if not path.exists():
             removed.append(path)

@@ -299,6 +299,7 @@ class TrailarmSlave(Fmi2Slave):
         self._initializing = False
         self._ready = False
         try:
+            self.check_ranges()
             self.build_model()
         except Exception as exc:  # refused parameter set: log it as an error (the status adapter returns fmi2Error)
             self._init_error = f"{self.modelName} '{self.instance_name}': invalid parameters: {exc}"
@@ -307,6 +308,15 @@ class TrailarmSlave(Fmi2Slave):
         self._init_error = ""
         self._n_steps = 0
         self._ready = True
+
+    def check_ranges(self) -> None:
+        """Raise ValueError for a parameter outside its declared min/max (a host that ignores the modelDescription
+        ranges, or passes a value it wrapped to 32 bits, is refused at exitInitializationMode, never run)."""
+        for name, (lo, hi) in self._ranges.items():
+            value = getattr(self, name)
+            if (lo is not None and not value >= lo) or (hi is not None and not value <= hi):
+                raise ValueError(f"{name} = {value!r} is outside its declared range [{'-inf' if lo is None else lo}, "
+                                 f"{'inf' if hi is None else hi}]")
 
     def _refuse(self, text: str) -> bool:
         """Log ``text`` as an error; the refused doStep returns False (fmi2Error through the status adapter)."""

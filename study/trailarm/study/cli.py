@@ -111,8 +111,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def cmd_clean(args: argparse.Namespace) -> int:
     """Remove what killed runs left: temp folders of dead processes, their partial files and unheld locks."""
     from trailarm.cosim.stale import clean
+    from trailarm.study.sweep_runner import cache_dir
 
-    removed = clean(args.folder)
+    removed = clean(args.folder, temp_folders=[cache_dir()])
     for path in removed:
         print(f"removed {path}")
     print(f"{len(removed)} leftover(s) of dead runs removed" if removed else "nothing to clean")

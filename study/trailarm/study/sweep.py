@@ -469,9 +469,11 @@ def _mark_failed(path: Path, exc: Exception) -> None:
 
 def _run_locked(prepared, out: Path, workers, scheduler, force, progress, client, log, t_start) -> dict[str, Any]:
     from trailarm.cosim.stale import clean as clean_stale
+    from trailarm.study.sweep_runner import cache_dir
 
     spec, runs, sha, keys = prepared
-    clean_stale([out, out / "runs"])  # what a killed sweep left: partial files of dead pids (cosim/stale.py)
+    # what a killed sweep left: partial files, unheld locks, workers' run folders of dead pids (cosim/stale.py)
+    clean_stale([out, out / "runs"], temp_folders=[cache_dir()])
     journal_path = out / "journal.jsonl"
     if repair_journal(journal_path):  # a torn last line: cut it, so the next row starts on a line of its own
         log(f"sweep: {journal_path}: removed a torn last line (a sweep interrupted while writing)")
