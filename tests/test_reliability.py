@@ -1149,3 +1149,16 @@ def test_a_sweep_killed_with_sigkill_leaves_nothing_after_the_resume(tmp_path, p
             if re.search(r"\.partial$|\.lock$|runner-\d+-|_pid\d+_", p.name) and "dask-scratch-space" not in str(p)]
     assert left == []  # 0 stale files of dead processes (Dask's own global.lock/purge.lock excepted)
     assert len((out / "journal.jsonl").read_text().splitlines()) == 4
+
+
+@row("R12")
+def test_keep_temp_prints_each_kept_folder_once_and_no_later_run_removes_them(chain, tmp_path, private_tmp):
+    env = {**os.environ, "TMPDIR": str(private_tmp)}
+    proc = cli_proc("simulate", chain, "--keep-temp", "--quiet", "--output", tmp_path / "k.csv", env=env)
+    assert proc.returncode == 0, proc.stderr
+    printed = re.findall(r"kept .* in (\S+)", proc.stderr)
+    kept = sorted(str(p) for p in private_tmp.iterdir())
+    assert sorted(printed) == kept and len(kept) == 3, (printed, kept)  # the package and two FMU extractions
+    assert cli_proc("clean", env=env).returncode == 0  # its pid is dead now, but the folders were kept on purpose
+    assert cli_proc("simulate", chain, "--quiet", "--output", tmp_path / "k2.csv", env=env).returncode == 0
+    assert sorted(str(p) for p in private_tmp.iterdir()) == kept

@@ -67,7 +67,10 @@ class TempDir:
         self._finalizer()
 
     def keep(self) -> None:
+        from .stale import mark_kept
+
         self._finalizer.detach()
+        mark_kept(self.path)  # not a dead run's leftover for cosim/stale.py
 
 
 def member_name(name: str, archive: Path | str) -> str:

@@ -357,6 +357,13 @@ class FmuArchive:
             raise
         self.instances: list[Instance] = []  # the live (not yet freed) instances
 
+    def keep(self) -> bool:
+        """Keep the extraction (``--keep-temp``): marked so that no later run removes it as a dead run's
+        leftover (cosim/stale.py). True the first time."""
+        from .stale import mark_kept
+
+        return mark_kept(self.directory)
+
     def cleanup(self) -> None:
         """Remove the extraction directory (call after every instance was freed)."""
         shutil.rmtree(self.directory, ignore_errors=True)

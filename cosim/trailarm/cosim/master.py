@@ -1033,7 +1033,8 @@ class Master:
         for archive in self._archives.values():
             # also after fmi2Fatal: the still-mapped library survives the removal of its file (POSIX)
             if self.keep_temp:
-                self.log(f"kept the extraction of {archive.model.path.name} in {archive.directory}")
+                if archive.keep():  # marked as kept (cosim/stale.py leaves it alone); logged once
+                    self.log(f"kept the extraction of {archive.model.path.name} in {archive.directory}")
             else:
                 archive.cleanup()
 

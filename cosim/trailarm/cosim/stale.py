@@ -34,6 +34,22 @@ PARTIAL_PATTERN = re.compile(r"^\..+\.(\d+)\.partial$")
 LOCK_PATTERN = re.compile(r"^\..+\.lock$")
 
 
+#: a folder kept on purpose (``--keep-temp``) holds this file and is never removed as a leftover
+KEPT_MARKER = ".trailarm-kept"
+
+
+def mark_kept(folder: Path) -> bool:
+    """Mark ``folder`` as kept on purpose; True if it was not marked before."""
+    marker = Path(folder) / KEPT_MARKER
+    if marker.exists():
+        return False
+    try:
+        marker.write_text("kept with --keep-temp; remove the folder yourself when done\n")
+    except OSError:
+        pass
+    return True
+
+
 def pid_alive(pid: int) -> bool:
     """Whether process ``pid`` exists (ours or another user's)."""
     if pid <= 0:
@@ -69,7 +85,8 @@ def stale_temp_dirs(tmp: str | Path | None = None, patterns=(TEMP_PATTERN,)) -> 
         return []
     for entry in entries:
         m = next((m for m in (p.match(entry.name) for p in patterns) if m), None)
-        if m and _dead(m.group(1)) and entry.is_dir() and not entry.is_symlink() and _mine(entry):
+        if m and _dead(m.group(1)) and entry.is_dir() and not entry.is_symlink() and _mine(entry) and not (
+                entry / KEPT_MARKER).exists():
             out.append(entry)
     return sorted(out)
 

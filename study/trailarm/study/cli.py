@@ -113,7 +113,7 @@ def cmd_clean(args: argparse.Namespace) -> int:
     from trailarm.cosim.stale import clean
     from trailarm.study.sweep_runner import cache_dir
 
-    removed = clean(args.folder, temp_folders=[cache_dir()])
+    removed = clean(args.folder, temp_folders=[cache_dir(create=False)])
     for path in removed:
         print(f"removed {path}")
     print(f"{len(removed)} leftover(s) of dead runs removed" if removed else "nothing to clean")

@@ -473,7 +473,7 @@ def _run_locked(prepared, out: Path, workers, scheduler, force, progress, client
 
     spec, runs, sha, keys = prepared
     # what a killed sweep left: partial files, unheld locks, workers' run folders of dead pids (cosim/stale.py)
-    clean_stale([out, out / "runs"], temp_folders=[cache_dir()])
+    clean_stale([out, out / "runs"], temp_folders=[cache_dir(create=False)])
     journal_path = out / "journal.jsonl"
     if repair_journal(journal_path):  # a torn last line: cut it, so the next row starts on a line of its own
         log(f"sweep: {journal_path}: removed a torn last line (a sweep interrupted while writing)")

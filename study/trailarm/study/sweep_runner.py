@@ -37,10 +37,11 @@ from typing import Any
 LOAD_BUDGET_S = 300.0
 
 
-def cache_dir() -> Path:
+def cache_dir(create: bool = True) -> Path:
     """Per-user folder where workers keep shipped SSP files by content hash."""
     path = Path(tempfile.gettempdir()) / f"trailarm-sweep-{os.getuid()}"
-    path.mkdir(parents=True, exist_ok=True)
+    if create:
+        path.mkdir(parents=True, exist_ok=True)
     return path
 
 
