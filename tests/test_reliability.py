@@ -1112,7 +1112,9 @@ os._exit(0)
 """
 
 
-@pytest.mark.parametrize(("fmu", "name"), [("QuarterCar", "n_sub"), ("Vehicle", "road_seed")])
+@pytest.mark.parametrize(("fmu", "name"), [("QuarterCar", "n_sub"), ("Vehicle", "road_seed"),
+                                         ("AlqController", "gain_update_steps"),
+                                         ("AlqControllerNative", "gain_update_steps")])
 def test_the_fmus_refuse_values_outside_their_declared_range_from_any_host(fmu, name):
     """A host that ignores min/max (fmpy's raw calls here) gets fmi2Error at exitInitializationMode, never a run:
     the check that 1661992959 sub-steps (a wrapped 1e20) cannot hang the FMU."""
@@ -1121,8 +1123,10 @@ def test_the_fmus_refuse_values_outside_their_declared_range_from_any_host(fmu, 
         proc = subprocess.run([sys.executable, "-c", DIRECT_HOST, str(path), name, str(value)], capture_output=True,
                               text=True, cwd=REPO, timeout=120)
         assert verdict in proc.stdout, proc.stdout + proc.stderr
-        if verdict == "REFUSED":
-            assert f"{name} = {value} is outside its declared range" in proc.stdout + proc.stderr
+        if verdict == "REFUSED":  # the model's own message where it has one (AlqParams), else the declared range
+            text = proc.stdout + proc.stderr
+            assert (f"{name} = {value} is outside its declared range" in text
+                    or f"AlqParams.{name} must be >= 1 (got {value})" in text), text
 
 
 @row("R43")

@@ -299,8 +299,8 @@ class TrailarmSlave(Fmi2Slave):
         self._initializing = False
         self._ready = False
         try:
+            self.build_model()  # the model's own messages first (the same as the Python reference's)
             self.check_ranges()
-            self.build_model()
         except Exception as exc:  # refused parameter set: log it as an error (the status adapter returns fmi2Error)
             self._init_error = f"{self.modelName} '{self.instance_name}': invalid parameters: {exc}"
             self.log(escape_log(self._init_error), Fmi2Status.error)

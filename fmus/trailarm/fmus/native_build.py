@@ -66,6 +66,17 @@ def variable_table() -> list[tuple[int, str, str, str]]:
     return [(int(vr), name, typ, caus) for vr, name, typ, caus in rows]
 
 
+def range_table() -> dict[str, tuple[float, float]]:
+    """``name -> (min, max)`` of the C wrapper's declared ranges (``ALQ_FMU_RANGES`` in alq_fmu_vars.h)."""
+    text = (NATIVE_WRAPPER / "alq_fmu_vars.h").read_text()
+    rows = re.findall(r"R\((\w+), (?:real|integer), ([-\w.+]+), ([-\w.+]+)\)", text)
+
+    def num(s: str) -> float:
+        return float("inf") if s == "HUGE_VAL" else float(s)
+
+    return {name: (num(lo), num(hi)) for name, lo, hi in rows}
+
+
 def _source_digest(files: list[Path]) -> str:
     h = hashlib.sha256()
     for f in sorted(files, key=lambda p: p.name):
@@ -118,6 +129,16 @@ def _native_model_description(reference_md: bytes, guid: str, c_files: list[str]
             f"the variables of {REFERENCE}.fmu and fmus/native/alq_fmu_vars.h differ: {diff[:6]}; update the C table "
             "(and the wrapper) when fmus/slaves/AlqController.py changes"
         )
+    declared = {}
+    for sv in svs:
+        lo, hi = sv[0].get("min"), sv[0].get("max")
+        if lo is not None or hi is not None:
+            declared[sv.get("name")] = (float(lo) if lo is not None else float("-inf"),
+                                        float(hi) if hi is not None else float("inf"))
+    if declared != range_table():
+        raise NativeBuildError(
+            f"the declared ranges of {REFERENCE}.fmu {declared} and ALQ_FMU_RANGES in fmus/native/alq_fmu_vars.h "
+            f"{range_table()} differ; update the C table when fmus/slaves/AlqController.py changes")
     root.set("modelName", NAME)
     root.set("guid", guid)
     root.set("generationTool", "trailarm native build (C99, fmus/native_build.py)")

@@ -227,8 +227,16 @@ static int build_model(Data *d, char *msg, size_t len)
 {
     AlqParams p;
     d->built = 0;
+#define ALQ_RANGE_CHECK(name, arr, lo, hi)                                                                           \
+    if (!((double)d->arr[VR_##name] >= (double)(lo) && (double)d->arr[VR_##name] <= (double)(hi))) {                 \
+        snprintf(msg, len, #name " = %.17g is outside its declared range [%.17g, %.17g]", (double)d->arr[VR_##name], \
+                 (double)(lo), (double)(hi));                                                                        \
+        return -1;                                                                                                   \
+    }
     if (read_params(d, &p, msg, len) != 0) return -1;
-    if (alq_channel_init(&d->ch, &p, msg, len) != ALQ_OK) return -1;
+    if (alq_channel_init(&d->ch, &p, msg, len) != ALQ_OK) return -1; /* AlqParams' own messages first */
+    ALQ_FMU_RANGES(ALQ_RANGE_CHECK)
+#undef ALQ_RANGE_CHECK
     if (alq_channel_reset(&d->ch, d->real[VR_arm_angle], NAN, msg, len) != ALQ_OK) return -1;
     d->built = 1;
     return 0;

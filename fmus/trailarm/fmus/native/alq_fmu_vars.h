@@ -69,6 +69,15 @@
 enum { ALQ_FMU_VARIABLES(ALQ_VR_ENUM) VR_COUNT_ };
 #undef ALQ_VR_ENUM
 
+/* Declared ranges R(name, value array, min, max) of the ranged parameters, inclusive: the min/max of
+ * modelDescription.xml (declared by fmus/slaves/AlqController.py; fmus/native_build.py checks this table against
+ * it). A value outside is refused at fmi2ExitInitializationMode, naming the parameter and the range. */
+#define ALQ_FMU_RANGES(R)                                                                                            \
+    R(anchor_cutoff, real, 0.0, HUGE_VAL)                                                                            \
+    R(torque_scale, real, 0.0, HUGE_VAL)                                                                             \
+    R(tau_max, real, 0.0, HUGE_VAL)                                                                                  \
+    R(gain_update_steps, integer, 1, 2147483647)
+
 /* "no limit" stand-in of fmus/layer.py (UNLIMITED): tau_max values >= this mean an ideal actuator */
 #define ALQ_FMU_UNLIMITED 1e30
 /* the controller's sample time and the communication step unit [s] */
