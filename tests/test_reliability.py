@@ -875,6 +875,8 @@ def test_options_that_would_be_ignored_are_refused(chain, tmp_path, capsys):
     rc, _, err = cli("simulate", chain, "--output", "", capsys=capsys)
     assert rc == 2
     assert_says(err, "--output '' names no file", "--output out/run.csv")
+    rc, _, err = cli("simulate", chain, "--progress", "--quiet", capsys=capsys)
+    assert rc == 2 and "--progress and --quiet contradict each other" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["system.ssp"]
 
 

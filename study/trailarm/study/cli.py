@@ -51,6 +51,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from trailarm.study.console import say
 
     params = _parse_params(args.param)
+    if args.progress and args.quiet:
+        raise TrailarmError("--progress and --quiet contradict each other; give one of them")
     if args.output is not None and not args.output.strip():
         raise TrailarmError("--output '' names no file; give a CSV path, e.g. --output out/run.csv, or leave out "
                             "--output to run without writing results")
