@@ -471,7 +471,9 @@ def check_size(spec: Spec, max_runs: int = MAX_RUNS) -> int:
 def check_durations(spec: Spec, step_size: float, start_time: float = 0.0, max_steps: int | None = None) -> None:
     """Refuse stop times knowable to fail every run: shorter than the metrics need, or over the step budget."""
     if max_steps is None:
-        from trailarm.cosim.master import MAX_STEPS as max_steps  # noqa: N811
+        from trailarm.cosim.master import MAX_STEPS
+
+        max_steps = MAX_STEPS
     stops = [("stop_time", spec.stop_time)] + [(f"case {c.name!r}.stop_time", c.stop_time)
                                               for cs in spec.cases.values() for c in cs if c.stop_time is not None]
     for key, stop in stops:
