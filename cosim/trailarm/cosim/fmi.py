@@ -37,6 +37,8 @@ from typing import Any, NamedTuple
 
 from trailarm.errors import TrailarmError
 
+from .typecheck import declared_range
+
 #: FMI 2.0 status codes (fmi2Status)
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
 STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
@@ -67,8 +69,7 @@ class FmuFormatError(TrailarmError, ValueError):
 
 
 class FmuLoadError(FmuFormatError):
-    """An FMU whose binary the platform loader refuses (broken, truncated, wrong architecture, missing library): bad
-    input, not a bug; the message names the component, the FMU and the loader's message."""
+    """An FMU binary the platform loader refuses (broken, wrong architecture): bad input, with the loader's message."""
 
 
 class LogRecord(NamedTuple):
@@ -162,35 +163,6 @@ class ModelInfo:
 _MODEL_CACHE: dict[tuple[str, int, int], ModelInfo] = {}
 
 
-def _declared_range(v: Any) -> dict[str, Any]:
-    """``min``/``max`` of a variable (its own, else its declared type's) and an Enumeration's item values."""
-    dt = getattr(v, "declaredType", None)
-    out: dict[str, Any] = {}
-    for key in ("min", "max"):
-        text = getattr(v, key, None)
-        if text is None and dt is not None:
-            text = getattr(dt, key, None)
-        if text is None:
-            continue
-        try:
-            out[key] = int(text) if v.type in ("Integer", "Enumeration") else float(str(text).replace("INF", "inf"))
-        except ValueError:
-            continue  # an unreadable bound is not enforced (fmpy validate reports it)
-    if v.type == "Enumeration" and dt is not None and getattr(dt, "items", None):
-        try:
-            out["items"] = tuple(int(i.value) for i in dt.items)
-        except (TypeError, ValueError):
-            pass
-    return out
-
-
-def _platform() -> str:
-    import platform
-
-    return {"linux": "linux64", "win32": "win64", "darwin": "darwin64"}.get(sys.platform, sys.platform) + (
-        "" if platform.machine() in ("x86_64", "AMD64") else f" ({platform.machine()})")
-
-
 def _typed_start(type_: str, text: str | None) -> Any:
     """The start attribute as a Python value of the variable's type (None if absent or unreadable)."""
     if text is None:
@@ -256,7 +228,7 @@ def read_model(path: str | Path) -> ModelInfo:
                 variability=v.variability or ("continuous" if v.type == "Real" else "discrete"), initial=v.initial,
                 start=_typed_start(v.type, v.start),
                 unit=getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None),
-                description=v.description, **_declared_range(v))
+                description=v.description, **declared_range(v))
         inputs = tuple(v.name for v in variables.values() if v.causality == "input")
         feedthrough: dict[str, tuple[str, ...]] = {}
         for unknown in md.outputs:
@@ -359,10 +331,8 @@ class FmuArchive:
         self.instances: list[Instance] = []  # the live (not yet freed) instances
 
     def keep(self) -> bool:
-        """Keep the extraction (``--keep-temp``): marked so that no later run removes it as a dead run's
-        leftover (cosim/stale.py). True the first time."""
+        """Keep the extraction (``--keep-temp``), marked as not a leftover (cosim/stale.py); True the first time."""
         from .stale import mark_kept
-
         return mark_kept(self.directory)
 
     def cleanup(self) -> None:
@@ -418,11 +388,11 @@ class Instance:
                                    modelIdentifier=self.model.model_identifier, instanceName=name)
         except Exception as exc:  # fmpy raises a plain Exception with the loader's (dlerror) text
             text = " ".join(str(exc).split())
-            if isinstance(exc, OSError) or "shared library" in text or "cannot open" in text:
-                raise FmuLoadError(f"component '{name}' ({Path(self.model.path).name}): the FMU's binary cannot be "
-                                   f"loaded on this platform: {text}; rebuild or re-export the FMU for "
-                                   f"{_platform()}") from None
-            raise
+            if not (isinstance(exc, OSError) or "shared library" in text or "cannot open" in text):
+                raise
+            raise FmuLoadError(f"component '{name}' ({Path(self.model.path).name}): the FMU's binary cannot be loaded "
+                               f"on this platform: {text}; rebuild or re-export the FMU for this platform "
+                               f"({sys.platform})") from None
         self.functions = self.slave._functions  # raw ctypes pointers with argtypes set by FMPy
         self.component = None
         self.state = "created"

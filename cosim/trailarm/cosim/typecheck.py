@@ -161,3 +161,25 @@ def parse_text(var: Any, text: str, name: str | None = None) -> Any:
             return False
         raise _refuse(name, text, var, f"value {text!r} is not a valid ssv:Boolean")
     return check_value(var, text, name, text)
+
+
+def declared_range(v: Any) -> dict[str, Any]:
+    """``min``/``max`` of an fmpy ScalarVariable (its own, else its declared type's); an Enumeration's items."""
+    dt = getattr(v, "declaredType", None)
+    out: dict[str, Any] = {}
+    for key in ("min", "max"):
+        text = getattr(v, key, None)
+        if text is None and dt is not None:
+            text = getattr(dt, key, None)
+        if text is None:
+            continue
+        try:
+            out[key] = int(text) if v.type in ("Integer", "Enumeration") else float(str(text).replace("INF", "inf"))
+        except ValueError:
+            continue  # an unreadable bound is not enforced (fmpy validate reports it)
+    if v.type == "Enumeration" and dt is not None and getattr(dt, "items", None):
+        try:
+            out["items"] = tuple(int(i.value) for i in dt.items)
+        except (TypeError, ValueError):
+            pass
+    return out
