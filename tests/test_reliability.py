@@ -178,7 +178,7 @@ def test_a_write_failure_mid_run_leaves_the_old_output_and_no_partial_file(chain
 
 
 @row("R06", "R07")
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])  # SIGHUP: issue 21
 def test_a_signal_stops_at_a_step_boundary_and_keeps_the_results(chain, tmp_path, sig):
     out = tmp_path / "r.csv"
     env_tmp = tmp_path / "tmp"

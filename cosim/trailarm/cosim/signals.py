@@ -42,7 +42,8 @@ class StopOnSignals:
     the previous handlers are restored on exit. Main thread only.
     """
 
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+    #: SIGHUP too (a closed terminal or ssh session): like SIGTERM, the results so far are kept (exit 129)
+    SIGNALS = (signal.SIGINT, signal.SIGTERM) + ((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ())
 
     def __init__(self) -> None:
         self.signum: int | None = None
