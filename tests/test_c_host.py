@@ -102,16 +102,33 @@ def test_no_invalid_access_at_exit_under_valgrind(host, name, tmp_path):
     folder, guid = _unzip(project_fmu(name), tmp_path / name)
 
     def exit_path_errors(env: dict) -> list[str]:
-        proc = subprocess.run(["valgrind", "--error-exitcode=99", str(host), name, name, guid, "5"],
-                              capture_output=True, text=True, env=env, cwd=str(tmp_path), timeout=600)
-        assert "steps=5 status=OK" in proc.stdout, proc.stderr[-3000:]
-        records = re.split(r"==\d+== \n", proc.stderr)
-        return [r for r in records if re.search(r"Invalid (read|write)", r)
-                and re.search(r"finalizePythonInterpreter|__run_exit_handlers|_dl_fini", r)]
+        return _exit_path_errors(host, name, guid, tmp_path, env)
 
     assert exit_path_errors(_python_env()) == []
     if name == "QuarterCar":  # the control: the unguarded exit path is caught by the same check
-        assert exit_path_errors({**_python_env(), "TRAILARM_NO_EXIT_GUARD": "1"}) != []
+        unguarded = {**_python_env(), "TRAILARM_NO_EXIT_GUARD": "1"}
+        assert exit_path_errors(unguarded) != []
+
+
+
+def _exit_path_errors(host: Path, name: str, guid: str, cwd: Path, env: dict, *mode: str) -> list[str]:
+    """valgrind's invalid reads/writes in the exit path of a C-host run (FMU folder ``cwd/name``)."""
+    proc = subprocess.run(["valgrind", "--error-exitcode=99", str(host), name, name, guid, "5", *mode],
+                          capture_output=True, text=True, env=env, cwd=str(cwd), timeout=600)
+    assert "steps=5 status=OK" in proc.stdout, proc.stderr[-3000:]
+    records = re.split(r"==\d+== \n", proc.stderr)
+    return [r for r in records if re.search(r"Invalid (read|write)", r)
+            and re.search(r"finalizePythonInterpreter|__run_exit_handlers|_dl_fini", r)]
+
+
+@pytest.mark.soak
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="no valgrind")
+def test_a_host_may_call_the_forwarded_finalize_itself(host, tmp_path):
+    """The status adapter (<id>.so) forwards pythonfmu's finalizePythonInterpreter(): a C host that calls it after its
+    last fmi2FreeInstance (fmu_host ... finalize) exits without an invalid access even with the guard off."""
+    folder, guid = _unzip(project_fmu("QuarterCar"), tmp_path / "QuarterCar")
+    env = {**_python_env(), "TRAILARM_NO_EXIT_GUARD": "1"}
+    assert _exit_path_errors(host, "QuarterCar", guid, tmp_path, env, "finalize") == []
 
 
 def test_vehicle_exudyn_refuses_a_c_host_at_instantiate_instead_of_hanging(host, tmp_path):

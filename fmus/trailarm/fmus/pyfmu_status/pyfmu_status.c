@@ -9,7 +9,9 @@
  *   - any call during which the FMU logged a message with status fmi2Error (e.g. a refused parameter set at
  *     fmi2ExitInitializationMode).
  * Log messages reach the host with status >= fmi2Warning always, others when the host enabled logging; every '%'
- * is doubled so that hosts that use the text as a printf format print it unchanged. Per-instance state only. */
+ * is doubled so that hosts that use the text as a printf format print it unchanged. Per-instance state only, but for
+ * the handle of pythonfmu's library, whose finalizePythonInterpreter() the adapter exports too (issue 21: a C host
+ * that calls it after its last fmi2FreeInstance found nothing in <id>.so once the adapter took that name). */
 #ifndef _GNU_SOURCE
 #define _GNU_SOURCE /* dladdr */
 #endif
@@ -50,6 +52,14 @@ static int own_path(char *buf, size_t len)
 static void *lib_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
 static void *lib_sym(void *lib, const char *name) { return dlsym(lib, name); }
 static const char *lib_error(void) { return dlerror(); }
+#endif
+
+static void *inner_lib = NULL; /* pythonfmu's library once loaded (never closed) */
+
+#ifdef _WIN32
+#define ADAPTER_EXPORT __declspec(dllexport)
+#else
+#define ADAPTER_EXPORT __attribute__((visibility("default")))
 #endif
 
 typedef struct Shim {
@@ -118,6 +128,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     strcpy(path + n - e, "_pythonfmu" LIB_EXT); /* <dir>/<id>.so -> <dir>/<id>_pythonfmu.so (.dll on Windows) */
     lib = lib_open(path); /* never closed: pythonfmu's library must stay loaded */
+    if (lib && !inner_lib) inner_lib = lib;
     if (!lib) {
         char msg[4600];
         snprintf(msg, sizeof(msg), "pythonfmu status adapter: cannot load %s: %s", path, lib_error());
@@ -245,4 +256,16 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
     r = s->DoStep(s->inner, t, h, no_set_prior);
     if (r == fmi2Discard) return fmi2Error; /* refused or failed step: the importer must not go on quietly */
     return adjust(s, r);
+}
+
+/* pythonfmu's finalizePythonInterpreter() (>= 0.6.3), forwarded: a C host may call it after its last fmi2FreeInstance
+ * to end the embedded interpreter before exit rather than during it (docs/reliability.md, "FMUs in C hosts"). A
+ * no-op before pythonfmu's library was loaded. */
+ADAPTER_EXPORT void finalizePythonInterpreter(void);
+ADAPTER_EXPORT void finalizePythonInterpreter(void)
+{
+    void (*finalize)(void);
+    if (!inner_lib) return;
+    finalize = (void (*)(void))lib_sym(inner_lib, "finalizePythonInterpreter");
+    if (finalize) finalize();
 }
