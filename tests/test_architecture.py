@@ -35,8 +35,8 @@ FMI_PACKAGES = ("fmpy", "pythonfmu", "libcosimpy")
 
 
 def project_modules() -> dict[str, Path]:
-    """Every module of every package, subpackages (folders with an ``__init__.py``, e.g. trailarm.cosim.ssp)
-    included; slaves/ are FMU scripts (they import <Name>_impl), not package modules."""
+    """Every module of every package, subpackages (folders with an ``__init__.py``) included, e.g. trailarm.cosim.ssp
+    and the FMU faces trailarm.fmus.faces."""
     modules = {}
     for package, folder in PACKAGES.items():
         for path in folder.rglob("*.py"):
@@ -122,6 +122,11 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 def test_the_import_graph_is_read_from_every_package(graph):
     # the checker sees the edges it must police: otherwise the tests below could pass on an empty graph
     assert "trailarm.cosim.recorder" in graph["trailarm.cosim.master"]
+    # the FMU faces are package modules with relative imports into the layer and the models
+    assert {"trailarm.fmus.layer", "trailarm.fmus.faces.six_wheel", "trailarm.plant.vehicle"} <= graph[
+        "trailarm.fmus.faces.vehicle"]
+    assert "trailarm.fmus.faces.six_wheel" in graph["trailarm.fmus.faces.vehicle_exudyn"]
+    assert "trailarm.controller.channel" in graph["trailarm.fmus.faces.alq_controller"]
     assert "trailarm.cosim.ssp.model" in graph["trailarm.cosim.ssp.read"]  # a subpackage's modules are read too
     assert "trailarm.plant.elements" in graph["trailarm.plant.vehicle"]  # relative import
     assert "trailarm.cosim.master" in graph["trailarm.study.report"]  # lazy import inside a function
@@ -150,9 +155,54 @@ def test_only_the_application_and_the_entry_point_import_the_application(graph):
 
 @pytest.mark.parametrize("package", ["trailarm.plant", "trailarm.controller"])
 def test_models_import_no_fmi_package(package):
-    for path in PACKAGES[package].glob("*.py"):
+    paths = list(PACKAGES[package].rglob("*.py"))
+    assert paths
+    for path in paths:
         bad = external_imports_of(path) & set(FMI_PACKAGES)
         assert not bad, f"{path.relative_to(REPO)} imports {sorted(bad)}: models know nothing of FMI"
+
+
+#: what an FMU bundles must import the project relatively (the bundle is the package under another name)
+BUNDLED = ("trailarm.plant", "trailarm.controller", "trailarm.fmus.faces", "trailarm.fmus.layer",
+           "trailarm.fmus.envelope", "trailarm.fmus.exit_guard", "trailarm.constants", "trailarm.errors",
+           "trailarm.validate")
+
+
+def test_bundled_modules_import_the_project_only_relatively():
+    checked = [n for n in project_modules() if n.startswith(BUNDLED)]
+    assert "trailarm.fmus.faces.quarter_car" in checked and "trailarm.plant.vehicle" in checked
+    for name in checked:
+        path = project_modules()[name]
+        absolute = {m for m in external_imports_of(path) if m == "trailarm"}
+        assert not absolute, f"{path.relative_to(REPO)} imports trailarm absolutely: inside an FMU that is another copy"
+
+
+def test_each_face_is_a_package_class_named_after_its_fmu_and_bundles_only_what_it_needs():
+    import importlib
+
+    from pythonfmu import Fmi2Slave
+
+    from trailarm.fmus.build import PROJECT_FACES, bundle_modules, face_script
+
+    for name, module in PROJECT_FACES.items():
+        face = getattr(importlib.import_module(module), name)
+        assert issubclass(face, Fmi2Slave) and face.__module__ == module
+        bundle = set(bundle_modules([module]))
+        assert {module, "trailarm.fmus.layer", "trailarm.constants", "trailarm.errors"} <= bundle, bundle
+        # offline helpers (scipy), the master, the application and the build never go into an FMU
+        assert not {m for m in bundle if m.startswith(("trailarm.cosim", "trailarm.study", "trailarm.fmus.build",
+                                                       "trailarm.fmus.native_build", "trailarm.controller.design"))}
+        model = "trailarm.controller" if name.startswith("Alq") else "trailarm.plant"
+        assert model in bundle and not {m for m in bundle if m.startswith(("trailarm.plant", "trailarm.controller"))
+                                        and not m.startswith(model)}
+        # the generated script: one import of the face from the FMU's own bundle, one class deriving from it
+        tree = ast.parse(face_script(name, module))
+        imports = [n for n in tree.body if isinstance(n, ast.ImportFrom)]
+        classes = [n for n in tree.body if isinstance(n, ast.ClassDef)]
+        assert [i.module for i in imports] == [f"{name}_impl.{module.partition('.')[2]}"]
+        assert [c.name for c in classes] == [name]
+    assert "trailarm.plant.exudyn_vehicle" not in bundle_modules([PROJECT_FACES["Vehicle"]])
+    assert "trailarm.plant.exudyn_vehicle" in bundle_modules([PROJECT_FACES["VehicleExudyn"]])
 
 
 @pytest.mark.slow
@@ -170,7 +220,7 @@ def test_installed_distribution_has_one_top_level_package(tmp_path):
         zf.extractall(tmp_path / "site")
     tops = {n.split("/")[0] for n in names}
     assert {t for t in tops if not t.endswith(".dist-info")} == {"trailarm"}, tops
-    assert "trailarm/fmus/slaves/AlqController.py" in names  # what `trailarm build` needs ships as package data
+    assert "trailarm/fmus/faces/alq_controller.py" in names  # what `trailarm build` needs ships in the package
     assert "trailarm/ssp/vehicle/SystemStructure.ssd" in names
     outside = tmp_path / "elsewhere"
     outside.mkdir()
@@ -208,3 +258,35 @@ def test_version_prints_version_and_revision():
         git = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=REPO)
         if git.returncode == 0:
             assert git.stdout.strip() in out
+
+
+def test_the_projects_errors_share_one_root():
+    from trailarm.errors import ParameterError, TrailarmError
+    from trailarm.fmus.build import FmuBuildError
+    from trailarm.fmus.layer import ParameterError as LayerParameterError
+    from trailarm.fmus.native_build import NativeBuildError
+    from trailarm.plant.elements import StrutVolumeError
+    from trailarm.plant.exudyn_vehicle import ExudynVehicleError
+
+    assert LayerParameterError is ParameterError and issubclass(ParameterError, ValueError)
+    for cls in (ParameterError, FmuBuildError, NativeBuildError, StrutVolumeError, ExudynVehicleError):
+        assert issubclass(cls, TrailarmError), cls
+
+
+def test_one_set_of_parameter_validators():
+    """trailarm.validate holds the validators; no model or face module defines its own (they did, in three files)."""
+    names = {"_finite", "_positive", "_nonneg", "_nonnegative", "_positive_or_inf", "finite", "positive",
+             "nonnegative", "positive_or_inf"}
+    own = [(n, f.name) for n, p in project_modules().items() if n.startswith(BUNDLED) and n != "trailarm.validate"
+           for f in ast.walk(ast.parse(p.read_text())) if isinstance(f, ast.FunctionDef) and f.name in names]
+    assert not own, own
+    from trailarm.controller import AlqParams
+    from trailarm.errors import ParameterError
+    from trailarm.plant import ArmParams, BumpRoad, Realism
+
+    for make, text in ((lambda: ArmParams(m_w=-1.0), r"ArmParams\.m_w must be > 0 kg \(got -1\.0\)"),
+                       (lambda: AlqParams(q1=float("nan")), r"AlqParams\.q1 must be finite"),
+                       (lambda: BumpRoad(h="0.04"), r"BumpRoad\.h must be a real number"),
+                       (lambda: Realism(damping_scale=0.0), r"Realism\.damping_scale must be > 0 \(got 0\.0\)")):
+        with pytest.raises(ParameterError, match=text):
+            make()

@@ -17,8 +17,8 @@ It fixes what pythonfmu 0.7.0 leaves out (fmi-notes §1.4, §1.6–§1.8) so tha
   ``fmi2Error`` for both (docs/design.md, "pythonfmu status mapping"): importers raise instead of ending quietly;
 * FMU state get/set/serialize that includes the model's hidden state (pickled).
 
-This module is copied into each FMU under a unique package name (``<Model>_impl.layer``), so it imports nothing
-from the project, only pythonfmu and the standard library.
+The FMU build copies this module into each FMU under a unique package name (``<Model>_impl.fmus.layer``), so it
+imports the project only relatively (the root modules ``constants`` and ``errors``, bundled with it).
 """
 
 from __future__ import annotations
@@ -26,12 +26,18 @@ from __future__ import annotations
 import copy
 import math
 import pickle
+import sys
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, String
+
+from ..constants import BASE_STEP, UNLIMITED
+from ..errors import ParameterError
+
+__all__ = ["UNITS", "UNLIMITED", "ParameterError", "TrailarmSlave", "escape_log", "fmi_limit"]
 
 #: SI base-unit exponents of every unit name the project uses (FMI 2.0 §2.2.2 BaseUnit attributes).
 UNITS: dict[str, dict[str, int]] = {
@@ -68,13 +74,9 @@ UNITS: dict[str, dict[str, int]] = {
     "rad.s/m": {"rad": 1, "s": 1, "m": -1},  # issue 10: velocity_gain
 }
 
-#: FMI stand-in for "no limit": an XML start value cannot be infinite, so limits (e.g. tau_max) of this size or
-#: larger mean unlimited (the paper's ideal actuator)
-UNLIMITED = 1e30
-
-
 def fmi_limit(value: float) -> float:
-    """A limit parameter as the model wants it: ``inf`` for values >= :data:`UNLIMITED`."""
+    """A limit parameter as the model wants it: ``inf`` for values >= :data:`~trailarm.constants.UNLIMITED` (an XML
+    start value cannot be infinite)."""
     value = float(value)
     return math.inf if value >= UNLIMITED else value
 
@@ -94,10 +96,8 @@ def escape_log(text: str) -> str:
     return str(text).replace("%", "%%")
 
 
-class ParameterError(ValueError):
-    """An FMU parameter set that the model refuses (raised at exitInitializationMode)."""
-
-
+#: references to the namespaces of the modules that define slave classes (see TrailarmSlave.__init_subclass__)
+_PINNED: list[dict[str, Any]] = []
 
 
 class TrailarmSlave(Fmi2Slave):
@@ -113,13 +113,28 @@ class TrailarmSlave(Fmi2Slave):
     """
 
     #: the model's internal step [s]; communication steps must be integer multiples of it
-    fixed_step: ClassVar[float] = 1e-3
+    fixed_step: ClassVar[float] = BASE_STEP
     #: Real outputs computed only when read: after :meth:`mark_stale`, the first read of one of them (fmi2GetReal,
     #: FMU state) calls :meth:`refresh_outputs` first
     lazy_outputs: ClassVar[frozenset[str]] = frozenset()
     author = "trailarm"
     license = "MIT"
     version = "0.1.0"
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Keep a reference to the namespace of the module that defines the class.
+
+        pythonfmu 0.7.0's loader (``findClass`` in PySlaveInstance.cpp) runs the slave script again in its module's
+        namespace at every fmi2Instantiate, then releases one reference to that namespace that it never took (a
+        ``Py_DECREF`` of the borrowed ``PyModule_GetDict``). A script whose namespace is referenced only by its module
+        (the generated scripts define no functions) loses its namespace at the first instantiation, and the next one
+        fails with ``module has no attribute``. Each class statement the script runs, the loader's re-run included,
+        takes one reference here, which balances the one the loader drops.
+        """
+        super().__init_subclass__(**kwargs)
+        module = sys.modules.get(cls.__module__)
+        if module is not None:
+            _PINNED.append(vars(module))
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -437,9 +452,9 @@ class TrailarmSlave(Fmi2Slave):
             real = sv.find("Real")
             if real is None:
                 continue
-            unit = self._units.get(sv.get("name"))
-            if unit is not None and unit != "1":
-                real.set("unit", unit)
+            var_unit = self._units.get(sv.get("name", ""))
+            if var_unit is not None and var_unit != "1":
+                real.set("unit", var_unit)
             if real.get("start") is not None:  # 17 significant digits: the start value round-trips exactly
                 real.set("start", repr(float(getattr(self, sv.get("name")))))
 

@@ -26,6 +26,8 @@ from pathlib import Path
 
 from lxml import etree
 
+from ..errors import TrailarmError
+
 HERE = Path(__file__).resolve().parent
 NATIVE_WRAPPER = HERE / "native"
 NAME = "AlqControllerNative"
@@ -37,7 +39,7 @@ MINGW = "x86_64-w64-mingw32-gcc"
 REQUIRE_WIN64_ENV = "TRAILARM_REQUIRE_WIN64"
 
 
-class NativeBuildError(RuntimeError):
+class NativeBuildError(TrailarmError, RuntimeError):
     """The native FMU could not be built or did not validate."""
 
 
@@ -127,7 +129,7 @@ def _native_model_description(reference_md: bytes, guid: str, c_files: list[str]
         diff = sorted(set(got) ^ set(table))
         raise NativeBuildError(
             f"the variables of {REFERENCE}.fmu and fmus/native/alq_fmu_vars.h differ: {diff[:6]}; update the C table "
-            "(and the wrapper) when fmus/slaves/AlqController.py changes"
+            "(and the wrapper) when fmus/faces/alq_controller.py changes"
         )
     declared = {}
     for sv in svs:
