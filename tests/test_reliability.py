@@ -1168,3 +1168,39 @@ def test_keep_temp_prints_each_kept_folder_once_and_no_later_run_removes_them(ch
     assert cli_proc("clean", env=env).returncode == 0  # its pid is dead now, but the folders were kept on purpose
     assert cli_proc("simulate", chain, "--quiet", "--output", tmp_path / "k2.csv", env=env).returncode == 0
     assert sorted(str(p) for p in private_tmp.iterdir()) == kept
+
+
+@row("R44")
+def test_a_run_whose_series_cannot_be_written_is_lost_with_the_path_and_rerun(tmp_path, monkeypatch):
+    from trailarm.study import sweep as sweep_mod
+
+    class SeriesEngine(FakeEngine):
+        def map(self, jobs, on_result, should_stop=lambda: False):
+            FakeEngine.calls.append(len(jobs))
+            for j in range(len(jobs)):
+                on_result(j, {"status": "completed", "error": "", "wall_time": 0.01, "cpu_time": 0.01,
+                              "worker": "w", "metrics": {},
+                              "series": {"names": ["vehicle.acc_driver"], "types": {}, "time": [0.0, 0.001],
+                                         "data": {"vehicle.acc_driver": [0.0, 1.0]}}})
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\nrecord = ["vehicle.acc_driver"]\n[grid]\n'
+                    f'"vehicle.road_h" = [0.01, 0.02]\n')
+    out = tmp_path / "out"
+    monkeypatch.setattr(sweep_mod, "Engine", SeriesEngine)
+    real = sweep_mod._write_series
+
+    def full(path, series):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(sweep_mod, "_write_series", full)
+    doc = sweep_mod.run_sweep(spec, out, progress=False, log=lambda m: None)
+    assert doc["counts"] == {"lost": 2}
+    rows = [json.loads(line) for line in (out / "journal.jsonl").read_text().splitlines()]
+    assert all(r["status"] == "lost" and "runs/" in r["error"] and "No space left on device" in r["error"]
+               for r in rows), rows
+    monkeypatch.setattr(sweep_mod, "_write_series", real)
+    FakeEngine.calls.clear()
+    doc = sweep_mod.run_sweep(spec, out, progress=False, log=lambda m: None)  # space again: the lost runs rerun
+    assert FakeEngine.calls == [2] and doc["counts"] == {"completed": 2}
+    assert len(list((out / "runs").glob("*.csv"))) == 2 and not list(out.rglob("*.partial"))
