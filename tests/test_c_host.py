@@ -131,13 +131,45 @@ def test_a_host_may_call_the_forwarded_finalize_itself(host, tmp_path):
     assert _exit_path_errors(host, "QuarterCar", guid, tmp_path, env, "finalize") == []
 
 
-def test_vehicle_exudyn_refuses_a_c_host_at_instantiate_instead_of_hanging(host, tmp_path):
-    """Exudyn's pybind11 module deadlocks on the GIL in a non-Python host (it hung in fmi2ExitInitializationMode):
-    the FMU refuses at fmi2Instantiate with the limitation named, within 5 s."""
+PY_HOST = """
+import os, sys
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+d, steps, vrs = sys.argv[1], int(sys.argv[2]), [int(v) for v in sys.argv[3].split(",")]
+md = read_model_description(d)
+s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="host")
+s.instantiate()
+s.setupExperiment(startTime=0.0, stopTime=steps * 1e-3)
+s.enterInitializationMode()
+s.exitInitializationMode()
+for n in range(steps):
+    s.doStep(currentCommunicationPoint=n * 1e-3, communicationStepSize=1e-3)
+for vr, v in zip(vrs, s.getReal(vrs), strict=True):
+    print(f"real[{vr}]={v!r}")
+sys.stdout.flush()
+os._exit(0)
+"""
+
+
+def test_vehicle_exudyn_runs_in_a_c_host_as_in_python(host, tmp_path):
+    """Exudyn's pybind11 module deadlocked on the GIL in a non-Python host (fmi2ExitInitializationMode never
+    returned): the face now runs Exudyn's calls on a Python-started thread there (exit_guard.PythonThread). The C host
+    takes 300 steps from an absolute and a relative folder, exits 0, and its outputs equal a Python host's (fmpy) bit
+    for bit; every run under a timeout, so a hang fails the test instead of stalling it."""
     pytest.importorskip("exudyn")
+    from fmpy import read_model_description
+
     folder, guid = _unzip(project_fmu("VehicleExudyn"), tmp_path / "VehicleExudyn")
-    proc = subprocess.run([str(host), str(folder), "VehicleExudyn", guid, "20"], capture_output=True, text=True,
-                          env=_python_env(), timeout=5)
-    assert proc.returncode == 2, proc.stderr[-3000:]
-    assert "fmi2Instantiate returned NULL" in proc.stderr
-    assert "runs only in a Python host" in proc.stderr and "GIL" in proc.stderr
+    md = read_model_description(str(folder))
+    names = ("acc_driver", "heave", "a_FL", "p_FL")
+    vrs = ",".join(str(v.valueReference) for v in md.modelVariables if v.name in names)
+    ref = subprocess.run([sys.executable, "-c", PY_HOST, str(folder), "300", vrs], capture_output=True, text=True,
+                         timeout=120)
+    want = dict(re.findall(r"real\[(\d+)\]=(\S+)", ref.stdout))
+    assert len(want) == 4, ref.stdout + ref.stderr
+    for where, cwd in ((str(folder), None), ("VehicleExudyn", str(tmp_path))):
+        proc = subprocess.run([str(host), where, "VehicleExudyn", guid, "300"], capture_output=True, text=True,
+                              env={**_python_env(), "FMU_HOST_REAL_VRS": vrs}, cwd=cwd, timeout=60)
+        assert proc.returncode == 0 and "steps=300 status=OK" in proc.stdout, proc.stderr[-3000:]
+        got = dict(re.findall(r"real\[(\d+)\]=(\S+)", proc.stdout))
+        assert {k: float(v) for k, v in got.items()} == {k: float(v) for k, v in want.items()}

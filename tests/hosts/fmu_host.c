@@ -7,7 +7,8 @@
  * dlclose()s the library before returning from main; with "finalize" it calls the FMU's exported
  * finalizePythonInterpreter() (pythonfmu >= 0.6.3) after the last fmi2FreeInstance, which ends the embedded
  * interpreter before exit instead of during it (docs/reliability.md, "FMUs in C hosts"). Prints "steps=N status=OK" and exits 0 when every call returned
- * fmi2OK/fmi2Warning; any failure prints the call and exits 2. What happens *after* main returns (exit handlers,
+ * fmi2OK/fmi2Warning (with FMU_HOST_REAL_VRS="vr,..." set, also "real[vr]=value" of those Reals after the last step);
+ * any failure prints the call and exits 2. What happens *after* main returns (exit handlers,
  * library destructors) is what the test looks at.
  */
 #include <dlfcn.h>
@@ -36,6 +37,7 @@ typedef fmi2Status (*setup_t)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fm
 typedef fmi2Status (*comp_t)(fmi2Component);
 typedef void (*free_t)(fmi2Component);
 typedef fmi2Status (*step_t)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+typedef fmi2Status (*get_real_t)(fmi2Component, const unsigned int[], size_t, fmi2Real[]);
 
 static void logger(fmi2ComponentEnvironment env, const char *name, fmi2Status status, const char *category,
                    const char *message, ...) {
@@ -102,6 +104,19 @@ int main(int argc, char **argv) {
     long n;
     for (n = 0; n < steps; n++)
         CHECK(do_step(c, n * 1e-3, 1e-3, 1), "fmi2DoStep");
+    /* FMU_HOST_REAL_VRS="vr,vr,...": print those Real values after the last step (compared with a Python host) */
+    const char *vrs = getenv("FMU_HOST_REAL_VRS");
+    if (vrs) {
+        get_real_t get_real = (get_real_t)sym(lib, "fmi2GetReal");
+        char *end;
+        for (const char *p = vrs; *p; p = *end ? end + 1 : end) {
+            unsigned int vr = (unsigned int)strtoul(p, &end, 10);
+            fmi2Real v;
+            if (end == p) break;
+            CHECK(get_real(c, &vr, 1, &v), "fmi2GetReal");
+            printf("real[%u]=%.17g\n", vr, v);
+        }
+    }
     CHECK(terminate(c), "fmi2Terminate");
     free_instance(c);
     if (finalize) {

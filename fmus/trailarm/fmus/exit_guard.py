@@ -31,7 +31,9 @@ import ctypes
 import os
 import sys
 import threading
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 _REGISTERED: set[str] = set()
 _KEEP: list = []  # the CDLL handles: the libraries stay loaded until exit, so the handler's address stays valid
@@ -82,13 +84,25 @@ def python_host() -> bool:
     return not isinstance(threading.current_thread(), threading._DummyThread)
 
 
-class PythonHostRequired(RuntimeError):
-    """Raised in ``__init__`` (so ``fmi2Instantiate`` fails with this message) by an FMU that cannot run outside a
-    Python host."""
+class PythonThread:
+    """Run calls on one thread the interpreter itself started, when the host is not Python.
 
+    In a C host pythonfmu calls the slave on the host's thread under a thread state that is not the one
+    ``PyGILState`` knows for that thread; pybind11's ``gil_scoped_acquire`` (Exudyn) then creates a second thread state
+    and waits for the GIL this thread already holds: a deadlock (gdb: ``take_gil`` under
+    ``pybind11::gil_scoped_acquire``). A thread started by ``threading`` has its thread state registered, so pybind11
+    finds it and does not wait. The host thread waits in ``Future.result`` (the GIL released). In a Python host the
+    call runs directly.
+    """
 
-def require_python_host(model_identifier: str, reason: str) -> None:
-    """Refuse to instantiate in a host that is not Python, naming the limitation (never a hang later)."""
-    if not python_host() and not os.environ.get("TRAILARM_FORCE_C_HOST"):
-        raise PythonHostRequired(f"{model_identifier}.fmu runs only in a Python host (fmpy, the trailarm master): "
-                                 f"{reason}; in a C host use Vehicle.fmu (the project's own plant) instead")
+    def __init__(self) -> None:
+        self._executor: Any = None
+
+    def call(self, fn: Callable[..., Any], *args: Any) -> Any:
+        if python_host() or os.environ.get("TRAILARM_NO_PYTHON_THREAD"):
+            return fn(*args)
+        if self._executor is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="trailarm-fmu")
+        return self._executor.submit(fn, *args).result()

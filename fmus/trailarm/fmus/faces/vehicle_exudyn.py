@@ -22,8 +22,8 @@ from ...plant.exudyn_vehicle import OUTPUT_UNITS, ExudynVehicle, RearGeometry
 from ...plant.roads import V_REF, make_road
 from ...plant.vehicle_params import VehicleParams
 from ..envelope import add_envelope_parameters
+from ..exit_guard import PythonThread
 from ..exit_guard import install as install_exit_guard
-from ..exit_guard import require_python_host
 from .plant_vars import VEHICLE_ROAD_KINDS, add_road_parameters, make_road_from
 from .six_wheel import SixWheelFace
 
@@ -102,8 +102,7 @@ class VehicleExudyn(SixWheelFace):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         install_exit_guard(kwargs.get("resources"), "VehicleExudyn")  # pythonfmu 0.7.0 exit-path fix (exit_guard.py)
-        require_python_host("VehicleExudyn", "Exudyn's pybind11 module waits for the GIL that the embedded "
-                            "interpreter of a non-Python host holds, so fmi2ExitInitializationMode would never return")
+        self._py = PythonThread()  # Exudyn's pybind11 calls on a Python-started thread in a C host (exit_guard.py)
         self.add_vehicle_parameters(VehicleParams())
         rg = RearGeometry()
         for name, (fname, unit, text) in REAR_GEOMETRY.items():
@@ -119,6 +118,18 @@ class VehicleExudyn(SixWheelFace):
         self.model = None
 
     def build_model(self) -> None:
+        self._py.call(self._build_model)
+
+    def advance(self, t: float, h: float) -> None:
+        self._py.call(super().advance, t, h)
+
+    def model_state(self):
+        return self._py.call(super().model_state)
+
+    def set_model_state(self, state) -> None:
+        self._py.call(super().set_model_state, state)
+
+    def _build_model(self) -> None:
         n_sub = int(self.n_sub)
         if n_sub < 1:
             raise ParameterError(f"n_sub must be an integer >= 1 (got {n_sub})")
