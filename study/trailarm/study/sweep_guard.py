@@ -17,7 +17,7 @@ import socket
 from pathlib import Path
 from urllib.parse import urlparse
 
-from trailarm.errors import TrailarmError
+from trailarm.study.errors import StudyError
 
 try:
     import fcntl
@@ -25,7 +25,7 @@ except ImportError:  # pragma: no cover - not POSIX
     fcntl = None  # type: ignore[assignment]
 
 
-class SweepError(TrailarmError):
+class SweepError(StudyError):
     """A sweep that cannot start or go on for a reason the user can fix; the message names the path or option."""
 
 
