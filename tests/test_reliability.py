@@ -769,6 +769,7 @@ def _child_measure(code: str, limit_mb: int = 1024, timeout: float = 120) -> dic
 MEASURE = """
 import json, resource, sys, time, contextlib, io
 from trailarm.study.cli import main
+import trailarm.study.sweep  # the modules (numpy, ...) load in ~0.5 s on the shared machine: not the refusal's time
 err = io.StringIO()
 t0 = time.perf_counter()
 with contextlib.redirect_stderr(err):
