@@ -1,4 +1,4 @@
-"""Command line interface: ``trailarm build | simulate | info | demo | report | sweep`` (also ``python -m
+"""Command line interface: ``trailarm build | simulate | info | demo | report | sweep | margins`` (also ``python -m
 trailarm``)."""
 
 from __future__ import annotations
@@ -265,6 +265,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-runs", type=int, default=100_000, metavar="N",
                    help="refuse a study of more than N runs before expanding it (default 100000)")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("margins", help="stability margins of each ALQ channel of an SSP (loop at the torque input)")
+    p.add_argument("ssp", help="build/ssp/*.ssp, or 'defaults' (the controller FMU's own defaults)")
+    p.add_argument("--plot", default=None, metavar="DIR", help="write a Bode/Nyquist PNG per channel into DIR")
+    p.add_argument("--json", default=None, metavar="FILE", help="also write the rows as JSON")
+    p.add_argument("--nominal-only", action="store_true", help="the nominal plant only (no held-out variations)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a controller parameter of every channel (e.g. lq_weight=0.3); repeatable")
+    p.add_argument("--vehicle", action="store_true",
+                   help="also the whole linearised vehicle (vehicle SSPs; ~10 s per linearisation)")
+    p.set_defaults(func=lambda a: __import__("trailarm.study.margins", fromlist=["main"]).main(
+        a.ssp, a.plot, a.json, not a.nominal_only, dict(x.split("=", 1) for x in a.param if "=" in x), a.vehicle))
     return parser
 
 
