@@ -178,7 +178,7 @@ def test_a_write_failure_mid_run_leaves_the_old_output_and_no_partial_file(chain
 
 
 @row("R06", "R07")
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])  # SIGHUP: issue 21
 def test_a_signal_stops_at_a_step_boundary_and_keeps_the_results(chain, tmp_path, sig):
     out = tmp_path / "r.csv"
     env_tmp = tmp_path / "tmp"
@@ -552,7 +552,7 @@ def test_every_table_row_has_a_test():
     assert ids - verified_at_merge <= TESTED <= ids, (sorted(ids - verified_at_merge - TESTED), sorted(TESTED - ids))
 
 
-@row("R37")
+@row("R46")
 def test_master_algorithm_commands_refuse_bad_input_and_report_failures(tmp_path, capsys):
     from trailarm.fmus.testsys_build import build_test_fmu
     from trailarm.study.testsystems import write_test_ssp
@@ -656,3 +656,580 @@ def test_a_signal_while_unpacking_removes_the_temp_folder(chain, private_tmp, mo
     assert_says(err, "interrupted by SIGTERM", "nothing was written")
     assert list(private_tmp.iterdir()) == [] and not (private_tmp.parent / "r.csv").exists()
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the CLI restored the handlers
+
+
+# ---------------------------------------------------------------------------------------------- 4. issue 21
+VEHICLE_SSP = REPO / "build" / "ssp" / "vehicle.ssp"
+INT32_MAX = 2 ** 31 - 1
+
+
+def _var(type_: str, **kw):
+    from trailarm.cosim.fmi import Variable
+
+    return Variable(name=kw.pop("name", "x"), vr=0, type=type_, causality="parameter", variability="fixed",
+                    initial=None, start=None, unit=kw.pop("unit", None), description="d", **kw)
+
+
+def test_typecheck_fmi_types_and_declared_ranges():
+    from trailarm.cosim.typecheck import ParameterValueError, check_value, parse_text
+    from trailarm.errors import ParameterError, TrailarmError
+
+    i = _var("Integer", name="n")
+    assert check_value(i, INT32_MAX) == INT32_MAX and check_value(i, -2 ** 31) == -2 ** 31
+    for bad in (2 ** 31, -2 ** 31 - 1, 4294967297, 10 ** 20, True, 1.5, "3"):
+        with pytest.raises(ParameterValueError) as exc:
+            check_value(i, bad)
+        assert repr(bad) in str(exc.value) and "[-2147483648, 2147483647]" in str(exc.value)
+    assert issubclass(ParameterValueError, ParameterError) and issubclass(ParameterValueError, TrailarmError)
+    with pytest.raises(ParameterValueError, match=r"n = '1e20'.*32-bit"):
+        parse_text(i, "1e20")  # named as given, never as the wrapped 1661992959
+    assert parse_text(i, "-7") == -7
+    ranged = _var("Integer", name="n_sub", min=1, max=1000)
+    assert check_value(ranged, 1) == 1 and check_value(ranged, 1000) == 1000  # inclusive
+    for bad in (0, 1001):
+        with pytest.raises(ParameterValueError, match=r"n_sub must be an Integer in \[1, 1000\]"):
+            check_value(ranged, bad)
+    r = _var("Real", name="k", unit="N/m", min=0.0)
+    assert check_value(r, 3) == 3.0 and isinstance(check_value(r, 3), float)
+    for bad in (-1e-300, float("nan"), float("inf"), 10 ** 400):
+        with pytest.raises(ParameterValueError):
+            check_value(r, bad)
+    assert check_value(_var("Real", max=float("inf")), float("inf")) == float("inf")  # the range allows it
+    with pytest.raises(ParameterValueError, match="not finite"):
+        check_value(_var("Real"), float("-inf"))
+    b = _var("Boolean")
+    assert check_value(b, True) is True and check_value(b, 0) is False
+    with pytest.raises(ParameterValueError):
+        check_value(b, 2)
+    s = _var("String")
+    assert check_value(s, "ok") == "ok"
+    with pytest.raises(ParameterValueError, match="NUL"):
+        check_value(s, "a\x00b")
+    e = _var("Enumeration", items=(1, 2, 3))
+    assert check_value(e, 2) == 2
+    with pytest.raises(ParameterValueError, match="one of 1, 2, 3"):
+        check_value(e, 4)
+    import numpy as np
+
+    with pytest.raises(ParameterValueError):
+        check_value(i, np.int64(2 ** 40))
+
+
+@row("R37")
+def test_integer_and_ranged_parameters_are_checked_everywhere_before_loading(tmp_path, make_ssp, capsys):
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.ssp import ParameterBinding, ParameterValue
+
+    out = tmp_path / "o" / "x.csv"
+    for param, given, allowed in (("vehicle.n_sub=1e20", "'1e20'", "[1, 1000]"),
+                                  ("vehicle.n_sub=4294967297", "'4294967297'", "[1, 1000]"),
+                                  ("vehicle.road_seed=4294967338", "'4294967338'", f"[0, {INT32_MAX}]"),
+                                  ("vehicle.sensor_seed=-1", "'-1'", f"[0, {INT32_MAX}]"),
+                                  ("vehicle.tau_max=-5", "'-5'", "[0.0, inf]"),
+                                  ("vehicle.road_h=nan", "'nan'", "finite Real")):
+        rc, _, err = cli("simulate", VEHICLE_SSP, "--param", param, "--output", out, capsys=capsys)
+        assert rc == 2, err
+        assert_says(err, param.split("=")[0], given, allowed)
+    assert not out.parent.exists()
+    # the Python API (ints, numpy ints) and an .ssv binding
+    system = load_system(VEHICLE_SSP)
+    try:
+        import numpy as np
+
+        for value in (4294967297, np.int64(4294967296), 0):
+            with pytest.raises(SspError, match=rf"{int(value)}.*\[1, 1000\]"):
+                Master(system, params={"vehicle.n_sub": value})
+        Master(system, params={"vehicle.n_sub": 1000, "vehicle.road_seed": INT32_MAX})  # the bounds are allowed
+    finally:
+        system.close()
+    ssp = make_ssp({"p": "TstParams"}, [], bindings={"p": [ParameterBinding(
+        {"n": ParameterValue(4294967297, "Integer")})]})
+    with pytest.raises(SspError, match=r"4294967297.*32-bit range.*\[-2147483648, 2147483647\]"):
+        load_system(ssp)
+    # a sweep spec: refused before the output folder is made
+    spec = tmp_path / "seeds.toml"
+    spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\n[grid]\n"vehicle.road_seed" = [0, 4294967296]\n')
+    proc = cli_proc("sweep", spec, "--out", tmp_path / "sw")
+    assert proc.returncode == 2, proc.stderr
+    assert_says(proc.stderr, "seeds.toml", "road_seed", "4294967296", f"[0, {INT32_MAX}]")
+    spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\n[random]\nsamples = 2\nseed = 1\n'
+                    f'"vehicle.road_seed" = {{ integers = [0, 4294967296] }}\n')  # the upper bound of a draw
+    proc = cli_proc("sweep", spec, "--out", tmp_path / "sw")
+    assert proc.returncode == 2 and "4294967296" in proc.stderr, proc.stderr
+    assert not (tmp_path / "sw").exists()
+
+
+def test_project_fmus_declare_the_physical_ranges_of_their_parameters():
+    from trailarm.cosim.fmi import read_model
+
+    fmus = REPO / "build" / "fmus"
+    expect = {"QuarterCar": {"n_sub": (1, 1000), "road_seed": (0, INT32_MAX), "sensor_seed": (0, INT32_MAX),
+                             "tau_max": (0.0, None), "actuator_lag": (0.0, None), "env_acc_max": (0.0, None)},
+              "Vehicle": {"n_sub": (1, 1000), "road_seed": (0, INT32_MAX), "sensor_seed": (0, INT32_MAX),
+                          "tau_max": (0.0, None), "damping_scale": (0.0, None), "road_grade": (-0.5, 0.5),
+                          "road_speed": (0.0, None)},
+              "AlqController": {"gain_update_steps": (1, INT32_MAX), "tau_max": (0.0, None),
+                                "torque_scale": (0.0, None)},
+              "AlqControllerNative": {"gain_update_steps": (1, INT32_MAX), "tau_max": (0.0, None)}}
+    for name, ranges in expect.items():
+        model = read_model(fmus / f"{name}.fmu")
+        for var_name, (lo, hi) in ranges.items():
+            var = model.variables[var_name]
+            assert (var.min, var.max) == (lo, hi), (name, var_name, var.min, var.max)
+        for var in model.variables.values():  # every declared default lies inside its declared range
+            if var.start is not None and var.type in ("Real", "Integer"):
+                assert (var.min is None or var.start >= var.min) and (var.max is None or var.start <= var.max), var
+
+
+def _child_measure(code: str, limit_mb: int = 1024, timeout: float = 120) -> dict:
+    """Run ``code`` in a fresh interpreter under an address-space limit; it prints a JSON line last."""
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (limit_mb * 2 ** 20, limit_mb * 2 ** 20))
+
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=timeout,
+                          preexec_fn=limit)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+MEASURE = """
+import json, resource, sys, time, contextlib, io
+from trailarm.study.cli import main
+import trailarm.study.sweep  # the modules (numpy, ...) load in ~0.5 s on the shared machine: not the refusal's time
+err = io.StringIO()
+t0 = time.perf_counter()
+with contextlib.redirect_stderr(err):
+    rc = main(sys.argv[1:] or {args!r})
+dt = time.perf_counter() - t0
+print(json.dumps({{"rc": rc, "s": dt, "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "err": err.getvalue()}}))
+"""
+
+
+@row("R38")
+def test_a_huge_study_is_refused_before_it_is_materialised(tmp_path):
+    values = ", ".join(str(i) for i in range(1, 101))
+    spec = tmp_path / "huge.toml"  # 100**4 = 10**8 runs of a grid
+    spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\n[grid]\n' + "".join(
+        f'"vehicle.{k}" = [{values}]\n' for k in ("road_speed", "road_t0", "acc_bias", "payload_mass")))
+    mc = tmp_path / "mc.toml"  # 10**8 random samples
+    mc.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\n[random]\nsamples = 100000000\nseed = 1\n'
+                  f'"vehicle.road_seed" = {{ integers = [0, 1000000] }}\n')
+    for path, sizes in ((spec, "100 values of 'vehicle.road_speed' x 100 values"), (mc, "100000000 random samples")):
+        out = tmp_path / f"out_{path.stem}"
+        got = _child_measure(MEASURE.format(args=["sweep", str(path), "--out", str(out)]))
+        assert got["rc"] == 2, got
+        assert_says(got["err"], str(path), "100,000,000 runs", sizes, "more than the limit of 100,000",
+                    "--max-runs")
+        assert got["s"] <= 1.0 and got["rss_mb"] <= 200, got  # issue 21 target: <= 1 s, <= 200 MB
+        assert not out.exists()
+    got = _child_measure(MEASURE.format(args=["sweep", str(mc), "--out", str(tmp_path / "x"), "--max-runs", "0"]))
+    assert got["rc"] == 2 and "--max-runs must be >= 1" in got["err"], got
+
+
+def test_a_million_run_study_is_generated_lazily_in_flat_memory(tmp_path):
+    spec = tmp_path / "million.toml"  # 100 grid values x 10,000 samples
+    spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\n[grid]\n"vehicle.road_speed" = '
+                    f'[{", ".join(str(i) for i in range(1, 101))}]\n[random]\nsamples = 10000\nseed = 3\n'
+                    f'"vehicle.road_seed" = {{ integers = [0, 1000000] }}\n'
+                    f'"vehicle.road_class" = {{ choice = ["C", "D"] }}\n')
+    code = f"""
+import json, resource
+from trailarm.cosim.ssp import load_system
+from trailarm.study.sweep_spec import check_size, iter_runs, load_spec
+spec = load_spec({str(spec)!r})
+n = check_size(spec, 10_000_000)
+system = load_system(spec.system)
+count = 0
+last = None
+for run in iter_runs(spec, system):
+    count += 1
+    last = run
+system.close()
+print(json.dumps({{"n": n, "count": count, "last": last.index,
+                  "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
+"""
+    got = _child_measure(code, timeout=300)
+    assert got["n"] == got["count"] == 10 ** 6 and got["last"] == 10 ** 6 - 1, got
+    assert got["rss_mb"] <= 300, got  # issue 21 target: <= 300 MB while generating
+
+
+def test_lazy_draws_equal_one_vector_per_key():
+    import numpy as np
+
+    from trailarm.study.sweep_spec import DRAW_CHUNK, parse_spec
+    from trailarm.study.sweep_spec import draws as draw
+
+    n = 2 * DRAW_CHUNK + 17
+    spec = parse_spec({"system": str(VEHICLE_SSP), "stop_time": 2.0, "random": {
+        "samples": n, "seed": 9, "a.u": {"uniform": [0.0, 2.0]}, "a.n": {"normal": [1.0, 0.5]},
+        "a.i": {"integers": [0, 10 ** 6]}, "a.c": {"choice": ["x", "y", "z"]}}})
+    got = draw(spec)
+    assert len(got) == n
+
+    def vector(key):
+        return np.random.default_rng([9, *key.encode()])
+
+    assert [d["a.u"] for d in got] == vector("a.u").uniform(0.0, 2.0, n).tolist()
+    assert [d["a.n"] for d in got] == vector("a.n").normal(1.0, 0.5, n).tolist()
+    assert [d["a.i"] for d in got] == vector("a.i").integers(0, 10 ** 6, n, endpoint=True).tolist()
+    assert [d["a.c"] for d in got] == [["x", "y", "z"][i] for i in vector("a.c").integers(0, 3, n).tolist()]
+
+
+@row("R39")
+def test_stop_times_knowable_to_fail_are_refused_before_the_cluster_starts(tmp_path):
+    for stop, case, fragments in (
+            ("0.5", "", ("stop_time = 0.5 s is too short for the ride metrics", "stop_time >= 1")),
+            ("1e12", "", ("stop_time = 1000000000000.0 s is 1e+15 steps", "give a smaller stop_time")),
+            ("2.0", '[[case]]\nname = "short"\nstop_time = 0.2\nparams = { "vehicle.road_h" = 0.01 }\n',
+             ("case 'short'.stop_time = 0.2 s is too short",))):
+        spec = tmp_path / "s.toml"
+        spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = {stop}\n{case}')
+        out = tmp_path / "out"
+        proc = cli_proc("sweep", spec, "--out", out)
+        assert proc.returncode == 2, proc.stderr
+        assert_says(proc.stderr, "s.toml", *fragments)
+        assert not out.exists()
+
+
+@row("R40")
+def test_options_that_would_be_ignored_are_refused(chain, tmp_path, capsys):
+    rc, _, err = cli("simulate", chain, "--param", "p.u=5", "--output", tmp_path / "x.csv", capsys=capsys)
+    assert rc == 2  # p.u is driven by src.y at every step: the override would do nothing
+    assert_says(err, "'p.u' is an input connected to src.y", "would have no effect", "remove the connection")
+    rc, _, err = cli("info", chain, "--param", "p.u=5", capsys=capsys)
+    assert rc == 2 and "connected to src.y" in err
+    rc, _, err = cli("simulate", chain, "--output", "", capsys=capsys)
+    assert rc == 2
+    assert_says(err, "--output '' names no file", "--output out/run.csv")
+    rc, _, err = cli("simulate", chain, "--progress", "--quiet", capsys=capsys)
+    assert rc == 2 and "--progress and --quiet contradict each other" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["system.ssp"]
+
+
+RUN_THEN_SIGTERM = """
+import os, signal, sys
+from trailarm.cosim.master import Master
+from trailarm.study.cli import entry
+real = Master.run
+def run(self, *a, **k):
+    results = real(self, *a, **k)
+    os.kill(os.getpid(), signal.SIGTERM)  # after the last step, before the command returns
+    return results
+Master.run = run
+sys.argv = ["trailarm", *sys.argv[1:]]
+entry()
+"""
+
+
+@row("R41")
+def test_console_failures_and_late_signals_never_fail_a_written_result(chain, tmp_path):
+    for n, redirect in enumerate(("closed", "full")):
+        out = tmp_path / f"r{n}.csv"
+        stdout = open("/dev/full", "w") if redirect == "full" else subprocess.DEVNULL  # noqa: SIM115
+        cmd = [sys.executable, "-m", "trailarm", "simulate", str(chain), "--quiet", "--output", str(out)]
+        if redirect == "closed":  # the shell's >&-: file descriptor 1 not open at all
+            proc = subprocess.run(["sh", "-c", 'exec "$@" >&-', "sh", *cmd], cwd=REPO, stderr=subprocess.PIPE,
+                                  text=True, timeout=120)
+        else:
+            proc = subprocess.run(cmd, cwd=REPO, stdout=stdout, stderr=subprocess.PIPE, text=True, timeout=120)
+            stdout.close()
+        assert proc.returncode == 0, proc.stderr
+        assert "Traceback" not in proc.stderr and "internal error" not in proc.stderr
+        if redirect == "full":
+            assert "warning: the console output could not be written" in proc.stderr
+        assert json.loads(out.with_name(out.name + ".json").read_text())["status"] == "completed"
+    proc = subprocess.run([sys.executable, "-c", RUN_THEN_SIGTERM, "simulate", str(chain), "--quiet", "--output",
+                           str(tmp_path / "late.csv")], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr  # was 143 for a complete result
+    assert "SIGTERM arrived after the last step; the results are complete" in proc.stderr
+    assert json.loads((tmp_path / "late.csv.json").read_text())["status"] == "completed"
+
+
+@row("R42")
+def test_a_broken_fmu_binary_is_bad_input_with_the_loaders_message(chain, tmp_path):
+    with zipfile.ZipFile(chain) as zf:
+        fmu = zf.read("resources/TstPass.fmu")
+    broken = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(fmu)) as src, zipfile.ZipFile(broken, "w") as dst:
+        for name in src.namelist():
+            dst.writestr(name, b"not an ELF file" if name.endswith(".so") else src.read(name))
+    bad = rezip(chain, tmp_path / "bad.ssp", replace={"resources/TstPass.fmu": broken.getvalue()})
+    proc = cli_proc("simulate", bad, "--output", tmp_path / "o.csv")
+    assert proc.returncode == 2, proc.stderr  # was 3, "internal error ... please report it"
+    assert_says(proc.stderr, "component 'p' (TstPass.fmu): the FMU's binary cannot be loaded on this platform",
+                "TstPass.so", "rebuild or re-export the FMU")
+    assert "internal error" not in proc.stderr
+    assert not (tmp_path / "o.csv").exists()
+
+
+@row("R43")
+def test_what_a_killed_run_leaves_is_removed_by_the_next_run_or_clean(chain, tmp_path, private_tmp):
+    out = tmp_path / "r.csv"
+    env = {**os.environ, "TMPDIR": str(private_tmp)}
+
+    def killed_run() -> int:
+        proc = subprocess.Popen([sys.executable, "-m", "trailarm", "simulate", str(chain), "--stop-time", "1000",
+                                 "--quiet", "--output", str(out)], cwd=REPO, env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        wait_for(lambda: any(tmp_path.glob(".r.csv.*.partial")))
+        proc.kill()  # SIGKILL: no cleanup at all
+        proc.wait(timeout=60)
+        leftovers = [p.name for p in [*private_tmp.iterdir(), *tmp_path.glob(".r.csv*")]]
+        assert any(f"pid{proc.pid}_" in n for n in leftovers) and f".r.csv.{proc.pid}.partial" in leftovers, \
+            leftovers  # every temporary name carries the pid
+        assert ".r.csv.lock" in leftovers
+        return proc.pid
+
+    killed_run()
+    proc = cli_proc("simulate", chain, "--quiet", "--output", out, env=env)  # the next run cleans up
+    assert proc.returncode == 0, proc.stderr
+    assert list(private_tmp.iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".r.csv")) == []
+    pid = killed_run()
+    proc = cli_proc("clean", tmp_path, env=env)  # or `trailarm clean`
+    assert proc.returncode == 0, proc.stderr
+    assert f".r.csv.{pid}.partial" in proc.stdout and f"pid{pid}_" in proc.stdout
+    assert list(private_tmp.iterdir()) == [] and not list(tmp_path.glob(".r.csv.*"))
+    live = private_tmp / f"cosim_ssp_pid{os.getpid()}_x"  # a live process's folder is never touched
+    live.mkdir()
+    assert cli_proc("clean", env=env).returncode == 0 and live.is_dir()
+
+
+def test_report_param_typo_leaves_nothing_in_tmpdir(private_tmp):
+    proc = cli_proc("report", "--param", "vehicle.road_hh=1", "--out", private_tmp.parent / "rep",
+                    env={"TMPDIR": str(private_tmp)})
+    assert proc.returncode == 2 and "did you mean 'vehicle.road_h'" in proc.stderr, proc.stderr
+    assert list(private_tmp.iterdir()) == []
+
+
+def _vehicle_spec(path: Path, grid: str = '"vehicle.road_h" = [0.01, 0.02, 0.03]') -> Path:
+    path.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\n[grid]\n{grid}\n')
+    return path
+
+
+class FakeEngine:
+    """Stands in for the Dask engine in-process (no FMU, no cluster): every job completes at once."""
+
+    calls: list[int] = []
+
+    def __init__(self, *a, **k):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        pass
+
+    def describe(self):
+        return {"kind": "fake"}
+
+    def map(self, jobs, on_result, should_stop=lambda: False):
+        FakeEngine.calls.append(len(jobs))
+        for j in range(len(jobs)):
+            on_result(j, {"status": "completed", "error": "", "wall_time": 0.01, "cpu_time": 0.01, "worker": "w",
+                          "metrics": {}})
+
+
+@row("R44")
+def test_sweeps_are_locked_journaled_and_checked_before_the_folder_is_made(tmp_path, monkeypatch):
+    from trailarm.study import sweep as sweep_mod
+    from trailarm.study.sweep_guard import SweepError, SweepLock, repair_journal
+
+    spec = _vehicle_spec(tmp_path / "s.toml")
+    out = tmp_path / "out"
+    for address, says in (("tcp://127.0.0.1:1", "cannot reach the Dask scheduler"),
+                          ("nonsense", "is not a Dask scheduler address")):
+        proc = cli_proc("sweep", spec, "--out", out, "--scheduler", address)
+        assert proc.returncode == 2, proc.stderr
+        assert_says(proc.stderr, says, "tcp://")
+        assert not out.exists()  # was: the folder with sweep.json stuck at "running"
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    proc = cli_proc("sweep", spec, "--out", a_file)
+    assert proc.returncode == 2 and f"--out {a_file} is a file, not a folder" in proc.stderr, proc.stderr
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(b'description = "\xe9t\xe9"\n')
+    proc = cli_proc("sweep", latin, "--out", out)
+    assert proc.returncode == 2 and f"{latin}: not UTF-8 text" in proc.stderr, proc.stderr
+    out.mkdir()
+    with SweepLock(out):  # a sweep running on DIR: the second is refused at once, naming the first
+        proc = cli_proc("sweep", spec, "--out", out)
+    assert proc.returncode == 2, proc.stderr
+    assert_says(proc.stderr, f"--out {out} is being used by another sweep (pid {os.getpid()})", "another --out")
+
+    # journal: complete lines only; a torn tail is cut before appending, no resumed row is lost
+    monkeypatch.setattr(sweep_mod, "Engine", FakeEngine)
+    log: list[str] = []
+    doc = sweep_mod.run_sweep(spec, out, progress=False, log=log.append)
+    journal = out / "journal.jsonl"
+    assert doc["counts"] == {"completed": 3}
+    lines = journal.read_bytes().splitlines(keepends=True)
+    journal.write_bytes(b"".join(lines[:2]) + lines[2][:25])  # killed while writing the third row
+    assert repair_journal(journal.with_name("nothing.jsonl")) == 0
+    doc = sweep_mod.run_sweep(spec, out, progress=False, log=log.append)
+    assert any("removed a torn last line" in m for m in log)
+    rows = [json.loads(line) for line in journal.read_text().splitlines()]  # every line parses
+    assert len(rows) == 3 and doc["to_run"] == 1 and doc["counts"] == {"completed": 3}
+
+    # disk full while journaling: the error names the path, nothing partial is left, the sweep resumes
+    out2 = tmp_path / "out2"
+    real_append = sweep_mod._append
+    calls = []
+
+    def full(path, row):
+        calls.append(1)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        real_append(path, row)
+
+    monkeypatch.setattr(sweep_mod, "_append", full)
+    with pytest.raises(SweepError, match=r"writing .*journal.jsonl failed: No space left on device.*run the same "
+                                         r"sweep again"):
+        sweep_mod.run_sweep(spec, out2, progress=False, log=log.append)
+    assert json.loads((out2 / "sweep.json").read_text())["status"] == "failed"  # not stuck at "running"
+    assert not list(out2.rglob("*.partial")) and not (out2 / ".sweep.lock").exists()
+    monkeypatch.setattr(sweep_mod, "_append", real_append)
+    FakeEngine.calls.clear()
+    doc = sweep_mod.run_sweep(spec, out2, progress=False, log=log.append)
+    assert FakeEngine.calls == [2] and doc["counts"] == {"completed": 3}  # only the unrecorded runs again
+
+    def no_space(path, data):
+        raise sweep_mod.write_failure(path, OSError(28, "No space left on device"))
+
+    monkeypatch.setattr(sweep_mod, "_atomic_write", no_space)
+    with pytest.raises(SweepError, match=r"writing .*out3/sweep.json failed: No space left on device"):
+        sweep_mod.run_sweep(spec, tmp_path / "out3", progress=False, log=log.append)
+
+
+@row("R45")
+def test_a_package_with_two_entries_of_one_name_is_refused(chain, tmp_path, capsys):
+    with zipfile.ZipFile(chain) as zf:
+        entries = [(n, zf.read(n)) for n in zf.namelist()]
+    dup = tmp_path / "dup.ssp"
+    with zipfile.ZipFile(dup, "w") as zf:
+        for name, data in entries:
+            zf.writestr(name, data)
+        with pytest.warns(UserWarning, match="Duplicate name"):
+            zf.writestr("SystemStructure.ssd", b"<other/>")
+    rc, _, err = cli("simulate", dup, "--output", tmp_path / "x.csv", capsys=capsys)
+    assert rc == 2
+    assert_says(err, "dup.ssp", "two entries named 'SystemStructure.ssd'", "repack it with one entry per name")
+
+
+DIRECT_HOST = """
+import os, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu, name, value = sys.argv[1], sys.argv[2], int(sys.argv[3])
+md = read_model_description(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+s = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier,
+              instanceName="q")
+s.instantiate(loggingOn=True)
+s.setupExperiment(startTime=0.0)
+s.setInteger([vr[name]], [value])
+s.enterInitializationMode()
+try:
+    s.exitInitializationMode()
+    print("ACCEPTED")
+except Exception as exc:
+    print("REFUSED", exc)
+sys.stdout.flush()
+os._exit(0)
+"""
+
+
+@pytest.mark.parametrize(("fmu", "name"), [("QuarterCar", "n_sub"), ("Vehicle", "road_seed"),
+                                         ("AlqController", "gain_update_steps"),
+                                         ("AlqControllerNative", "gain_update_steps")])
+def test_the_fmus_refuse_values_outside_their_declared_range_from_any_host(fmu, name):
+    """A host that ignores min/max (fmpy's raw calls here) gets fmi2Error at exitInitializationMode, never a run:
+    the check that 1661992959 sub-steps (a wrapped 1e20) cannot hang the FMU."""
+    path = REPO / "build" / "fmus" / f"{fmu}.fmu"
+    for value, verdict in ((1661992959 if name == "n_sub" else -1, "REFUSED"), (1, "ACCEPTED")):
+        proc = subprocess.run([sys.executable, "-c", DIRECT_HOST, str(path), name, str(value)], capture_output=True,
+                              text=True, cwd=REPO, timeout=120)
+        assert verdict in proc.stdout, proc.stdout + proc.stderr
+        if verdict == "REFUSED":  # the model's own message where it has one (AlqParams), else the declared range
+            text = proc.stdout + proc.stderr
+            assert (f"{name} = {value} is outside its declared range" in text
+                    or f"AlqParams.{name} must be >= 1 (got {value})" in text), text
+
+
+@row("R43")
+def test_a_sweep_killed_with_sigkill_leaves_nothing_after_the_resume(tmp_path, private_tmp):
+    spec = tmp_path / "k.toml"
+    spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\nrecord = ["vehicle.acc_driver"]\n[grid]\n'
+                    f'"vehicle.road_h" = [0.01, 0.02, 0.03, 0.04]\n')
+    out = tmp_path / "out"
+    env = {**os.environ, "TMPDIR": str(private_tmp)}
+    cmd = [sys.executable, "-m", "trailarm", "sweep", str(spec), "--out", str(out), "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        wait_for(lambda: (out / "journal.jsonl").is_file() and (out / "journal.jsonl").stat().st_size > 0, 240)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its cluster, without any cleanup
+        proc.wait(timeout=60)
+    cache = private_tmp / f"trailarm-sweep-{os.getuid()}"
+    assert (out / ".sweep.lock").exists() and any(cache.glob("runner-*"))  # what the kill left
+    done = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert json.loads((out / "sweep.json").read_text())["counts"] == {"completed": 4}
+    left = [p for p in [*out.rglob("*"), *private_tmp.rglob("*")]
+            if re.search(r"\.partial$|\.lock$|runner-\d+-|_pid\d+_", p.name) and "dask-scratch-space" not in str(p)]
+    assert left == []  # 0 stale files of dead processes (Dask's own global.lock/purge.lock excepted)
+    assert len((out / "journal.jsonl").read_text().splitlines()) == 4
+
+
+@row("R12")
+def test_keep_temp_prints_each_kept_folder_once_and_no_later_run_removes_them(chain, tmp_path, private_tmp):
+    env = {**os.environ, "TMPDIR": str(private_tmp)}
+    proc = cli_proc("simulate", chain, "--keep-temp", "--quiet", "--output", tmp_path / "k.csv", env=env)
+    assert proc.returncode == 0, proc.stderr
+    printed = re.findall(r"kept .* in (\S+)", proc.stderr)
+    kept = sorted(str(p) for p in private_tmp.iterdir())
+    assert sorted(printed) == kept and len(kept) == 3, (printed, kept)  # the package and two FMU extractions
+    assert cli_proc("clean", env=env).returncode == 0  # its pid is dead now, but the folders were kept on purpose
+    assert cli_proc("simulate", chain, "--quiet", "--output", tmp_path / "k2.csv", env=env).returncode == 0
+    assert sorted(str(p) for p in private_tmp.iterdir()) == kept
+
+
+@row("R44")
+def test_a_run_whose_series_cannot_be_written_is_lost_with_the_path_and_rerun(tmp_path, monkeypatch):
+    from trailarm.study import sweep as sweep_mod
+
+    class SeriesEngine(FakeEngine):
+        def map(self, jobs, on_result, should_stop=lambda: False):
+            FakeEngine.calls.append(len(jobs))
+            for j in range(len(jobs)):
+                on_result(j, {"status": "completed", "error": "", "wall_time": 0.01, "cpu_time": 0.01,
+                              "worker": "w", "metrics": {},
+                              "series": {"names": ["vehicle.acc_driver"], "types": {}, "time": [0.0, 0.001],
+                                         "data": {"vehicle.acc_driver": [0.0, 1.0]}}})
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(f'system = "{VEHICLE_SSP}"\nstop_time = 2.0\nrecord = ["vehicle.acc_driver"]\n[grid]\n'
+                    f'"vehicle.road_h" = [0.01, 0.02]\n')
+    out = tmp_path / "out"
+    monkeypatch.setattr(sweep_mod, "Engine", SeriesEngine)
+    real = sweep_mod._write_series
+
+    def full(path, series):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(sweep_mod, "_write_series", full)
+    doc = sweep_mod.run_sweep(spec, out, progress=False, log=lambda m: None)
+    assert doc["counts"] == {"lost": 2}
+    rows = [json.loads(line) for line in (out / "journal.jsonl").read_text().splitlines()]
+    assert all(r["status"] == "lost" and "runs/" in r["error"] and "No space left on device" in r["error"]
+               for r in rows), rows
+    monkeypatch.setattr(sweep_mod, "_write_series", real)
+    FakeEngine.calls.clear()
+    doc = sweep_mod.run_sweep(spec, out, progress=False, log=lambda m: None)  # space again: the lost runs rerun
+    assert FakeEngine.calls == [2] and doc["counts"] == {"completed": 2}
+    assert len(list((out / "runs").glob("*.csv"))) == 2 and not list(out.rglob("*.partial"))

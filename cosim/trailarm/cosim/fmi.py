@@ -22,8 +22,10 @@ from __future__ import annotations
 
 import ctypes
 import itertools
+import os
 import re
 import shutil
+import sys
 import tempfile
 import zipfile
 import zlib
@@ -34,6 +36,8 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from trailarm.errors import TrailarmError
+
+from .typecheck import declared_range
 
 #: FMI 2.0 status codes (fmi2Status)
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
@@ -62,6 +66,10 @@ def status_name(status: int) -> str:
 
 class FmuFormatError(TrailarmError, ValueError):
     """An ``.fmu`` file that is missing, not a ZIP, or not an FMI 2.0 co-simulation FMU."""
+
+
+class FmuLoadError(FmuFormatError):
+    """An FMU binary the platform loader refuses (broken, wrong architecture): bad input, with the loader's message."""
 
 
 class LogRecord(NamedTuple):
@@ -115,6 +123,9 @@ class Variable:
     start: Any
     unit: str | None
     description: str | None
+    min: float | int | None = None  # declared range (the variable's or its declared type's), None = undeclared
+    max: float | int | None = None
+    items: tuple[int, ...] = ()  # Enumeration: the declared item values
 
 
 @dataclass
@@ -217,7 +228,7 @@ def read_model(path: str | Path) -> ModelInfo:
                 variability=v.variability or ("continuous" if v.type == "Real" else "discrete"), initial=v.initial,
                 start=_typed_start(v.type, v.start),
                 unit=getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None),
-                description=v.description)
+                description=v.description, **declared_range(v))
         inputs = tuple(v.name for v in variables.values() if v.causality == "input")
         feedthrough: dict[str, tuple[str, ...]] = {}
         for unknown in md.outputs:
@@ -306,7 +317,8 @@ class FmuArchive:
         from .archive import ArchiveError, open_zip, safe_extract
 
         self.model = model
-        self.directory = Path(tempfile.mkdtemp(prefix=f"cosim_{model.model_identifier}_", dir=parent))
+        self.directory = Path(tempfile.mkdtemp(prefix=f"cosim_{model.model_identifier}_pid{os.getpid()}_",
+                                                   dir=parent))  # the pid: cosim/stale.py
         try:
             with open_zip(Path(model.path)) as zf:
                 safe_extract(zf, self.directory, model.path)
@@ -317,6 +329,11 @@ class FmuArchive:
             shutil.rmtree(self.directory, ignore_errors=True)
             raise
         self.instances: list[Instance] = []  # the live (not yet freed) instances
+
+    def keep(self) -> bool:
+        """Keep the extraction (``--keep-temp``), marked as not a leftover (cosim/stale.py); True the first time."""
+        from .stale import mark_kept
+        return mark_kept(self.directory)
 
     def cleanup(self) -> None:
         """Remove the extraction directory (call after every instance was freed)."""
@@ -366,8 +383,16 @@ class Instance:
         self.env = next(_ENV_IDS)
         self.messages: deque[LogRecord] = deque(maxlen=log_capacity)
         self.warnings: list[LogRecord] = []  # every fmi2Warning message (first 100), whatever else was logged
-        self.slave = FMU2Slave(guid=self.model.guid, unzipDirectory=str(archive.directory),
-                               modelIdentifier=self.model.model_identifier, instanceName=name)
+        try:
+            self.slave = FMU2Slave(guid=self.model.guid, unzipDirectory=str(archive.directory),
+                                   modelIdentifier=self.model.model_identifier, instanceName=name)
+        except Exception as exc:  # fmpy raises a plain Exception with the loader's (dlerror) text
+            text = " ".join(str(exc).split())
+            if not (isinstance(exc, OSError) or "shared library" in text or "cannot open" in text):
+                raise
+            raise FmuLoadError(f"component '{name}' ({Path(self.model.path).name}): the FMU's binary cannot be loaded "
+                               f"on this platform: {text}; rebuild or re-export the FMU for this platform "
+                               f"({sys.platform})") from None
         self.functions = self.slave._functions  # raw ctypes pointers with argtypes set by FMPy
         self.component = None
         self.state = "created"

@@ -200,7 +200,13 @@ class Master:
                            f"{var_name!r}{_hint(cname, var_name, model.variables)}")
         if not settable(var):
             raise SspError(f"{where}: '{qualified}' (causality {var.causality}) cannot be set before initialization")
-        pv = as_parameter_value(var, value, where)
+        driver = next((c for c in self.system.connections if (c.end_element, c.end_connector) == (cname, var_name)),
+                      None)
+        if driver is not None:  # the connection would overwrite it at every step: the override would do nothing
+            raise SspError(f"{where}: '{qualified}' is an input connected to {driver.start_element}."
+                           f"{driver.start_connector}, which sets it at every step, so an override would have no "
+                           f"effect; override the source's parameters instead, or remove the connection from the SSD")
+        pv = as_parameter_value(var, value, where)  # typed and range-checked (cosim/typecheck.py)
         self.parameters.setdefault(cname, {})[var_name] = coerce(var, pv, where)
         self.parameter_origins[qualified] = "override"
 
@@ -564,7 +570,8 @@ class Master:
         for archive in self._archives.values():
             # also after fmi2Fatal: the still-mapped library survives the removal of its file (POSIX)
             if self.keep_temp:
-                self.log(f"kept the extraction of {archive.model.path.name} in {archive.directory}")
+                if archive.keep():  # marked as kept (cosim/stale.py leaves it alone); logged once
+                    self.log(f"kept the extraction of {archive.model.path.name} in {archive.directory}")
             else:
                 archive.cleanup()
 

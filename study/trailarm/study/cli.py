@@ -50,9 +50,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from trailarm.cosim.master import Master, StopOnSignals
     from trailarm.cosim.recorder import ProgressBar, Recorder
     from trailarm.cosim.ssp import load_system
+    from trailarm.cosim.stale import clean as clean_stale
+    from trailarm.study.console import say
     from trailarm.study.master_cli import algorithm_options
 
     params = _parse_params(args.param)
+    if args.progress and args.quiet:
+        raise UsageError("--progress and --quiet contradict each other; give one of them")
+    if args.output is not None and not args.output.strip():
+        raise UsageError("--output '' names no file; give a CSV path, e.g. --output out/run.csv, or leave out "
+                            "--output to run without writing results")
+    clean_stale([Path(args.output).parent] if args.output else [])  # what killed runs left (cosim/stale.py)
     if args.stop_time is not None and not math.isfinite(args.stop_time):
         raise UsageError(f"--stop-time {args.stop_time!r} is not finite; give the stop time in seconds, e.g. 5")
     if args.decimation < 1:
@@ -89,22 +97,39 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                 if args.keep_temp and system.workdir is not None:
                     print(f"kept the unpacked package in {system.workdir}", file=sys.stderr)
                 system.close(keep_temp=args.keep_temp)
+    # the results are written: from here on a console failure (stdout closed or full) is a warning, never the exit
+    # code (study/console.py)
     if args.output:  # the Recorder streamed the CSV and renamed it and its JSON sidecar into place
-        print(f"wrote {args.output} and {args.output}.json (status {results.status})")
+        say(f"wrote {args.output} and {args.output}.json (status {results.status})")
     meta = results.meta
     for text in meta.get("warnings") or []:
-        _warn(text)
+        say(f"warning: {text}", err=True)
     rtf = meta.get("real_time_factor")
-    print(f"{results.status}: {len(results.time)} samples to t = {results.time[-1]:.6g} s, "
-          f"step {meta.get('step_size')} s, {meta.get('algorithm')}, wall {meta.get('wall_time', float('nan')):.3f} s, "
-          f"real-time factor {rtf if rtf is not None else float('nan'):.1f} (simulated time / stepping wall time)")
-    if guard.signum is not None:
-        print(f"interrupted by {signal.Signals(guard.signum).name} at t = {results.time[-1]:.6g} s: the results "
-              f"up to there were kept (status {results.status!r})", file=sys.stderr)
+    say(f"{results.status}: {len(results.time)} samples to t = {results.time[-1]:.6g} s, "
+        f"step {meta.get('step_size')} s, {meta.get('algorithm')}, wall {meta.get('wall_time', float('nan')):.3f} s, "
+        f"real-time factor {rtf if rtf is not None else float('nan'):.1f} (simulated time / stepping wall time)")
+    if guard.signum is not None and results.status != "completed":
+        say(f"interrupted by {signal.Signals(guard.signum).name} at t = {results.time[-1]:.6g} s: the results "
+            f"up to there were kept (status {results.status!r})", err=True)
         return int(guard.exit_code if guard.exit_code is not None else 128 + guard.signum)
+    if guard.signum is not None:  # after the last step: the result is complete, the signal changed nothing
+        say(f"note: {signal.Signals(guard.signum).name} arrived after the last step; the results are complete",
+            err=True)
     if results.status != "completed":
-        print(f"trailarm simulate: error: {results.error}", file=sys.stderr)
+        say(f"trailarm simulate: error: {results.error}", err=True)
         return 1
+    return 0
+
+
+def cmd_clean(args: argparse.Namespace) -> int:
+    """Remove what killed runs left: temp folders of dead processes, their partial files and unheld locks."""
+    from trailarm.cosim.stale import clean
+    from trailarm.study.sweep_runner import cache_dir
+
+    removed = clean(args.folder, temp_folders=[cache_dir(create=False)])
+    for path in removed:
+        print(f"removed {path}")
+    print(f"{len(removed)} leftover(s) of dead runs removed" if removed else "nothing to clean")
     return 0
 
 
@@ -163,7 +188,8 @@ def _add_package_flags(p: argparse.ArgumentParser) -> None:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from trailarm.study.sweep import sweep_main
 
-    return sweep_main(args.spec, args.out, args.workers, args.scheduler, args.force, args.plot, args.quiet)
+    return sweep_main(args.spec, args.out, args.workers, args.scheduler, args.force, args.plot, args.quiet,
+                      max_runs=args.max_runs)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -226,6 +252,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "the full report: representative subset of studies/sets/heldout.toml, every baseline)")
     p.set_defaults(func=cmd_report)
 
+    p = sub.add_parser("clean", help="remove what killed runs left: temporary folders in $TMPDIR, partial files "
+                       "and unheld locks beside outputs (only those of dead processes)")
+    p.add_argument("folder", nargs="*", help="output folders to clean too (partial files and locks)")
+    p.set_defaults(func=cmd_clean)
+
     p = sub.add_parser("sweep", help="a parameter study or Monte Carlo from a TOML spec, on Dask (docs/sweeps.md)")
     p.add_argument("spec", nargs="?", help="SPEC.toml (see studies/)")
     p.add_argument("--out", default=None, help="results folder (results.parquet/.csv, runs/, sweep.json)")
@@ -234,6 +265,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="run again the runs that are already finished")
     p.add_argument("--plot", default=None, metavar="DIR", help="plot the results in DIR (no runs)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--max-runs", type=int, default=100_000, metavar="N",
+                   help="refuse a study of more than N runs before expanding it (default 100000)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("margins", help="stability margins of each ALQ channel of an SSP (loop at the torque input)")
@@ -297,9 +330,10 @@ def entry() -> None:
     pythonfmu 0.7.0's library destructor can corrupt the heap at process exit and abort a finished run
     (docs/performance.md); everything the CLI writes is closed before ``main`` returns.
     """
+    from trailarm.study.console import flush_all
+
     rc = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    flush_all()  # a closed or full console never turns the exit code into a traceback (study/console.py)
     os._exit(rc)
 
 

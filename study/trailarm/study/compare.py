@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from trailarm.study.console import say
 from trailarm.study.errors import MissingInputError, UsageError
 
 
@@ -92,18 +93,17 @@ def compare_main(result: str, reference: str, signals: list[str] | None, tol: fl
     report["passed"] = passed
     text = json.dumps(report, indent=2, sort_keys=True)
     if json_out == "-":
-        print(text)
+        say(text)
     else:
-        print(table(report))
+        say(table(report))
         if report["interpolated"]:
-            print("note: the time grids differ: the reference was interpolated linearly")
+            say("note: the time grids differ: the reference was interpolated linearly")
         if json_out:
             Path(json_out).write_text(text + "\n")
-            print(f"wrote {json_out}")
+            say(f"wrote {json_out}")
     if tol is not None:
         verdict = "within" if passed else "OVER"
-        print(f"worst: {report['worst']} max/range {report['nmax']:.3e} {verdict} --tol {tol:g}",
-              file=None if passed else __import__("sys").stderr)
+        say(f"worst: {report['worst']} max/range {report['nmax']:.3e} {verdict} --tol {tol:g}", err=not passed)
     return 0 if passed else 1
 
 

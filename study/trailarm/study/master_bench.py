@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from trailarm.study.console import say
 from trailarm.study.errors import UsageError
 from trailarm.study.testsystems import NAMES, SYSTEMS, exact, write_test_ssp
 
@@ -163,7 +164,7 @@ def observed_orders(rows: list[dict[str, Any]]) -> dict[str, dict[str, float | N
 
 
 def run_bench(out_dir: Path, quick: bool = False, systems: list[str] | None = None,
-              algorithms: list[str] | None = None, libcosim: bool | None = None, log=print) -> dict[str, Any]:
+              algorithms: list[str] | None = None, libcosim: bool | None = None, log=say) -> dict[str, Any]:
     """Run the study into ``out_dir``; returns the JSON summary (``checks_passed`` tells the verdict)."""
     from trailarm.fmus.testsys_build import build_test_fmus
 

@@ -9,6 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from trailarm.study.console import say
 from trailarm.study.errors import UsageError
 
 ALGORITHM_CHOICES = ["gauss-seidel", "jacobi", "iterative"]
@@ -67,7 +68,7 @@ def cmd_reference(args: argparse.Namespace) -> int:
     res, how = make_reference(args.system, args.stop_time, args.parse_params(args.param), method=args.method,
                               step=args.step, refine=args.refine, record=args.record or None)
     res.to_csv(out)
-    print(f"wrote {out} and {out}.json: {how['method']} reference, {len(res.time)} samples to "
+    say(f"wrote {out} and {out}.json: {how['method']} reference, {len(res.time)} samples to "
           f"t = {res.time[-1]:.6g} s ({how.get('description', '')})")
     return 0
 

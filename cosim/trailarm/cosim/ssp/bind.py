@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..fmi import Variable
+from ..typecheck import ParameterValueError, check_value, parse_text
 from .model import ParameterValue, SspError, System, suggest
 
 
@@ -76,12 +77,11 @@ def coerce(var: Variable, pv: ParameterValue, where: str) -> Any:
     value, vtype = pv.value, pv.type
     if vtype == "Enumeration":
         vtype = "Integer"
-    if ftype == vtype:
-        if ftype == "Real":
-            return float(value)
-        return value
-    if ftype == "Real" and vtype == "Integer":  # lossless widening
-        return float(value)
+    if ftype == vtype or (ftype == "Real" and vtype == "Integer"):  # same type, or lossless widening
+        try:  # FMI type range and declared min/max (cosim/typecheck.py), before any FMU is loaded
+            return check_value(var, value, given=value)
+        except ParameterValueError as exc:
+            raise SspError(f"{where}: {exc}") from None
     raise SspError(f"{where}: value {value!r} is ssv:{pv.type} but FMU variable {var.name!r} is {var.type}; write "
                    f"<ssv:{var.type} value=\"...\"/>")
 
@@ -91,7 +91,10 @@ def as_parameter_value(var: Variable, value: Any, where: str) -> ParameterValue:
     the variable's type, a Python or numpy scalar keeps its own type (checked later by :func:`coerce`)."""
     if isinstance(value, str) and var.type != "String":
         type_ = "Integer" if var.type == "Enumeration" else var.type
-        return ParameterValue(parse_literal(type_, value, where), type_)
+        try:  # typed and range-checked, the message names the text as given (cosim/typecheck.py)
+            return ParameterValue(parse_text(var, value), type_)
+        except ParameterValueError as exc:
+            raise SspError(f"{where}: {exc}") from None
     if isinstance(value, ParameterValue):
         return value
     try:

@@ -61,7 +61,7 @@ class SixWheelFace(TrailarmSlave):
 
     def add_torque_limit(self) -> None:
         self.add_real("tau_max", "parameter", "N.m", f"actuator torque limit +-tau_max of the four arms; {UNLIMITED:g} "
-                      "= ideal actuator (the paper's simulations)", start=UNLIMITED)
+                      "= ideal actuator (the paper's simulations)", start=UNLIMITED, min=0.0)
 
     def add_inputs_and_outputs(self, output_units: Mapping[str, str]) -> None:
         """One torque input per actuated arm, then every output of the engine (all without feedthrough)."""

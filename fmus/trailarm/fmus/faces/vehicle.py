@@ -88,7 +88,8 @@ class Vehicle(SixWheelFace):
         install_exit_guard(kwargs.get("resources"), "Vehicle")  # pythonfmu 0.7.0 exit-path fix (exit_guard.py)
         self.add_vehicle_parameters(VehicleParams())
         self.add_torque_limit()
-        self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1)
+        self.add_integer("n_sub", "parameter", "RK4 sub-steps per 1 ms communication step", start=1,
+                         min=1, max=1000)
         add_road_parameters(self, "bump", VEHICLE_ROAD_KINDS, V_REF)
         add_envelope_parameters(self)
         add_realism_parameters(self, REALISM_UNITS, REALISM_DESCRIPTIONS, REALISM_UNITS, UNLIMITED)

@@ -22,6 +22,7 @@ from ...plant.exudyn_vehicle import OUTPUT_UNITS, ExudynVehicle, RearGeometry
 from ...plant.roads import V_REF, make_road
 from ...plant.vehicle_params import VehicleParams
 from ..envelope import add_envelope_parameters
+from ..exit_guard import PythonThread
 from ..exit_guard import install as install_exit_guard
 from .plant_vars import VEHICLE_ROAD_KINDS, add_road_parameters, make_road_from
 from .six_wheel import SixWheelFace
@@ -101,12 +102,14 @@ class VehicleExudyn(SixWheelFace):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         install_exit_guard(kwargs.get("resources"), "VehicleExudyn")  # pythonfmu 0.7.0 exit-path fix (exit_guard.py)
+        self._py = PythonThread()  # Exudyn's pybind11 calls on a Python-started thread in a C host (exit_guard.py)
         self.add_vehicle_parameters(VehicleParams())
         rg = RearGeometry()
         for name, (fname, unit, text) in REAR_GEOMETRY.items():
             self.add_real(name, "parameter", unit, text, start=float(getattr(rg, fname)))
         self.add_torque_limit()
-        self.add_integer("n_sub", "parameter", "generalized-alpha steps per 1 ms communication step", start=1)
+        self.add_integer("n_sub", "parameter", "generalized-alpha steps per 1 ms communication step", start=1,
+                         min=1, max=1000)
         self.add_real("spectral_radius", "parameter", "1", "generalized-alpha spectral radius rho_inf (1 = no "
                       "numerical damping)", start=0.9)
         add_road_parameters(self, "bump", VEHICLE_ROAD_KINDS, V_REF)
@@ -115,6 +118,18 @@ class VehicleExudyn(SixWheelFace):
         self.model = None
 
     def build_model(self) -> None:
+        self._py.call(self._build_model)
+
+    def advance(self, t: float, h: float) -> None:
+        self._py.call(super().advance, t, h)
+
+    def model_state(self):
+        return self._py.call(super().model_state)
+
+    def set_model_state(self, state) -> None:
+        self._py.call(super().set_model_state, state)
+
+    def _build_model(self) -> None:
         n_sub = int(self.n_sub)
         if n_sub < 1:
             raise ParameterError(f"n_sub must be an integer >= 1 (got {n_sub})")
