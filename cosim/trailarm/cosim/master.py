@@ -108,8 +108,7 @@ class Master:
         uses (and adds to) them and never removes them, so that a process running many systems of the same FMUs
         extracts each FMU once (the caller calls ``FmuArchive.cleanup``). Default: the master's own extractions,
         removed when it closes.
-    algorithm_options : of :mod:`.algorithms`: iterative, multirate (``component_steps``), ``extrapolate`` (Jacobi);
-        their statistics land in ``meta["algorithm_stats"]``.
+    algorithm_options : of :mod:`.algorithms` (iterative, multirate, extrapolation); stats: ``meta["algorithm_stats"]``.
 
     Use as a context manager, or call :meth:`close`; :meth:`run` closes the instances itself when it returns.
     """
@@ -117,8 +116,7 @@ class Master:
     def __init__(self, system: System | str | Path, algorithm: str | None = None, step_size: float | None = None,
                  params: dict[str, object] | None = None, observers: Iterable[Any] | None = None,
                  log: Callable[[str], None] | None = None, max_init_iterations: int = 100,
-                 init_tolerance: float = 1e-12, keep_temp: bool = False,
-                 archives: dict[Path, FmuArchive] | None = None,
+                 init_tolerance: float = 1e-12, keep_temp: bool = False, archives: dict[Path, FmuArchive] | None = None,
                  algorithm_options: dict[str, Any] | None = None) -> None:
         self._own_system = not isinstance(system, System)
         if not isinstance(system, System):
@@ -132,8 +130,7 @@ class Master:
         self.algorithm = algorithm or system.algorithm or "gauss-seidel"
         if self.algorithm not in ALGORITHMS:
             raise SspError(f"algorithm {self.algorithm!r} is not one of {', '.join(ALGORITHMS)}")
-        self.algorithm_options = dict(algorithm_options or {})
-        self.algorithm_stats: dict[str, Any] = {}
+        self.algorithm_options, self.algorithm_stats = dict(algorithm_options or {}), dict[str, Any]()
         h = step_size if step_size is not None else system.step_size
         if h is None:
             raise SspError(f"{system.source or system.name}: no step size: add the OSP annotation (ssc:Annotation "
