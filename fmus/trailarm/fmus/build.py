@@ -171,7 +171,7 @@ def project_fmus() -> dict[str, tuple[Path, dict[str, Path], list[Path]]]:
 
 
 #: FMUs built from C sources (fmus/native_build.py), after the pythonfmu ones
-NATIVE_FMUS = ("AlqControllerNative",)
+NATIVE_FMUS = ("AlqControllerNative", "QuarterCarNative")
 
 
 def build_project_fmus(out_dir: Path, names: list[str] | None = None, log=print) -> list[Path]:
@@ -182,6 +182,21 @@ def build_project_fmus(out_dir: Path, names: list[str] | None = None, log=print)
         raise FmuBuildError(f"unknown FMU name(s) {unknown}; known: {sorted([*table, *NATIVE_FMUS])}")
     built = []
     for name in names or [*table, *NATIVE_FMUS]:
+        if name in NATIVE_FMUS and name != "AlqControllerNative":  # native plants (fmus/native_plant_build.py)
+            from trailarm.fmus.native_plant_build import NATIVE_PLANTS, build_native_plant_fmu
+
+            twin = NATIVE_PLANTS[name].reference
+            reference = Path(out_dir) / f"{twin}.fmu"
+            if reference.is_file() and (names is None or twin in names):
+                path = build_native_plant_fmu(name, out_dir, reference, log=log)
+            else:
+                with tempfile.TemporaryDirectory(prefix="trailarm_ref_") as tmp:
+                    script, bundle, modules = table[twin]
+                    path = build_native_plant_fmu(name, out_dir, build_fmu(script, Path(tmp), bundle, modules),
+                                                  log=log)
+            log(f"built and validated {path}")
+            built.append(path)
+            continue
         if name in NATIVE_FMUS:
             from trailarm.fmus.native_build import REFERENCE, build_native_fmu
 

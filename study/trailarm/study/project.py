@@ -61,6 +61,12 @@ DERIVED_SYSTEMS: dict[str, DerivedSystem] = {
         base="vehicle", fmus={"AlqController.fmu": "AlqControllerNative.fmu"}, name="VehicleAlqNative",
         description="9-DOF 6x6 vehicle (vehicle) and four native adaptive LQ channels (ctrl_FL, ctrl_FR, ctrl_ML, "
                     "ctrl_MR)"),
+    # no Python at all (issue 19): the native plant and the native controller
+    "quarter_car_all_native": DerivedSystem(
+        base="quarter_car", fmus={"QuarterCar.fmu": "QuarterCarNative.fmu",
+                                  "AlqController.fmu": "AlqControllerNative.fmu"},
+        name="QuarterCarAlqAllNative",
+        description="trailing-arm quarter car (QuarterCarNative) and a native adaptive LQ channel: no Python needed"),
     # the swap (issue 14): the same system with the plant rebuilt in Exudyn; its theta0 come from OUR plant
     "vehicle_exudyn": DerivedSystem(
         base="vehicle", fmus={"Vehicle.fmu": "VehicleExudyn.fmu"}, name="VehicleExudynAlq",

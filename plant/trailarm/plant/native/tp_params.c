@@ -8,15 +8,49 @@
 
 const char *tp_repr(double v, char *buf)
 {
-    int prec;
+    /* Python's repr: the shortest digits that round-trip, fixed notation for 1e-4 <= |v| < 1e16, else d.ddde+XX */
+    char tmp[40], digits[20];
+    int prec, e = 0, nd = 0, i;
+    const char *p;
     if (isnan(v)) return strcpy(buf, "nan");
     if (isinf(v)) return strcpy(buf, v > 0 ? "inf" : "-inf");
+    if (v == 0.0) return strcpy(buf, signbit(v) ? "-0.0" : "0.0");
     for (prec = 1; prec <= 17; ++prec) {
-        snprintf(buf, 32, "%.*g", prec, v);
-        if (strtod(buf, NULL) == v) break;
+        snprintf(tmp, sizeof(tmp), "%.*e", prec - 1, v);
+        if (strtod(tmp, NULL) == v) break;
     }
-    /* Python writes 1.0 (not 1), 1e+30 stays, 0.001 stays */
-    if (!strpbrk(buf, ".eni")) strcat(buf, ".0");
+    for (p = tmp; *p && *p != 'e'; ++p)
+        if (*p >= '0' && *p <= '9') digits[nd++] = *p;
+    digits[nd] = 0;
+    while (nd > 1 && digits[nd - 1] == '0') digits[--nd] = 0;
+    e = atoi(p + 1);
+    i = 0;
+    if (v < 0) buf[i++] = '-';
+    if (e >= -4 && e < 16) {
+        int k;
+        if (e >= 0) {
+            for (k = 0; k <= e; ++k) buf[i++] = k < nd ? digits[k] : '0';
+            buf[i++] = '.';
+            if (nd > e + 1)
+                for (k = e + 1; k < nd; ++k) buf[i++] = digits[k];
+            else
+                buf[i++] = '0';
+        } else {
+            buf[i++] = '0';
+            buf[i++] = '.';
+            for (k = 0; k < -e - 1; ++k) buf[i++] = '0';
+            for (k = 0; k < nd; ++k) buf[i++] = digits[k];
+        }
+        buf[i] = 0;
+    } else {
+        buf[i++] = digits[0];
+        if (nd > 1) {
+            buf[i++] = '.';
+            memcpy(buf + i, digits + 1, (size_t)(nd - 1));
+            i += nd - 1;
+        }
+        snprintf(buf + i, 8, "e%c%02d", e < 0 ? '-' : '+', e < 0 ? -e : e);
+    }
     return buf;
 }
 

@@ -117,7 +117,7 @@ static int configure(TpActuator *a, double dt, char *msg, size_t len)
     }
     if (nd > TP_ACT_FIFO_MAX) {
         snprintf(msg, len, "actuator_delay = %s s is longer than the native plant's limit of %d steps of %s s; "
-                 "use a shorter delay or the Python plant FMU", tp_repr(a->delay, r1), TP_ACT_FIFO_MAX,
+                 "use a shorter delay", tp_repr(a->delay, r1), TP_ACT_FIFO_MAX,
                  tp_repr(dt, r2));
         return -1;
     }
