@@ -171,7 +171,7 @@ def project_fmus() -> dict[str, tuple[Path, dict[str, Path], list[Path]]]:
 
 
 #: FMUs built from C sources (fmus/native_build.py), after the pythonfmu ones
-NATIVE_FMUS = ("AlqControllerNative", "QuarterCarNative")
+NATIVE_FMUS = ("AlqControllerNative", "QuarterCarNative", "VehicleNative")
 
 
 def build_project_fmus(out_dir: Path, names: list[str] | None = None, log=print) -> list[Path]:

@@ -53,6 +53,10 @@ NATIVE_PLANTS: dict[str, NativePlant] = {
         name="QuarterCarNative", reference="QuarterCar", wrapper=("qc_fmu.c", "qc_fmu_vars.h"),
         vars_header="qc_fmu_vars.h", macro="QC_FMU_VARIABLES", guid_header="qc_fmu_guid.h", guid_macro="QC_FMU_GUID",
         description="Native C build of the quarter car (no Python needed). "),
+    "VehicleNative": NativePlant(
+        name="VehicleNative", reference="Vehicle", wrapper=("vh_fmu.c", "vh_fmu_vars.h"),
+        vars_header="vh_fmu_vars.h", macro="VH_FMU_VARIABLES", guid_header="vh_fmu_guid.h", guid_macro="VH_FMU_GUID",
+        description="Native C build of the 9-DOF vehicle (no Python needed). "),
 }
 
 

@@ -67,6 +67,11 @@ DERIVED_SYSTEMS: dict[str, DerivedSystem] = {
                                   "AlqController.fmu": "AlqControllerNative.fmu"},
         name="QuarterCarAlqAllNative",
         description="trailing-arm quarter car (QuarterCarNative) and a native adaptive LQ channel: no Python needed"),
+    "vehicle_all_native": DerivedSystem(
+        base="vehicle", fmus={"Vehicle.fmu": "VehicleNative.fmu", "AlqController.fmu": "AlqControllerNative.fmu"},
+        name="VehicleAlqAllNative",
+        description="9-DOF 6x6 vehicle (VehicleNative) and four native adaptive LQ channels (ctrl_FL, ctrl_FR, "
+                    "ctrl_ML, ctrl_MR): no Python needed"),
     # the swap (issue 14): the same system with the plant rebuilt in Exudyn; its theta0 come from OUR plant
     "vehicle_exudyn": DerivedSystem(
         base="vehicle", fmus={"Vehicle.fmu": "VehicleExudyn.fmu"}, name="VehicleExudynAlq",

@@ -49,7 +49,7 @@ const char *tp_repr(double v, char *buf)
             memcpy(buf + i, digits + 1, (size_t)(nd - 1));
             i += nd - 1;
         }
-        snprintf(buf + i, 8, "e%c%02d", e < 0 ? '-' : '+', e < 0 ? -e : e);
+        snprintf(buf + i, 16, "e%c%02d", e < 0 ? '-' : '+', e < 0 ? -e : e);
     }
     return buf;
 }

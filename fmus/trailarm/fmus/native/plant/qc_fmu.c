@@ -719,7 +719,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (!(h > 0.0) || !isfinite(h) || k_real < 1.0 || fabs(h - k_real * FMU_DT) > STEP_TOL * h ||
         k_real > 1e15) {
         LOG_ERROR(in, "QuarterCarNative '%s': communication step size %.17g s refused at t = %.17g s: the "
-                  "controller samples at 1 kHz, so the step must be an integer multiple of 0.001 s (e.g. 0.001, "
+                  "model steps at 1 kHz, so the step must be an integer multiple of 0.001 s (e.g. 0.001, "
                   "0.002, 0.01). Fix: set the master's step (fmpy simulate: --output-interval 0.001).", in->name, h,
                   currentCommunicationPoint);
         return fmi2Error;
