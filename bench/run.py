@@ -808,7 +808,25 @@ def bench_sweep(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
                       "runner_run_wall_s": _stat(per_run), "runner_cpu_ratio": _stat(cpu_ratios)}
 
 
-GROUPS = {"controller": bench_controller, "quarter_car": lambda c, t, r, e: bench_system("quarter_car", c, t, r, e),
+def bench_native_plants(cfg: dict, tmp: Path, results: dict, extra: dict) -> None:
+    """The native plants and the all-native systems (issue 19, bench/native_plants.py)."""
+    from bench import native_plants
+    from trailarm.fmus.native_build import CFLAGS
+
+    native_plants.bench(cfg, tmp, results, extra, repo=REPO, run_worker=run_worker, stat=_stat, log=log,
+                        cflags=CFLAGS, veh_ssp=VEH_SSP, veh_record=VEH_RECORD, qc_record=QC_RECORD)
+
+
+def _native_plant_keys() -> dict:
+    sys.path.insert(0, str(REPO))
+    from bench.native_plants import KEYS as native_plant_keys
+
+    return native_plant_keys
+
+
+KEYS.update(_native_plant_keys())
+
+GROUPS = {"native_plants": bench_native_plants, "controller": bench_controller, "quarter_car": lambda c, t, r, e: bench_system("quarter_car", c, t, r, e),
           "vehicle": lambda c, t, r, e: bench_system("vehicle", c, t, r, e), "rss": bench_rss,
           "report": bench_report, "native": bench_native, "vehicle_exudyn": bench_exudyn,
           "sweep": bench_sweep}
