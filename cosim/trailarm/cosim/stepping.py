@@ -110,6 +110,12 @@ def gauss_seidel(master: Stepped, slots: list[Slot], buses: Mapping[str, ctypes.
                  n_end: int) -> None:
     """Gauss-Seidel: for each component in order, transfer the connections that end at it from the current outputs,
     set its inputs, step it, get its outputs; steps ``master.n`` .. ``n_end`` (fewer if a stop is requested)."""
+    from .native_step import gauss_seidel_step
+
+    native = gauss_seidel_step(slots, buses)
+    if native is not None:  # the same per-step body in one C call (native_step.c): same calls, same bits
+        _gauss_seidel_native(master, native, observers, n_end)
+        return
     ob, ib = buses["out_real"], buses["in_real"]
     oi, ii = buses["out_int"], buses["in_int"]
     plan = []
@@ -143,6 +149,29 @@ def gauss_seidel(master: Stepped, slots: list[Slot], buses: Mapping[str, ctypes.
                 st = fn(c, vr, k, val)
                 if st > 1:
                     fail(slot, name, st, t0 + (n + 1) * h, n + 1)
+        master.n = n1 = n + 1
+        t1 = t0 + n1 * h
+        for cb in on_step:
+            cb(n1, t1, master)
+        if master.stop_requested is not None:
+            return
+
+
+def _gauss_seidel_native(master: Stepped, native: Any, observers: list[Any], n_end: int) -> None:
+    """gauss_seidel's loop with the per-step body in C (cosim/native_step.py)."""
+    step, ctx, ref = native.fn, native.ctx, native.ctx_ref
+    on_step = [o.on_step for o in observers]
+    t0, h = master.start_time, master.step_size
+    ctx.h = h
+    for n in range(master.n, n_end):
+        t = t0 + n * h
+        ctx.t = t
+        st = step(ref)
+        if st:
+            slot, name, after = native.failure()
+            if after:
+                fail(slot, name, st, t0 + (n + 1) * h, n + 1)
+            fail(slot, name, st, t, n)
         master.n = n1 = n + 1
         t1 = t0 + n1 * h
         for cb in on_step:

@@ -185,6 +185,9 @@ def build_all(build_dir: Path, fmus_only: bool = False, names: list[str] | None 
 
     build_dir = Path(build_dir)
     build_project_fmus(build_dir / "fmus", names, log=log)
+    from trailarm.cosim.native_step import compile_library  # the master's C step (issue 19; optional at run time)
+
+    log(f"compiled {compile_library(build_dir / 'lib')}")
     if fmus_only:
         return
     names = sorted(p.name for p in SSP_SOURCES.iterdir() if (p / "SystemStructure.ssd").is_file())
