@@ -425,7 +425,9 @@ def run_jobs_engine(jobs, workers: int | None = None, progress: bool = False, ss
     ``engine`` is given); same result dicts, in job order, as :func:`run_jobs` (the in-process reference)."""
     from trailarm.study.sweep import Engine, file_sha256
 
-    ssp = Path(ssp) if ssp is not None else VEHICLE_SSP
+    from trailarm.study.systems import preferred  # vehicle_all_native.ssp when built (issue 19)
+
+    ssp = Path(ssp) if ssp is not None else preferred(VEHICLE_SSP)
     if not ssp.is_file():
         raise FileNotFoundError(f"{ssp} is missing: run `trailarm build` (make fmus) first")
     for j in jobs:

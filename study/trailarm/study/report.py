@@ -27,8 +27,9 @@ import numpy as np
 
 from trailarm.study.cases import ACTUATORS, CASES, CORNERS, SIGNALS, V25, V70, Case, run_parameters  # noqa: F401
 from trailarm.study.paths import BUILD, REPO
+from trailarm.study.systems import preferred
 
-VEHICLE_SSP = BUILD / "ssp" / "vehicle.ssp"
+VEHICLE_SSP = preferred(BUILD / "ssp" / "vehicle.ssp")  # vehicle_all_native.ssp when built (study/systems.py)
 
 METRICS = ("weighted_rms", "peak_weighted", "peak", "vdv", "mtvv")
 MODES = ("passive", "alq")
