@@ -111,7 +111,7 @@ QUICK = {
     "rss_short": 0.2, "rss_long": 1.0, "rss_repeats": 1,
     "report": {"cases": ["bump_25"], "actuators": ["ideal"], "plots": False},
     "native_record_stop": 100.0, "native_fmu_steps": 5_000,
-    "sweep_stop": 1.0,
+    "sweep_stop": 1.0, "native_plant_steps": 2_000,
 }
 
 
