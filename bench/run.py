@@ -826,10 +826,11 @@ def _native_plant_keys() -> dict:
 
 KEYS.update(_native_plant_keys())
 
-GROUPS = {"native_plants": bench_native_plants, "controller": bench_controller, "quarter_car": lambda c, t, r, e: bench_system("quarter_car", c, t, r, e),
+GROUPS = {"controller": bench_controller, "quarter_car": lambda c, t, r, e: bench_system("quarter_car", c, t, r, e),
           "vehicle": lambda c, t, r, e: bench_system("vehicle", c, t, r, e), "rss": bench_rss,
           "report": bench_report, "native": bench_native, "vehicle_exudyn": bench_exudyn,
           "sweep": bench_sweep}
+GROUPS["native_plants"] = bench_native_plants  # issue 19 (bench/native_plants.py)
 
 
 def _met(key: str, value: float) -> bool | None:

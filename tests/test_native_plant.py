@@ -238,6 +238,7 @@ def test_state_get_set_serialize_and_multi_ms_steps():
 
 def test_bad_step_nan_input_and_invalid_parameters_give_fmi2error_with_a_message():
     from fmpy.fmi1 import FMICallException
+
     from trailarm.plant.params import ArmParams
 
     msgs: list = []
@@ -285,6 +286,7 @@ def test_strut_bottoming_fails_the_step_like_python():
     """A huge torque into a stop-less bump side bottoms the strut out: StrutVolumeError in both, at the same step,
     with the same text."""
     from fmpy.fmi1 import FMICallException
+
     from trailarm.plant.elements import StrutVolumeError
 
     values = {"road_kind": "flat", "k_stop": 0.0, "c_stop": 0.0, "V_min_frac": 0.2}

@@ -46,10 +46,13 @@ class NativeVehicle:
         self.slave.setupExperiment(startTime=0.0)
         self.slave.enterInitializationMode()
         for key, value in (values or {}).items():
-            kind = self.vars[key].type
-            {"Real": lambda: self.slave.setReal([self.vr[key]], [float(value)]),
-             "Integer": lambda: self.slave.setInteger([self.vr[key]], [int(value)]),
-             "String": lambda: self.slave.setString([self.vr[key]], [str(value)])}[kind]()
+            kind, vr = self.vars[key].type, [self.vr[key]]
+            if kind == "Real":
+                self.slave.setReal(vr, [float(value)])
+            elif kind == "Integer":
+                self.slave.setInteger(vr, [int(value)])
+            else:
+                self.slave.setString(vr, [str(value)])
         self._out = [self.vr[n] for n in _outputs()]
         self._in = [self.vr[f"tau_{c}"] for c in CORNERS]
         self.n = 0
