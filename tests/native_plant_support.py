@@ -1,5 +1,5 @@
 """Helpers for the native plant tests: one QuarterCarNative.fmu instance driven through fmpy, and the Python
-reference (plant.quarter_car.QuarterCar) built from the same FMU parameter values as fmus/slaves/QuarterCar.py does."""
+reference (plant.quarter_car.QuarterCar) built from the same FMU parameter values as trailarm.fmus.faces.quarter_car does."""
 
 from __future__ import annotations
 
@@ -86,7 +86,7 @@ def reference_model(values: dict[str, Any] | None = None):
                               tau_max=np.inf if tau_max >= 1e30 else tau_max, **car)
     from types import SimpleNamespace
 
-    from trailarm.fmus.plant_vars import ROAD_KINDS, make_road_from
+    from trailarm.fmus.faces.plant_vars import ROAD_KINDS, make_road_from
 
     face = SimpleNamespace(road_kind=v.get("road_kind", "bump"), road_mode=v.get("road_mode", "time"),
                            road_h=v.get("road_h", 0.04), road_speed=v.get("road_speed", V_REF),

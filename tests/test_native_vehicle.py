@@ -74,10 +74,10 @@ class NativeVehicle:
 
 
 def reference_vehicle(values=None):
-    """plant.vehicle.Vehicle as fmus/slaves/Vehicle.py builds it from the FMU parameter values ``values``."""
+    """plant.vehicle.Vehicle as trailarm.fmus.faces.vehicle builds it from the FMU parameter values ``values``."""
     from types import SimpleNamespace
 
-    from trailarm.fmus.plant_vars import VEHICLE_ROAD_KINDS, make_road_from
+    from trailarm.fmus.faces.plant_vars import VEHICLE_ROAD_KINDS, make_road_from
     from trailarm.plant.realism import Realism
     from trailarm.plant.roads import V_REF, make_road
     from trailarm.plant.vehicle import Vehicle

@@ -112,7 +112,7 @@ def native_model_description(reference_md: bytes, guid: str, c_files: list[str],
         diff = sorted(set(got) ^ set(table))
         raise NativeBuildError(
             f"the variables of {spec.reference}.fmu and fmus/native/plant/{spec.vars_header} differ: {diff[:6]}; "
-            f"update the C table (and the wrapper) when fmus/slaves/{spec.reference}.py changes"
+            f"update the C table (and the wrapper) when the {spec.reference} face (trailarm.fmus.faces) changes"
         )
     root.set("modelName", spec.name)
     root.set("guid", guid)

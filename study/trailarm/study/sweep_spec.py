@@ -38,6 +38,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from trailarm.study.errors import StudyError
+
 TOP_KEYS = ("system", "stop_time", "params", "grid", "random", "metrics", "pair", "record", "timeout", "description",
             "case")
 CASE_KEYS = ("name", "axis", "params", "stop_time", "algorithm")
@@ -45,7 +47,7 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 DISTRIBUTIONS = ("uniform", "normal", "choice", "integers")
 
 
-class SpecError(ValueError):
+class SpecError(StudyError, ValueError):
     """A study specification that cannot be run; the message names the file, the key and the fix."""
 
 
@@ -78,6 +80,10 @@ class Spec:
     description: str = ""
     cases: dict[str, list[Case]] = field(default_factory=dict)  # axis -> its named cases, in file order
     raw: dict[str, Any] = field(default_factory=dict)
+
+    def metric_list(self) -> list[Metric]:
+        """The metrics evaluated per run: the spec's, or the report's ride set (:func:`default_metrics`)."""
+        return self.metrics if self.metrics is not None else default_metrics()
 
 
 @dataclass(frozen=True)
@@ -262,8 +268,8 @@ def parse_spec(data: dict[str, Any], path: Path | None = None, base: Path | None
             if weighting not in WEIGHTINGS:
                 raise SpecError(f"{where}.weighting {weighting!r} is not an ISO 2631-1 weighting; one of "
                                 f"{', '.join(WEIGHTINGS)}")
-            k = _number(m.get("k", 1.0), f"{where}.k", positive=True)
-            spec.metrics.append(Metric(name, _name(m["output"], f"{where}.output"), weighting, k))
+            factor = _number(m.get("k", 1.0), f"{where}.k", positive=True)
+            spec.metrics.append(Metric(name, _name(m["output"], f"{where}.output"), weighting, factor))
 
     pair = data.get("pair")
     if pair is not None:
@@ -364,7 +370,7 @@ def check_against(spec: Spec, system) -> None:
     from trailarm.cosim.ssp import SspError
 
     where = str(spec.path or "spec")
-    keys = [("params", k) for k in spec.params] + [("grid", k) for k in spec.grid]
+    keys: list[tuple[str, Any]] = [("params", k) for k in spec.params] + [("grid", k) for k in spec.grid]
     keys += [("random", k) for k in spec.random]
     keys += [(f"case {c.name!r}", (c, k)) for cs in spec.cases.values() for c in cs for k in c.params]
     for table, key in keys:

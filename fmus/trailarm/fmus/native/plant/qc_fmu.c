@@ -1,6 +1,6 @@
 /* FMI 2.0 co-simulation wrapper of the native quarter car (QuarterCarNative.fmu), written for this project.
  *
- * Behaviour = QuarterCar.fmu (fmus/slaves/QuarterCar.py on fmus/layer.py): the variables of qc_fmu_vars.h;
+ * Behaviour = QuarterCar.fmu (fmus/faces/quarter_car.py on fmus/layer.py): the variables of qc_fmu_vars.h;
  * parameters are read at fmi2ExitInitializationMode (a refused set fails that call with fmi2Error and the message of
  * the Python model); non-finite inputs are refused by fmi2SetReal with fmi2Error; a communication step that is an
  * integer multiple of 1 ms runs that many 1 ms model steps with the inputs held, any other step is refused; the

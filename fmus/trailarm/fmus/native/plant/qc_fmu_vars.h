@@ -1,5 +1,5 @@
 /* Variables of QuarterCarNative.fmu: the value references, names, types, causalities and start values of
- * QuarterCar.fmu (the pythonfmu face, fmus/slaves/QuarterCar.py). fmus/native_plant_build.py checks this table
+ * QuarterCar.fmu (the pythonfmu face, fmus/faces/quarter_car.py). fmus/native_plant_build.py checks this table
  * against the modelDescription.xml of QuarterCar.fmu and copies that modelDescription (units, descriptions,
  * structure), so the two FMUs are interchangeable in an SSP. Format: X(value reference, name, type, causality,
  * start). */

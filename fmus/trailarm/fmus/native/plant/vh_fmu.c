@@ -1,6 +1,6 @@
 /* FMI 2.0 co-simulation wrapper of the native 9-DOF vehicle (VehicleNative.fmu), written for this project.
  *
- * Behaviour = Vehicle.fmu (fmus/slaves/Vehicle.py on fmus/layer.py): the variables of vh_fmu_vars.h;
+ * Behaviour = Vehicle.fmu (fmus/faces/vehicle.py on fmus/layer.py): the variables of vh_fmu_vars.h;
  * parameters are read at fmi2ExitInitializationMode (a refused set fails that call with fmi2Error and the message of
  * the Python model); non-finite inputs are refused by fmi2SetReal with fmi2Error; a communication step that is an
  * integer multiple of 1 ms runs that many 1 ms model steps with the inputs held, any other step is refused; the

@@ -1,5 +1,5 @@
 /* Variables of VehicleNative.fmu: the value references, names, types, causalities and start values of Vehicle.fmu
- * (the pythonfmu face, fmus/slaves/Vehicle.py). fmus/native_plant_build.py checks this table against the
+ * (the pythonfmu face, fmus/faces/vehicle.py). fmus/native_plant_build.py checks this table against the
  * modelDescription.xml of Vehicle.fmu and copies that modelDescription (units, descriptions, structure), so the two
  * FMUs are interchangeable in an SSP. The outputs are contiguous, in the order of plant/vehicle.py OUTPUT_NAMES
  * (= tp_vehicle.h TP_VEHICLE_OUTPUTS). Format: X(value reference, name, type, causality, start). */
