@@ -266,7 +266,8 @@ def test_bad_step_nan_input_and_invalid_parameters_give_fmi2error_with_a_message
 @pytest.mark.parametrize("bad", [
     {"road_kind": "cobbles"}, {"road_mode": "spacey"}, {"a0": 0.95}, {"actuator_lag": -0.1}, {"n_sub": 0},
     {"road_kind": "iso8608", "road_class": "Z"}, {"p_s": 5e4, "V_s": 1e-3}, {"start_angle": 1.2},
-    {"road_kind": "iso8608", "road_seed": -3},
+    {"road_kind": "iso8608", "road_seed": -3}, {"actuator_rate_max": 0.0}, {"damping_scale": 0.0},
+    {"tau_max": -5.0}, {"M_q": float("nan")}, {"acc_bias": float("inf")}, {"actuator_delay": -0.001},
 ])
 def test_parameter_refusals_name_the_field_like_python(bad):
     from fmpy.fmi1 import FMICallException

@@ -58,8 +58,8 @@ static int finite_(const char *cls, const char *name, double v, const char *unit
 {
     char r[32];
     if (isfinite(v)) return 0;
-    snprintf(msg, len, "%s.%s must be a finite number%s%s (got %s)", cls, name, unit[0] ? " in " : "", unit,
-             tp_repr(v, r));
+    (void)unit; /* trailarm.validate.finite: a non-finite number (a non-number cannot reach C) */
+    snprintf(msg, len, "%s.%s must be finite (got %s)", cls, name, tp_repr(v, r));
     return -1;
 }
 
@@ -280,12 +280,12 @@ int tp_quarter_car_params_validate(const TpQuarterCarParams *p, char *msg, size_
         tp_tyre_validate(&p->tyre, msg, len))
         return -1;
     if (positive_(c, "M_q", p->M_q, "kg", msg, len)) return -1;
-    if (isnan(p->tau_max)) {
-        snprintf(msg, len, "QuarterCarParams.tau_max must be a number > 0 N m (inf allowed) (got nan)");
+    if (isnan(p->tau_max)) { /* trailarm.validate.positive_or_inf */
+        snprintf(msg, len, "QuarterCarParams.tau_max must be a number > 0 or inf N m (got nan)");
         return -1;
     }
     if (p->tau_max <= 0.0) {
-        snprintf(msg, len, "QuarterCarParams.tau_max must be > 0 N m (inf allowed) (got %s)", tp_repr(p->tau_max, r));
+        snprintf(msg, len, "QuarterCarParams.tau_max must be > 0 N m (inf allowed; got %s)", tp_repr(p->tau_max, r));
         return -1;
     }
     if (positive_(c, "g", p->g, "m/s^2", msg, len)) return -1;

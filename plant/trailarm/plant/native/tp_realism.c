@@ -16,29 +16,36 @@ void tp_realism_default(TpRealism *r)
 
 int tp_realism_validate(const TpRealism *r, char *msg, size_t len)
 {
-    static const char *const names[] = {"acc_bias", "acc_noise_rms", "angle_resolution", "actuator_lag",
-                                        "actuator_rate_max", "actuator_delay", "payload_mass", "payload_x",
-                                        "gas_precharge_scale", "damping_scale", "tyre_stiffness_scale", "road_grade"};
-    static const char *const units[] = {"m/s2", "m/s2", "rad", "s", "N.m/s", "s", "kg", "m", "1", "1", "1", "rad"};
-    double v[12];
+    /* Realism.__post_init__: the fields in order, with trailarm.validate's texts (unit "1" printed as none) */
+    static const char *const names[] = {"acc_bias", "acc_noise_rms", "sensor_seed", "angle_resolution",
+                                        "actuator_lag", "actuator_rate_max", "actuator_delay", "payload_mass",
+                                        "payload_x", "gas_precharge_scale", "damping_scale", "tyre_stiffness_scale",
+                                        "road_grade"};
+    static const char *const units[] = {" m/s2", " m/s2", "", " rad", " s", " N.m/s", " s", " kg", " m", "", "", "",
+                                        " rad"};
+    /* 0 finite, 1 non-negative, 2 positive, 3 positive or inf, 4 the seed */
+    static const int kind[] = {0, 1, 4, 1, 1, 3, 1, 0, 0, 2, 2, 2, 0};
+    double v[13];
     char b[32];
     int i;
-    v[0] = r->acc_bias; v[1] = r->acc_noise_rms; v[2] = r->angle_resolution; v[3] = r->actuator_lag;
-    v[4] = r->actuator_rate_max; v[5] = r->actuator_delay; v[6] = r->payload_mass; v[7] = r->payload_x;
-    v[8] = r->gas_precharge_scale; v[9] = r->damping_scale; v[10] = r->tyre_stiffness_scale; v[11] = r->road_grade;
-    if (r->sensor_seed < 0) {
-        snprintf(msg, len, "Realism.sensor_seed must be an integer >= 0 (got %lld)", r->sensor_seed);
-        return -1;
-    }
-    /* dataclass field order: acc_bias, acc_noise_rms, sensor_seed, angle_resolution, ... */
-    for (i = 0; i < 12; ++i) {
-        if (isnan(v[i])) {
-            snprintf(msg, len, "Realism.%s must be a real number in %s (got nan)", names[i], units[i]);
-            return -1;
+    v[0] = r->acc_bias; v[1] = r->acc_noise_rms; v[2] = 0.0; v[3] = r->angle_resolution; v[4] = r->actuator_lag;
+    v[5] = r->actuator_rate_max; v[6] = r->actuator_delay; v[7] = r->payload_mass; v[8] = r->payload_x;
+    v[9] = r->gas_precharge_scale; v[10] = r->damping_scale; v[11] = r->tyre_stiffness_scale; v[12] = r->road_grade;
+    for (i = 0; i < 13; ++i) {
+        if (kind[i] == 4) {
+            if (r->sensor_seed < 0) {
+                snprintf(msg, len, "Realism.sensor_seed must be an integer >= 0 (got %lld)", r->sensor_seed);
+                return -1;
+            }
+            continue;
         }
-        if (i == 4) {
-            if (!(v[i] > 0.0)) {
-                snprintf(msg, len, "Realism.actuator_rate_max must be > 0 N.m/s (inf = no limit) (got %s)",
+        if (kind[i] == 3) {
+            if (isnan(v[i])) {
+                snprintf(msg, len, "Realism.%s must be a number > 0 or inf%s (got nan)", names[i], units[i]);
+                return -1;
+            }
+            if (v[i] <= 0.0) {
+                snprintf(msg, len, "Realism.%s must be > 0%s (inf = no limit; got %s)", names[i], units[i],
                          tp_repr(v[i], b));
                 return -1;
             }
@@ -48,21 +55,15 @@ int tp_realism_validate(const TpRealism *r, char *msg, size_t len)
             snprintf(msg, len, "Realism.%s must be finite (got %s)", names[i], tp_repr(v[i], b));
             return -1;
         }
-    }
-    {
-        static const int idx[] = {1, 2, 3, 5};
-        for (i = 0; i < 4; ++i)
-            if (v[idx[i]] < 0.0) {
-                snprintf(msg, len, "Realism.%s must be >= 0 %s (got %s)", names[idx[i]], units[idx[i]],
-                         tp_repr(v[idx[i]], b));
-                return -1;
-            }
-    }
-    for (i = 8; i <= 10; ++i)
-        if (!(v[i] > 0.0)) {
-            snprintf(msg, len, "Realism.%s must be > 0 (got %s)", names[i], tp_repr(v[i], b));
+        if (kind[i] == 1 && v[i] < 0.0) {
+            snprintf(msg, len, "Realism.%s must be >= 0%s (got %s)", names[i], units[i], tp_repr(v[i], b));
             return -1;
         }
+        if (kind[i] == 2 && v[i] <= 0.0) {
+            snprintf(msg, len, "Realism.%s must be > 0%s (got %s)", names[i], units[i], tp_repr(v[i], b));
+            return -1;
+        }
+    }
     if (!(fabs(r->road_grade) < 0.5)) {
         snprintf(msg, len, "Realism.road_grade must lie within +-0.5 rad (got %s)", tp_repr(r->road_grade, b));
         return -1;

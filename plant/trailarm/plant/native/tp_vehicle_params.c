@@ -46,8 +46,7 @@ static int chk(const char *cls, const char *name, double v, const char *unit, in
     /* kind 0 finite, 1 positive, 2 non-negative (plant/params.py _finite/_positive/_nonneg) */
     char r[32];
     if (!isfinite(v)) {
-        snprintf(msg, len, "%s.%s must be a finite number%s%s (got %s)", cls, name, unit[0] ? " in " : "", unit,
-                 tp_repr(v, r));
+        snprintf(msg, len, "%s.%s must be finite (got %s)", cls, name, tp_repr(v, r));
         return -1;
     }
     if (kind == 1 && v <= 0.0) {
