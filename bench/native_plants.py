@@ -52,7 +52,10 @@ def _unpack(fmu: Path, dest: Path) -> tuple[Path, str, dict[str, int]]:
     with zipfile.ZipFile(fmu) as zf:
         zf.extractall(dest)
     md = (dest / "modelDescription.xml").read_text()
-    guid = re.search(r'guid="([^"]+)"', md).group(1)
+    found = re.search(r'guid="([^"]+)"', md)
+    if found is None:
+        raise RuntimeError(f"{fmu}: modelDescription.xml has no guid")
+    guid = found.group(1)
     vrs = {m.group(1): int(m.group(2)) for m in re.finditer(r'name="(\w+)"\s+valueReference="(\d+)"', md)}
     name = fmu.stem
     return dest / "binaries" / "linux64" / f"{name}.so", guid, vrs
@@ -123,6 +126,7 @@ def _host_args(ssp: Path, tmp: Path, vso: Path, vguid: str, cso: Path, cguid: st
     lines: list[str] = []
     for comp, values in system.parameters.items():
         model = system.components[comp].model
+        assert model is not None, comp
         for name, value in values.items():
             var = model.variables[name]
             kind = {"Real": "r", "Integer": "i", "Boolean": "b", "String": "s"}[var.type]

@@ -1,5 +1,6 @@
 """Helpers for the native plant tests: one QuarterCarNative.fmu instance driven through fmpy, and the Python
-reference (plant.quarter_car.QuarterCar) built from the same FMU parameter values as trailarm.fmus.faces.quarter_car does."""
+reference (plant.quarter_car.QuarterCar) built from the same FMU parameter values as the face
+trailarm.fmus.faces.quarter_car does."""
 
 from __future__ import annotations
 

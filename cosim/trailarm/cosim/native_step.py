@@ -83,8 +83,8 @@ def _function() -> Any:
         if path.is_file():
             try:
                 lib = ctypes.PyDLL(str(path))
-                fn = _PROTO(ctypes.cast(lib.tl_gauss_seidel_step, ctypes.c_void_p).value)
-                _LIB = (lib, fn)
+                address = ctypes.cast(lib.tl_gauss_seidel_step, ctypes.c_void_p).value
+                _LIB = (lib, _PROTO(address)) if address else False
             except (OSError, AttributeError):
                 _LIB = False
     return _LIB[1] if _LIB else None

@@ -223,7 +223,6 @@ def run_jobs_engine(jobs: Sequence[Job], workers: int | None = None, progress: b
     (:meth:`trailarm.study.sweep.Engine.map`: a Dask LocalCluster of ``workers`` one-thread workers unless an
     ``engine`` is given); same result dicts, in job order, as :func:`run_jobs` (the in-process reference)."""
     from trailarm.study.sweep import Engine, file_sha256
-
     from trailarm.study.systems import preferred  # vehicle_all_native.ssp when built (issue 19)
 
     ssp = Path(ssp) if ssp is not None else preferred(VEHICLE_SSP)
