@@ -118,7 +118,9 @@ def main(argv=None) -> int:
 
         scenarios = [replace(s, stop_time=args.stop_time) for s in scenarios]
     out = Path(args.out).resolve()
-    system = Path("../build/ssp/vehicle.ssp") if out.parent == REPO / "studies" else ev.VEHICLE_SSP
+    # the all-native twin of vehicle.ssp (issue 19: no Python FMU, same results; TRAILARM_PYTHON_FMUS=1: vehicle.ssp)
+    system = (Path("../build/ssp/vehicle_all_native.ssp") if out.parent == REPO / "studies"
+              else ev.VEHICLE_SSP.with_name("vehicle_all_native.ssp"))
     text = spec_text(sset, scenarios, str(system), args.baselines)
     check(text, sset, scenarios, args.baselines)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -162,9 +162,9 @@ def parse_spec(data: dict[str, Any], path: Path | None = None, base: Path | None
         raise SpecError(f"{_where(path, 'stop_time')} is missing: give the simulated time of each run in s, e.g. "
                         f"stop_time = 8.0")
     stop_time = _number(data["stop_time"], _where(path, "stop_time"), positive=True)
-    from .systems import preferred  # the all-native twin when built (issue 19); TRAILARM_PYTHON_FMUS=1: as written
+    from .systems import python_twin  # TRAILARM_PYTHON_FMUS=1: an all-native system's pythonfmu twin (issue 19)
 
-    spec = Spec(path=path, system=preferred(system.resolve()), stop_time=stop_time, raw=data)
+    spec = Spec(path=path, system=python_twin(system.resolve()), stop_time=stop_time, raw=data)
 
     if "description" in data:
         if not isinstance(data["description"], str):
