@@ -34,7 +34,7 @@ def test_engine_metrics_equal_the_in_process_reference_bitwise():
     # too short for the 1 s MTVV window: the metrics fail on both paths, and the failure is an entry, not a loss
     short = replace(sset.get("bump_h040_v50"), name="too_short", stop_time=0.5)
     jobs = jobs_for(scenarios, BASELINES, ("limited_5kNm",)) + jobs_for([short], ("passive",), ("limited_5kNm",))
-    got = run_jobs_engine(jobs, workers=2)
+    got = run_jobs_engine(jobs, workers=2, ssp=ssp)  # the pythonfmu system: bit for bit with the in-process loop
     assert len(got) == len(jobs)
     for job, g in zip(jobs, got, strict=True):
         ref = run_one(*job)
