@@ -60,6 +60,17 @@ DERIVED_SYSTEMS: dict[str, DerivedSystem] = {
         base="vehicle", fmus={"AlqController.fmu": "AlqControllerNative.fmu"}, name="VehicleAlqNative",
         description="9-DOF 6x6 vehicle (vehicle) and four native adaptive LQ channels (ctrl_FL, ctrl_FR, ctrl_ML, "
                     "ctrl_MR)"),
+    # no Python at all (issue 19): the native plant and the native controller
+    "quarter_car_all_native": DerivedSystem(
+        base="quarter_car", fmus={"QuarterCar.fmu": "QuarterCarNative.fmu",
+                                  "AlqController.fmu": "AlqControllerNative.fmu"},
+        name="QuarterCarAlqAllNative",
+        description="trailing-arm quarter car (QuarterCarNative) and a native adaptive LQ channel: no Python needed"),
+    "vehicle_all_native": DerivedSystem(
+        base="vehicle", fmus={"Vehicle.fmu": "VehicleNative.fmu", "AlqController.fmu": "AlqControllerNative.fmu"},
+        name="VehicleAlqAllNative",
+        description="9-DOF 6x6 vehicle (VehicleNative) and four native adaptive LQ channels (ctrl_FL, ctrl_FR, "
+                    "ctrl_ML, ctrl_MR): no Python needed"),
     # the swap (issue 14): the same system with the plant rebuilt in Exudyn; its theta0 come from OUR plant
     "vehicle_exudyn": DerivedSystem(
         base="vehicle", fmus={"Vehicle.fmu": "VehicleExudyn.fmu"}, name="VehicleExudynAlq",
@@ -173,6 +184,9 @@ def build_all(build_dir: Path, fmus_only: bool = False, names: list[str] | None 
 
     build_dir = Path(build_dir)
     build_project_fmus(build_dir / "fmus", names, log=log)
+    from trailarm.cosim.native_step import compile_library  # the master's C step (issue 19; optional at run time)
+
+    log(f"compiled {compile_library(build_dir / 'lib')}")
     if fmus_only:
         return
     names = sorted(p.name for p in SSP_SOURCES.iterdir() if (p / "SystemStructure.ssd").is_file())
