@@ -299,3 +299,15 @@ GROUPS: dict[str, Group] = {
     "vehicle": lambda c, t, r, e: bench_system("vehicle", c, t, r, e), "rss": bench_rss, "report": bench_report,
     "native": bench_native, "vehicle_exudyn": bench_exudyn, "sweep": bench_sweep}
 
+
+def bench_native_plants(cfg: dict[str, Any], tmp: Path, results: dict[str, Any], extra: dict[str, Any]) -> None:
+    """The native plants and the all-native systems (issue 19, bench/native_plants.py)."""
+    from bench import native_plants
+    from trailarm.fmus.native_build import CFLAGS
+
+    native_plants.bench(cfg, tmp, results, extra, repo=REPO, run_worker=run_worker, stat=stat, log=log,
+                        cflags=list(CFLAGS), veh_ssp=VEH_SSP, veh_record=VEH_RECORD, qc_record=QC_RECORD)
+
+
+GROUPS["native_plants"] = bench_native_plants
+

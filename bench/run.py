@@ -35,6 +35,7 @@ if str(REPO) not in sys.path:  # run as a script (bench/run.py): the bench modul
     sys.path.insert(0, str(REPO))
 
 from bench.groups import GROUPS, log  # noqa: E402
+from bench.native_plants import KEYS as NATIVE_PLANT_KEYS  # noqa: E402
 from bench.workers import QC_SSP, VEH_EXUDYN_SSP, VEH_NATIVE_SSP, VEH_SSP, WORKERS  # noqa: E402
 from trailarm.version import revision  # noqa: E402
 
@@ -84,6 +85,7 @@ KEYS: dict[str, tuple[str, str, tuple[str, float] | None]] = {
     "sweep_overhead_ratio": ("x", "the same sweep on 1 worker: wall per run / a plain in-process Master run of the "
                              "same case (system loaded once, same recorded outputs)", ("<=", 1.05)),
 }
+KEYS.update(NATIVE_PLANT_KEYS)  # issue 19: bench/native_plants.py
 
 FULL = {
     "repeats": 3,
@@ -101,7 +103,7 @@ QUICK = {
     "rss_short": 0.2, "rss_long": 1.0, "rss_repeats": 1,
     "report": {"cases": ["bump_25"], "actuators": ["ideal"], "plots": False},
     "native_record_stop": 100.0, "native_fmu_steps": 5_000,
-    "sweep_stop": 1.0,
+    "sweep_stop": 1.0, "native_plant_steps": 2_000,
 }
 
 

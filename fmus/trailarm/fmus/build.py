@@ -256,7 +256,7 @@ def build_face_fmu(name: str, out_dir: Path, face: str | None = None) -> Path:
 
 
 #: FMUs built from C sources (fmus/native_build.py), after the pythonfmu ones
-NATIVE_FMUS = ("AlqControllerNative",)
+NATIVE_FMUS = ("AlqControllerNative", "QuarterCarNative", "VehicleNative")
 
 
 def build_project_fmus(out_dir: Path, names: list[str] | None = None,
@@ -268,6 +268,19 @@ def build_project_fmus(out_dir: Path, names: list[str] | None = None,
         raise FmuBuildError(f"unknown FMU name(s) {unknown}; known: {sorted([*table, *NATIVE_FMUS])}")
     built = []
     for name in names or [*table, *NATIVE_FMUS]:
+        if name in NATIVE_FMUS and name != "AlqControllerNative":  # native plants (fmus/native_plant_build.py)
+            from trailarm.fmus.native_plant_build import NATIVE_PLANTS, build_native_plant_fmu
+
+            twin = NATIVE_PLANTS[name].reference
+            reference = Path(out_dir) / f"{twin}.fmu"
+            if reference.is_file() and (names is None or twin in names):
+                path = build_native_plant_fmu(name, out_dir, reference, log=log)
+            else:
+                with tempfile.TemporaryDirectory(prefix="trailarm_ref_") as tmp:
+                    path = build_native_plant_fmu(name, out_dir, build_face_fmu(twin, Path(tmp)), log=log)
+            log(f"built and validated {path}")
+            built.append(path)
+            continue
         if name in NATIVE_FMUS:
             from .native_build import REFERENCE, build_native_fmu
 
