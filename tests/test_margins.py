@@ -1,4 +1,4 @@
-"""Margin analysis of the ALQ loop at the torque input (issue 18 item 1; study/trailarm/study/margins.py).
+"""Margin analysis of the ALQ loop at the torque input (issue 18 item 1; study/trailarm/study/margins/).
 
 References: the channel's own time-domain run (the linearised channel must predict it), plant.realism.Actuator
 (the actuator model), the nonlinear QuarterCar (the discrete plant model; the closed-loop stability verdict).
