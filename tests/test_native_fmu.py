@@ -287,6 +287,13 @@ def test_binary_has_no_python_and_sources_compile(extracted, tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------- FMI behaviour
+#: FMPy's logger proxy forwards every FMU's messages to ONE process-wide Python function (the last one registered,
+#: fmi-notes §1.6). A capturing logger must therefore outlive its test: if it were freed, the next in-process FMU
+#: that logs through FMPy's default callbacks (e.g. the native plants' envelope warnings) would call freed memory
+#: (seen: a segfault in tests/test_native_plant.py after these tests). Kept here for the life of the process.
+_KEEP_ALIVE: list = []
+
+
 def _capturing_logger(msgs):
     from ctypes import byref
 
@@ -301,10 +308,12 @@ def _capturing_logger(msgs):
     from fmpy.logging import addLoggerProxy
 
     cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: msgs.append((status, msg.decode())))
+    capture = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: msgs.append((status, msg.decode())))
+    cb.logger = capture
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     addLoggerProxy(byref(cb))
+    _KEEP_ALIVE.append((cb, capture))  # the proxy replaced cb.logger: keep the Python function itself too
     return cb
 
 
