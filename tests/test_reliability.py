@@ -794,7 +794,18 @@ def _child_measure(code: str, limit_mb: int = 1024, timeout: float = 120) -> dic
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-MEASURE = """
+#: the child's own peak RSS: VmHWM belongs to the process image (reset by exec), whereas ru_maxrss carries the
+#: forking parent's (pytest's) RSS across exec and would measure the test runner, not the command
+PEAK_RSS = """
+def peak_rss_mb():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+"""
+
+MEASURE = PEAK_RSS + """
 import json, resource, sys, time, contextlib, io
 from trailarm.study.cli import main
 import trailarm.study.sweep  # the modules (numpy, ...) load in ~0.5 s on the shared machine: not the refusal's time
@@ -803,7 +814,7 @@ t0 = time.perf_counter()
 with contextlib.redirect_stderr(err):
     rc = main(sys.argv[1:] or {args!r})
 dt = time.perf_counter() - t0
-print(json.dumps({{"rc": rc, "s": dt, "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+print(json.dumps({{"rc": rc, "s": dt, "rss_mb": peak_rss_mb(),
                   "err": err.getvalue()}}))
 """
 
@@ -837,7 +848,7 @@ def test_a_million_run_study_is_generated_lazily_in_flat_memory(tmp_path):
                     f'[{", ".join(str(i) for i in range(1, 101))}]\n[random]\nsamples = 10000\nseed = 3\n'
                     f'"vehicle.road_seed" = {{ integers = [0, 1000000] }}\n'
                     f'"vehicle.road_class" = {{ choice = ["C", "D"] }}\n')
-    code = f"""
+    code = PEAK_RSS + f"""
 import json, resource
 from trailarm.cosim.ssp import load_system
 from trailarm.study.sweep_spec import check_size, iter_runs, load_spec
@@ -851,7 +862,7 @@ for run in iter_runs(spec, system):
     last = run
 system.close()
 print(json.dumps({{"n": n, "count": count, "last": last.index,
-                  "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
+                  "rss_mb": peak_rss_mb()}}))
 """
     got = _child_measure(code, timeout=300)
     assert got["n"] == got["count"] == 10 ** 6 and got["last"] == 10 ** 6 - 1, got
