@@ -179,7 +179,6 @@ def build_native_fmu(out_dir: Path, reference: Path | None = None, log=print, cc
     log : progress/notice printer.
     cc : C compiler for linux64 (default ``$CC`` or ``cc``).
     """
-    from fmpy.validation import validate_fmu
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -196,29 +195,45 @@ def build_native_fmu(out_dir: Path, reference: Path | None = None, log=print, cc
         (stage / "modelDescription.xml").write_bytes(
             _native_model_description(reference_md, guid, [f.name for f in c_files])
         )
-        compile_shared(c_files, sources, stage / "binaries" / "linux64" / f"{NAME}.so", cc)
-        mingw = shutil.which(MINGW)
-        if mingw:
-            compile_shared(c_files, sources, stage / "binaries" / "win64" / f"{NAME}.dll", mingw, windows=True)
-        elif os.environ.get(REQUIRE_WIN64_ENV) == "1":
-            raise NativeBuildError(f"{MINGW} not found; install MinGW-w64 "
-                                   "(Debian: apt-get install gcc-mingw-w64-x86-64)")
-        else:
-            log(f"note: {MINGW} not found, {NAME}.fmu has no win64 binary (sources/ included; "
-                "apt-get install gcc-mingw-w64-x86-64 adds it)")
-        fmu_tmp = Path(tmp) / f"{NAME}.fmu"
-        with zipfile.ZipFile(fmu_tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-            for path in sorted(stage.rglob("*")):
-                if path.is_file():
-                    zf.write(path, path.relative_to(stage).as_posix())
-        problems = validate_fmu(str(fmu_tmp))
-        if problems:
-            raise NativeBuildError(f"{NAME}.fmu does not validate:\n  " + "\n  ".join(problems))
-        dest = out_dir / f"{NAME}.fmu"
-        partial = out_dir / f".{NAME}.fmu.partial"
-        shutil.copy2(fmu_tmp, partial)
-        os.replace(partial, dest)
+        compile_binaries(c_files, sources, stage, NAME, cc, log)
+        dest = pack_validated(stage, Path(tmp), out_dir, NAME)
     return dest
 
 
-__all__ = ["NativeBuildError", "build_native_fmu", "compile_shared", "stage_sources", "variable_table"]
+def compile_binaries(c_files: list[Path], include: Path, stage: Path, name: str, cc: str, log=print) -> None:
+    """``binaries/linux64/<name>.so`` with ``cc``; ``binaries/win64/<name>.dll`` with MinGW-w64 when installed
+    (required when TRAILARM_REQUIRE_WIN64=1, else a note). Shared by every native FMU build."""
+    compile_shared(c_files, include, stage / "binaries" / "linux64" / f"{name}.so", cc)
+    mingw = shutil.which(MINGW)
+    if mingw:
+        compile_shared(c_files, include, stage / "binaries" / "win64" / f"{name}.dll", mingw, windows=True)
+    elif os.environ.get(REQUIRE_WIN64_ENV) == "1":
+        raise NativeBuildError(f"{MINGW} not found; install MinGW-w64 "
+                               "(Debian: apt-get install gcc-mingw-w64-x86-64)")
+    else:
+        log(f"note: {MINGW} not found, {name}.fmu has no win64 binary (sources/ included; "
+            "apt-get install gcc-mingw-w64-x86-64 adds it)")
+
+
+def pack_validated(stage: Path, tmp: Path, out_dir: Path, name: str) -> Path:
+    """Zip ``stage`` into ``<name>.fmu``, refuse it unless ``fmpy validate`` finds no problem, and put it into
+    ``out_dir`` atomically (a ``.partial`` renamed over the destination). Shared by every native FMU build."""
+    from fmpy.validation import validate_fmu
+
+    fmu_tmp = tmp / f"{name}.fmu"
+    with zipfile.ZipFile(fmu_tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        for path in sorted(stage.rglob("*")):
+            if path.is_file():
+                zf.write(path, path.relative_to(stage).as_posix())
+    problems = validate_fmu(str(fmu_tmp))
+    if problems:
+        raise NativeBuildError(f"{name}.fmu does not validate:\n  " + "\n  ".join(problems))
+    dest = out_dir / f"{name}.fmu"
+    partial = out_dir / f".{name}.fmu.partial"
+    shutil.copy2(fmu_tmp, partial)
+    os.replace(partial, dest)
+    return dest
+
+
+__all__ = ["NativeBuildError", "build_native_fmu", "compile_binaries", "compile_shared", "pack_validated",
+           "stage_sources", "variable_table"]

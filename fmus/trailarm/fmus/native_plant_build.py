@@ -23,11 +23,10 @@ from lxml import etree
 
 from trailarm.fmus.native_build import (
     FMI2_HEADERS,
-    MINGW,
-    REQUIRE_WIN64_ENV,
     NativeBuildError,
-    compile_shared,
+    compile_binaries,
     fmi2_header_dir,
+    pack_validated,
 )
 
 HERE = Path(__file__).resolve().parent
@@ -145,7 +144,6 @@ def build_native_plant_fmu(name: str, out_dir: Path, reference: Path | None = No
                            cc: str | None = None) -> Path:
     """Build and validate ``out_dir/<name>.fmu`` (:data:`NATIVE_PLANTS`); ``reference`` = the built twin FMU
     (default ``out_dir/<twin>.fmu``)."""
-    from fmpy.validation import validate_fmu
 
     spec = NATIVE_PLANTS[name]
     out_dir = Path(out_dir)
@@ -162,28 +160,8 @@ def build_native_plant_fmu(name: str, out_dir: Path, reference: Path | None = No
         c_files = stage_sources(spec, sources, guid)
         md = native_model_description(reference_md, guid, [f.name for f in c_files], spec)
         (stage / "modelDescription.xml").write_bytes(md)
-        compile_shared(c_files, sources, stage / "binaries" / "linux64" / f"{name}.so", cc)
-        mingw = shutil.which(MINGW)
-        if mingw:
-            compile_shared(c_files, sources, stage / "binaries" / "win64" / f"{name}.dll", mingw, windows=True)
-        elif os.environ.get(REQUIRE_WIN64_ENV) == "1":
-            raise NativeBuildError(f"{MINGW} not found; install MinGW-w64 "
-                                   "(Debian: apt-get install gcc-mingw-w64-x86-64)")
-        else:
-            log(f"note: {MINGW} not found, {name}.fmu has no win64 binary (sources/ included; "
-                "apt-get install gcc-mingw-w64-x86-64 adds it)")
-        fmu_tmp = Path(tmp) / f"{name}.fmu"
-        with zipfile.ZipFile(fmu_tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-            for path in sorted(stage.rglob("*")):
-                if path.is_file():
-                    zf.write(path, path.relative_to(stage).as_posix())
-        problems = validate_fmu(str(fmu_tmp))
-        if problems:
-            raise NativeBuildError(f"{name}.fmu does not validate:\n  " + "\n  ".join(problems))
-        dest = out_dir / f"{name}.fmu"
-        partial = out_dir / f".{name}.fmu.partial"
-        shutil.copy2(fmu_tmp, partial)
-        os.replace(partial, dest)
+        compile_binaries(c_files, sources, stage, name, cc, log)
+        dest = pack_validated(stage, Path(tmp), out_dir, name)
     return dest
 
 

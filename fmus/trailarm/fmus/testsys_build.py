@@ -23,12 +23,11 @@ import re
 import shutil
 import tempfile
 import uuid
-import zipfile
 from pathlib import Path
 
 from lxml import etree
 
-from .native_build import FMI2_HEADERS, NativeBuildError, compile_shared, fmi2_header_dir
+from .native_build import FMI2_HEADERS, NativeBuildError, compile_shared, fmi2_header_dir, pack_validated
 
 HERE = Path(__file__).resolve().parent / "testsys"
 SOURCE = HERE / "ts_fmu.c"
@@ -113,7 +112,6 @@ def _dependencies(model: str, output: str, inputs: list[str]) -> list[str]:
 
 def build_test_fmu(model: str, out_dir: Path, rollback: bool = True, cc: str | None = None) -> Path:
     """Build and validate ``out_dir/<model>[NoRollback].fmu`` (linux64); returns its path."""
-    from fmpy.validation import validate_fmu
 
     if model not in MODELS:
         raise NativeBuildError(f"unknown test FMU {model!r} (known: {', '.join(MODELS)})")
@@ -141,18 +139,7 @@ def build_test_fmu(model: str, out_dir: Path, rollback: bool = True, cc: str | N
         (stage / "modelDescription.xml").write_bytes(_model_description(model, identifier, guid, rollback))
         compile_shared([sources / "ts_fmu.c"], sources, stage / "binaries" / "linux64" / f"{identifier}.so", cc,
                        extra=defines)
-        fmu_tmp = Path(tmp) / f"{identifier}.fmu"
-        with zipfile.ZipFile(fmu_tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-            for path in sorted(stage.rglob("*")):
-                if path.is_file():
-                    zf.write(path, path.relative_to(stage).as_posix())
-        problems = validate_fmu(str(fmu_tmp))
-        if problems:
-            raise NativeBuildError(f"{identifier}.fmu does not validate:\n  " + "\n  ".join(problems))
-        dest = out_dir / f"{identifier}.fmu"
-        partial = out_dir / f".{identifier}.fmu.partial"
-        shutil.copy2(fmu_tmp, partial)
-        os.replace(partial, dest)
+        dest = pack_validated(stage, Path(tmp), out_dir, identifier)
     return dest
 
 
