@@ -15,7 +15,7 @@ from tests.isolated import project_fmu
 INPUTS = ("arm_angle", "acc_vertical", "tau_applied", "body_velocity", "arm_rate")
 #: outputs compared back to back (every output of the FMU)
 OUTPUTS = ("tau_cmd", "reference", "theta_hat_b0", "theta_hat_a1", "theta_hat_a0", "lq_gain_1", "lq_gain_2",
-           "lq_gain_3", "estimation_error")
+           "lq_gain_3", "estimation_error", "supervisor_active", "supervisor_trips")
 
 
 class NativeController:
@@ -69,7 +69,8 @@ class NativeController:
 
 
 def python_outputs(ch) -> list[float]:
-    return [ch.tau_cmd, ch.reference, *map(float, ch.theta_hat), *map(float, ch.lq_gain), ch.estimation_error]
+    return [ch.tau_cmd, ch.reference, *map(float, ch.theta_hat), *map(float, ch.lq_gain), ch.estimation_error,
+            1.0 if ch.supervisor_active else 0.0, float(ch.supervisor_trips)]
 
 
 def replay(values: dict[str, Any], y: np.ndarray, acc: np.ndarray, tau: np.ndarray, vel: np.ndarray | None = None,

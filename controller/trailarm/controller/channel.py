@@ -31,6 +31,7 @@ from .model import GradientEstimator, projection_bounds
 from .observer import ObserverBank, steady_state_direction
 from .params import AlqParams
 from .reference import AnchoredReference, ReferenceCalculator
+from .supervisor import Supervisor
 
 __all__ = ["AlqChannel", "AlqChannelState"]
 
@@ -106,7 +107,12 @@ class AlqChannel:
         self._anchored = p.reference_form == "anchored"
         self._aref = (AnchoredReference(p.r_min, p.r_max, p.r_init, p.velocity_gain, p.velocity_cutoff,
                                         p.anchor_cutoff, p.dt, hf_cutoff=p.hf_cutoff) if self._anchored else None)
-        self._governor = self._anchored and self._switching and math.isfinite(p.tau_max)
+        # issue 18: rate-aware command (window ±tau_rate_max·dt around the applied torque) and the supervisor
+        self._rate = math.isfinite(p.tau_rate_max)
+        self._rate_d = p.tau_rate_max * p.dt
+        self._u_base = p.tau0
+        self._sup = Supervisor(p) if p.supervisor and p.mode != "passive" else None
+        self._governor = self._anchored and self._switching and (math.isfinite(p.tau_max) or self._rate)
         # static compliance b0/a0 of θ0 [rad/(N m)], used by the anchored form only (AlqParams refuses a0 = 0 there)
         self._compliance = th0_si[p.m] / th0_si[-1] if th0_si[-1] != 0.0 else 0.0
         lower, upper = projection_bounds(self._theta0, p.m, p.box_frac, p.b0_min_frac)
@@ -148,6 +154,9 @@ class AlqChannel:
         self._ref.reset(0.0)
         if self._aref is not None:
             self._aref.reset(y0)
+        if self._sup is not None:
+            self._sup.reset()
+        self._u_base = p.tau0
         self._w = (p.tau0 / self._u_scale) / p.q1
         self._y_prev = y0
         self._r_prev = r0
@@ -265,10 +274,18 @@ class AlqChannel:
         else:
             u_bar = -sum(k * x for k, x in zip(lq.k_list, bank.x_hat, strict=True))
         tau_unsat = (u_bar + q1 * self._w) * us
+        self._u_base = u_prev
         if self._governor and switched and r_ext is None:
             r, u_bar, tau_unsat = self._govern(r, u_bar, tau_unsat, lq.k_list)
+        req = tau_unsat
+        if self._sup is not None:  # issue 18 item 4: fail-soft supervisor (controller/supervisor.py)
+            req = self._sup.step(tau_unsat, self._tau_prev, u_prev, (y - self._y_prev) / self._dt)
+        if self._rate:  # issue 18 item 3: the command stays within reach of the applied torque
+            lo = u_prev - self._rate_d
+            hi = u_prev + self._rate_d
+            req = lo if req < lo else (hi if req > hi else req)
         lim = self._tau_lim
-        tau = lim if tau_unsat > lim else (-lim if tau_unsat < -lim else tau_unsat)
+        tau = lim if req > lim else (-lim if req < -lim else req)
         self._y_prev = y
         self._r_prev = r
         self._tau_prev = tau
@@ -287,7 +304,14 @@ class AlqChannel:
         order across a segment boundary); r' is clipped to [r_min, r_max].  No authority (dτ/dr ≈ 0): r is kept.
         """
         hl = self.params.headroom * self._tau_lim
-        if -hl <= tau_r <= hl:
+        lo, hi = -hl, hl
+        if self._rate:  # the torque-rate limit: aim inside ±headroom·tau_rate_max·dt of the applied torque
+            hd = self.params.headroom * self._rate_d
+            lo = max(lo, self._u_base - hd)
+            hi = min(hi, self._u_base + hd)
+            if lo > hi:  # the applied torque lies beyond the headroom: aim at the headroom edge it comes from
+                lo = hi = hi if self._u_base > 0.0 else lo
+        if lo <= tau_r <= hi:
             return r, u_bar, tau_r
         bank = self._bank
         us = self._u_scale
@@ -298,7 +322,7 @@ class AlqChannel:
         slope = (tau2 - tau_r) / delta
         if not abs(slope) > 1e-9 * (abs(tau_r) + 1.0):
             return r, u_bar, tau_r
-        target = hl if tau_r > 0.0 else -hl
+        target = hi if tau_r > hi else lo
         r_new = self._clip_ref(r + (target - tau_r) / slope)
         x_new = bank.interpolate(r_new)
         bank.x_hat = x_new
@@ -373,6 +397,21 @@ class AlqChannel:
         """Internal torque normalisation [N m]."""
         return self._u_scale
 
+    @property
+    def supervisor_active(self) -> bool:
+        """The fail-soft supervisor has tripped (fading to or held at the fallback); False when it is off."""
+        return self._sup is not None and self._sup.active
+
+    @property
+    def supervisor_trips(self) -> int:
+        """Number of supervisor trips since reset (0 when it is off)."""
+        return 0 if self._sup is None else self._sup.trips
+
+    @property
+    def supervisor(self) -> Supervisor | None:
+        """The supervisor (detectors, weight), or None when it is off."""
+        return self._sup
+
     def model_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(Â, B̂, K̂o)`` of the current estimate in normalised units (control-spec §1.5)."""
         return build(self._est.theta, self._n, self._m, self._q1, self._a_star)
@@ -401,6 +440,8 @@ class AlqChannel:
             "step_index": self.step_index,
             "aref": None if self._aref is None else (list(self._aref.stages), self._aref.started,
                                                      self._aref.velocity),
+            "u_base": self._u_base,
+            "sup": None if self._sup is None else self._sup.get_state(),
         }
         return AlqChannelState(self.params, data)
 
@@ -431,3 +472,6 @@ class AlqChannel:
             self._aref.stages = [float(x) for x in stages]
             self._aref.started = bool(started)
             self._aref.velocity = float(vel)
+        self._u_base = float(d.get("u_base", self.params.tau0))
+        if self._sup is not None and d.get("sup") is not None:
+            self._sup.set_state(d["sup"])

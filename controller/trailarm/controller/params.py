@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from ..errors import ParameterError
 from ..validate import finite, nonnegative, positive, positive_or_inf
+from .supervisor import check_supervisor_params
 
 __all__ = ["AlqParams", "DEFAULT_THETA0", "MODES", "GAIN_UPDATES", "REFERENCE_FORMS"]
 
@@ -120,6 +121,25 @@ class AlqParams:
         Strut-damping cancellation of the skyhook mode: lever ``dl/da`` [m/rad] at the design angle and the strut's
         bleed [N s/m] and orifice [N s²/m²] coefficients; the passive damping torque ``(c1 + c2|l̇|) l̇ · l'`` with
         ``l̇ = l' ȧ`` is added back (0 = no cancellation).
+    tau_rate_max : float
+        Torque-rate limit known to the law [N m/s] (``inf`` = off, issue 18 item 3): the command stays within
+        ``±tau_rate_max·dt`` of the torque applied over the last interval (the measured one, else the last command),
+        and the reference governor (anchored form) aims inside that window.
+    supervisor : bool
+        Fail-soft supervisor on (``controller.supervisor``, issue 18 item 4; default off).
+    supervisor_power, supervisor_tracking, supervisor_duty : float
+        Trip thresholds: mean 4–20 Hz arm-port power τ·ȧ [W], RMS 5–50 Hz torque tracking error (command − applied)
+        [N m], saturation/rate-limit duty [1]; ``inf`` disables a detector.
+    supervisor_window : float
+        Averaging time constant of the detectors [s].
+    supervisor_release : float
+        Re-engagement when every detector is below this fraction of its threshold, in (0, 1).
+    supervisor_fade : float
+        Fade time between the ALQ command and the fallback [s] (0 = switch).
+    supervisor_hold : float
+        Minimum time at the fallback after a trip [s].
+    supervisor_dissipative : bool
+        Fallback keeps the torque that opposes the arm rate (τ·ȧ < 0) instead of zero torque.
     """
 
     dt: float = 1e-3
@@ -165,6 +185,17 @@ class AlqParams:
     strut_c1: float = 0.0
     strut_c2_bump: float = 0.0
     strut_c2_reb: float = 0.0
+    # issue 18 items 3-4: constraint handling and the fail-soft supervisor (controller/supervisor.py)
+    tau_rate_max: float = math.inf
+    supervisor: bool = False
+    supervisor_power: float = math.inf
+    supervisor_tracking: float = 2.0e3
+    supervisor_duty: float = math.inf
+    supervisor_window: float = 0.2
+    supervisor_release: float = 0.25
+    supervisor_fade: float = 0.2
+    supervisor_hold: float = 2.0
+    supervisor_dissipative: bool = False
 
     def __post_init__(self) -> None:
         if self.reference_form not in REFERENCE_FORMS:
@@ -242,6 +273,7 @@ class AlqParams:
                 "AlqParams.torque_scale could not be derived as |a0/b0| from theta0 (a0 = 0?); "
                 "give torque_scale explicitly"
             )
+        check_supervisor_params(self)  # issue 18: tau_rate_max and the supervisor fields
 
     @property
     def theta0_resolved(self) -> tuple[float, ...]:

@@ -69,7 +69,8 @@ def alq_params(values: Mapping[str, Any]) -> Any:
     theta = [values[f"theta0_{n}"] for n in ("b0", "a1", "a0") if f"theta0_{n}" in values]
     if theta:
         kw["theta0"] = tuple(float(x) for x in theta)
-    for key in ("tau_max", "hf_cutoff", "anchor_cutoff"):
+    for key in ("tau_max", "hf_cutoff", "anchor_cutoff", "tau_rate_max", "supervisor_power", "supervisor_tracking",
+                "supervisor_duty"):
         if key in kw and kw[key] >= UNLIMITED:
             kw[key] = math.inf
     if kw.get("torque_scale", None) == 0.0:

@@ -42,7 +42,11 @@ int alq_channel_init(AlqChannel *c, const AlqParams *p, char *msg, size_t len)
     if (c->anchored)
         alq_anchored_init(&c->aref, p->r_min, p->r_max, p->r_init, p->velocity_gain, p->velocity_cutoff,
                           p->anchor_cutoff, p->dt, p->hf_cutoff);
-    c->governor = c->anchored && c->switching && isfinite(p->tau_max);
+    c->rate = isfinite(p->tau_rate_max);
+    c->rate_d = p->tau_rate_max * p->dt;
+    c->sup_on = p->supervisor && p->mode != ALQ_MODE_PASSIVE;
+    if (c->sup_on) alq_supervisor_init(&c->sup, p);
+    c->governor = c->anchored && c->switching && (isfinite(p->tau_max) || c->rate);
     if (p->theta0[2] == 0.0) { /* Python: ZeroDivisionError in AlqChannel.__init__ for every form (both FMUs refuse) */
         if (msg && len) snprintf(msg, len, "AlqParams.theta0: a0 must be non-zero (the channel needs the static "
                                  "compliance b0/a0; got a0 = 0 with an explicit torque_scale)");
@@ -101,6 +105,8 @@ int alq_channel_reset(AlqChannel *c, double arm_angle, double reference, char *m
     alq_observer_reset(&c->bank, v, y0, r0);
     alq_reference_reset(&c->ref, 0.0);
     if (c->anchored) alq_anchored_reset(&c->aref, y0);
+    if (c->sup_on) alq_supervisor_reset(&c->sup);
+    c->u_base = p->tau0;
     c->w = (p->tau0 / c->u_scale) / p->q1;
     c->y_prev = y0;
     c->r_prev = r0;
@@ -120,14 +126,21 @@ static void govern(AlqChannel *c, double *r, double *u_bar, double *tau_r)
 {
     const double hl = c->params.headroom * c->tau_lim, us = c->u_scale, w_term = c->q1 * c->w;
     const double *k = c->lq.k;
-    double delta, x2[3], tau2, slope, target, r_new, x_new[3], u_new;
-    if (-hl <= *tau_r && *tau_r <= hl) return;
+    double delta, x2[3], tau2, slope, target, r_new, x_new[3], u_new, lo = -hl, hi = hl;
+    if (c->rate) { /* the torque-rate limit: aim inside +-headroom tau_rate_max dt of the applied torque */
+        const double hd = c->params.headroom * c->rate_d;
+        const double lo_r = c->u_base - hd, hi_r = c->u_base + hd;
+        lo = lo_r > lo ? lo_r : lo; /* Python max(lo, lo_r) */
+        hi = hi_r < hi ? hi_r : hi; /* Python min(hi, hi_r) */
+        if (lo > hi) lo = hi = c->u_base > 0.0 ? hi : lo;
+    }
+    if (lo <= *tau_r && *tau_r <= hi) return;
     delta = *r + 1e-3 <= c->params.r_max ? 1e-3 : -1e-3;
     alq_observer_interpolate(&c->bank, *r + delta, x2);
     tau2 = (-(0.0 + k[0] * x2[0] + k[1] * x2[1] + k[2] * x2[2]) + w_term) * us;
     slope = (tau2 - *tau_r) / delta;
     if (!(fabs(slope) > 1e-9 * (fabs(*tau_r) + 1.0))) return;
-    target = *tau_r > 0.0 ? hl : -hl;
+    target = *tau_r > hi ? hi : lo;
     r_new = clip_ref(c, *r + (target - *tau_r) / slope);
     alq_observer_interpolate(&c->bank, r_new, x_new);
     c->bank.x_hat[0] = x_new[0];
@@ -173,7 +186,7 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
                      double body_velocity, double arm_rate, char *msg, size_t len)
 {
     const double y = arm_angle, acc = acc_vertical, q1 = c->q1, us = c->u_scale;
-    double u_prev = c->tau_prev, u_bar_prev, y_dev, r, eps, u_bar, tau_unsat, lim, tau;
+    double u_prev = c->tau_prev, u_bar_prev, y_dev, r, eps, u_bar, tau_unsat, lim, tau, req;
     int switched;
     const double *theta;
     if (!isfinite(y)) {
@@ -225,9 +238,17 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
     /* 6. control law and saturation (step 8) */
     u_bar = -(0.0 + c->lq.k[0] * c->bank.x_hat[0] + c->lq.k[1] * c->bank.x_hat[1] + c->lq.k[2] * c->bank.x_hat[2]);
     tau_unsat = (u_bar + q1 * c->w) * us;
+    c->u_base = u_prev;
     if (c->governor && switched && reference != reference) govern(c, &r, &u_bar, &tau_unsat);
+    req = tau_unsat;
+    if (c->sup_on) /* issue 18 item 4: fail-soft supervisor (alq_supervisor.c) */
+        req = alq_supervisor_step(&c->sup, tau_unsat, c->tau_prev, u_prev, (y - c->y_prev) / c->dt);
+    if (c->rate) { /* issue 18 item 3: the command stays within reach of the applied torque */
+        const double lo = u_prev - c->rate_d, hi = u_prev + c->rate_d;
+        req = req < lo ? lo : (req > hi ? hi : req);
+    }
     lim = c->tau_lim;
-    tau = tau_unsat > lim ? lim : (tau_unsat < -lim ? -lim : tau_unsat);
+    tau = req > lim ? lim : (req < -lim ? -lim : req);
     c->y_prev = y;
     c->r_prev = r;
     c->tau_prev = tau;

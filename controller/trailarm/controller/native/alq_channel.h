@@ -10,6 +10,7 @@
 #include "alq_observer.h"
 #include "alq_params.h"
 #include "alq_reference.h"
+#include "alq_supervisor.h"
 
 #include <stddef.h>
 
@@ -29,6 +30,10 @@ typedef struct AlqChannel {
     double b_hat[3], k_o[3], w, y_prev, r_prev, tau_prev;
     double tau_cmd, tau_unsat, reference, estimation_error;
     long long step_index;
+    /* issue 18: rate-aware command (window +-rate_d around the applied torque) and the fail-soft supervisor */
+    int rate, sup_on;
+    double rate_d, u_base;
+    AlqSupervisor sup; /* used if sup_on */
 } AlqChannel;
 
 enum { ALQ_OK = 0, ALQ_ERR_PARAMS = -1, ALQ_ERR_INPUT = -2 };

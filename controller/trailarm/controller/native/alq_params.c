@@ -49,6 +49,16 @@ void alq_params_default(AlqParams *p)
     p->strut_c1 = 0.0;
     p->strut_c2_bump = 0.0;
     p->strut_c2_reb = 0.0;
+    p->tau_rate_max = INFINITY;
+    p->supervisor = 0;
+    p->supervisor_power = INFINITY;
+    p->supervisor_tracking = 2.0e3;
+    p->supervisor_duty = INFINITY;
+    p->supervisor_window = 0.2;
+    p->supervisor_release = 0.25;
+    p->supervisor_fade = 0.2;
+    p->supervisor_hold = 2.0;
+    p->supervisor_dissipative = 0;
 }
 
 double alq_params_torque_scale(const AlqParams *p)
@@ -139,5 +149,20 @@ int alq_params_check(const AlqParams *p, char *msg, size_t len)
     if (!(ts > 0.0) || !isfinite(ts))
         FAIL("AlqParams.torque_scale could not be derived as |a0/b0| from theta0 (a0 = 0?); give torque_scale "
              "explicitly");
+    /* issue 18: check_supervisor_params of supervisor.py */
+    POSITIVE_OR_INF("tau_rate_max", p->tau_rate_max, " N m/s", "use inf for no rate limit");
+    POSITIVE_OR_INF("supervisor_power", p->supervisor_power, " W", "use inf to disable this detector");
+    POSITIVE_OR_INF("supervisor_tracking", p->supervisor_tracking, " N m", "use inf to disable this detector");
+    POSITIVE_OR_INF("supervisor_duty", p->supervisor_duty, "", "use inf to disable this detector");
+    POSITIVE("supervisor_window", p->supervisor_window, " s");
+    POSITIVE("supervisor_release", p->supervisor_release, "");
+    if (p->supervisor_release >= 1.0)
+        FAIL("AlqParams.supervisor_release must be in (0, 1): the re-engagement level as a fraction of each trip "
+             "threshold (got %.17g)", p->supervisor_release);
+    NONNEGATIVE("supervisor_fade", p->supervisor_fade, " s");
+    NONNEGATIVE("supervisor_hold", p->supervisor_hold, " s");
+    if (p->supervisor && isinf(p->supervisor_power) && isinf(p->supervisor_tracking) && isinf(p->supervisor_duty))
+        FAIL("AlqParams.supervisor is on but every detector is off (supervisor_power, supervisor_tracking and "
+             "supervisor_duty are inf); give at least one finite threshold");
     return 0;
 }

@@ -51,6 +51,17 @@ typedef struct AlqParams {
     double strut_c1;         /* mode skyhook: strut bleed damping [N s/m] */
     double strut_c2_bump;    /* mode skyhook: strut orifice damping, compression [N s2/m2] */
     double strut_c2_reb;     /* mode skyhook: strut orifice damping, extension [N s2/m2] */
+    /* issue 18 items 3-4 (controller/supervisor.py): rate-aware command and the fail-soft supervisor */
+    double tau_rate_max;        /* torque-rate limit known to the law [N m/s] (inf = off) */
+    int supervisor;             /* fail-soft supervisor on */
+    double supervisor_power;    /* trip: mean 4-20 Hz arm-port power [W] (inf = off) */
+    double supervisor_tracking; /* trip: RMS 5-50 Hz torque tracking error [N m] (inf = off) */
+    double supervisor_duty;     /* trip: saturation / rate-limit duty [1] (inf = off) */
+    double supervisor_window;   /* detector averaging time constant [s] */
+    double supervisor_release;  /* re-engage below this fraction of every threshold, in (0, 1) */
+    double supervisor_fade;     /* fade time [s] */
+    double supervisor_hold;     /* minimum time at the fallback after a trip [s] */
+    int supervisor_dissipative; /* fallback keeps the torque that opposes the arm rate */
 } AlqParams;
 
 /* The defaults of AlqParams() (theta0 = DEFAULT_THETA0). */

@@ -64,6 +64,22 @@ MODEL = {  # controller model n = 2, m = 0: a/tau = b0 / (s^2 + a1 s + a0)
     "a1": ("1/s", "initial model denominator coefficient a1 of b0/(s^2+a1 s+a0)"),
     "a0": ("1/s2", "initial model denominator coefficient a0 of b0/(s^2+a1 s+a0)"),
 }
+#: issue 18 items 3-4 (controller/supervisor.py): Real parameters, registered after every older variable (their
+#: value references stay); ``inf`` defaults are published as UNLIMITED
+SUPERVISOR = {
+    "tau_rate_max": ("N.m/s", "torque-rate limit known to the law: the command stays within tau_rate_max * 1 ms of "
+                     "the applied torque, the anchored governor aims inside it; 1e30 = off"),
+    "supervisor_power": ("W", "supervisor trip: mean 4-20 Hz arm-port power tau * arm rate (> 0 = the actuator "
+                         "injects energy); 1e30 = detector off"),
+    "supervisor_tracking": ("N.m", "supervisor trip: RMS of the 5-50 Hz torque tracking error (command - applied); "
+                            "1e30 = detector off"),
+    "supervisor_duty": ("1", "supervisor trip: share of samples the torque or rate limit cut the command; 1e30 = "
+                        "detector off"),
+    "supervisor_window": ("s", "supervisor: averaging time constant of the detectors"),
+    "supervisor_release": ("1", "supervisor: re-engage when every detector is below this fraction of its threshold"),
+    "supervisor_fade": ("s", "supervisor: fade time between the ALQ command and the fallback (0 = switch)"),
+    "supervisor_hold": ("s", "supervisor: minimum time at the fallback after a trip"),
+}
 MODES = ("alq", "ordinary_alq", "passive", "skyhook")
 GAIN_UPDATES = ("are", "newton")
 
@@ -128,6 +144,18 @@ class AlqController(TrailarmSlave):
                           depends_on=[])
         self.add_real("estimation_error", "output", "rad", "normalised estimation error epsilon of the gradient law",
                       depends_on=[])
+        # issue 18 items 3-4: rate-aware command and the fail-soft supervisor (controller/supervisor.py)
+        for name, (unit, text) in SUPERVISOR.items():
+            value = float(getattr(defaults, name))
+            self.add_real(name, "parameter", unit, text, start=UNLIMITED if math.isinf(value) else value)
+        self.add_boolean("supervisor", "parameter", "fail-soft supervisor on: fades to the fallback when a detector "
+                         "trips (controller/README, issue 18)", start=defaults.supervisor)
+        self.add_boolean("supervisor_dissipative", "parameter", "supervisor fallback: keep the torque that opposes "
+                         "the arm rate (false: zero torque)", start=defaults.supervisor_dissipative)
+        self.add_real("supervisor_active", "output", "1", "1 while the supervisor has tripped (fading to or held at "
+                      "the fallback), else 0", depends_on=[])
+        self.add_real("supervisor_trips", "output", "1", "number of supervisor trips since initialization",
+                      depends_on=[])
         self.channel = None
 
     def _params(self) -> AlqParams:
@@ -135,10 +163,13 @@ class AlqController(TrailarmSlave):
         theta0 = tuple(float(getattr(self, f"theta0_{name}")) for name in MODEL)
         tau_max = fmi_limit(self.tau_max)
         values["anchor_cutoff"] = fmi_limit(self.anchor_cutoff)
+        for name in SUPERVISOR:
+            values[name] = fmi_limit(getattr(self, name))
         return AlqParams(mode=str(self.mode), gain_update=str(self.gain_update), theta0=theta0, tau_max=tau_max,
                          reference_form=str(self.reference_form),
                          gain_update_steps=int(self.gain_update_steps), foh=bool(self.foh),
-                         torque_scale=float(self.torque_scale) or None, **values)
+                         torque_scale=float(self.torque_scale) or None, supervisor=bool(self.supervisor),
+                         supervisor_dissipative=bool(self.supervisor_dissipative), **values)
 
     def build_model(self) -> None:
         self.channel = AlqChannel(self._params())
@@ -151,6 +182,8 @@ class AlqController(TrailarmSlave):
         d["tau_cmd"] = float(ch.tau_cmd)
         d["reference"] = float(ch.reference)
         d["estimation_error"] = float(ch.estimation_error)
+        d["supervisor_active"] = 1.0 if ch.supervisor_active else 0.0
+        d["supervisor_trips"] = float(ch.supervisor_trips)
         self.mark_stale()
 
     def refresh_outputs(self) -> None:

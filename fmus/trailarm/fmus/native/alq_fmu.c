@@ -70,7 +70,7 @@ typedef struct State {
     Data d;
 } State;
 
-static const char STATE_MAGIC[8] = {'A', 'L', 'Q', 'N', 'A', 'T', 'V', '1'};
+static const char STATE_MAGIC[8] = {'A', 'L', 'Q', 'N', 'A', 'T', 'V', '2'}; /* 2: issue 18 supervisor state */
 
 /* -------------------------------------------------------------------------------------------- logging */
 static void sanitize(char *s)
@@ -145,6 +145,17 @@ static void set_defaults(Data *d)
     d->integer[VR_gain_update_steps] = p.gain_update_steps;
     d->integer[VR_foh] = p.foh ? 1 : 0;
     d->integer[VR_use_measured_torque] = 0;
+    /* issue 18 items 3-4: inf -> the UNLIMITED stand-in, as the face publishes it */
+    d->real[VR_tau_rate_max] = isinf(p.tau_rate_max) ? ALQ_FMU_UNLIMITED : p.tau_rate_max;
+    d->real[VR_supervisor_power] = isinf(p.supervisor_power) ? ALQ_FMU_UNLIMITED : p.supervisor_power;
+    d->real[VR_supervisor_tracking] = isinf(p.supervisor_tracking) ? ALQ_FMU_UNLIMITED : p.supervisor_tracking;
+    d->real[VR_supervisor_duty] = isinf(p.supervisor_duty) ? ALQ_FMU_UNLIMITED : p.supervisor_duty;
+    d->real[VR_supervisor_window] = p.supervisor_window;
+    d->real[VR_supervisor_release] = p.supervisor_release;
+    d->real[VR_supervisor_fade] = p.supervisor_fade;
+    d->real[VR_supervisor_hold] = p.supervisor_hold;
+    d->integer[VR_supervisor] = p.supervisor;
+    d->integer[VR_supervisor_dissipative] = p.supervisor_dissipative;
     d->real[VR_arm_angle] = p.r_init;
     d->real[VR_acc_vertical] = 0.0;
     d->real[VR_tau_applied] = 0.0;
@@ -218,6 +229,19 @@ static int read_params(const Data *d, AlqParams *p, char *msg, size_t len)
     p->tau_max = d->real[VR_tau_max] >= ALQ_FMU_UNLIMITED ? INFINITY : d->real[VR_tau_max];
     p->gain_update_steps = d->integer[VR_gain_update_steps];
     p->foh = d->integer[VR_foh] != 0;
+    /* issue 18 items 3-4 (fmi_limit: values >= UNLIMITED mean inf) */
+#define ALQ_FMU_LIMIT(name) p->name = d->real[VR_##name] >= ALQ_FMU_UNLIMITED ? INFINITY : d->real[VR_##name]
+    ALQ_FMU_LIMIT(tau_rate_max);
+    ALQ_FMU_LIMIT(supervisor_power);
+    ALQ_FMU_LIMIT(supervisor_tracking);
+    ALQ_FMU_LIMIT(supervisor_duty);
+    ALQ_FMU_LIMIT(supervisor_window);
+    ALQ_FMU_LIMIT(supervisor_release);
+    ALQ_FMU_LIMIT(supervisor_fade);
+    ALQ_FMU_LIMIT(supervisor_hold);
+#undef ALQ_FMU_LIMIT
+    p->supervisor = d->integer[VR_supervisor] != 0;
+    p->supervisor_dissipative = d->integer[VR_supervisor_dissipative] != 0;
     p->dt = ALQ_FMU_DT;
     return 0;
 }
@@ -253,9 +277,12 @@ static double output_value(const Data *d, int vr)
     case VR_theta_hat_b0: case VR_theta_hat_a1: case VR_theta_hat_a0:
         alq_channel_theta_hat(&d->ch, v);
         return v[vr - VR_theta_hat_b0];
-    default:
+    case VR_lq_gain_1: case VR_lq_gain_2: case VR_lq_gain_3:
         alq_channel_lq_gain(&d->ch, v);
         return v[vr - VR_lq_gain_1];
+    case VR_supervisor_active: return d->ch.sup_on && d->ch.sup.active ? 1.0 : 0.0;
+    case VR_supervisor_trips: return d->ch.sup_on ? (double)d->ch.sup.trips : 0.0;
+    default: return 0.0;
     }
 }
 

@@ -61,9 +61,21 @@
     X(52, lq_gain_1, Real, output)                                                                                   \
     X(53, lq_gain_2, Real, output)                                                                                   \
     X(54, lq_gain_3, Real, output)                                                                                   \
-    X(55, estimation_error, Real, output)
+    X(55, estimation_error, Real, output)                                                                            \
+    X(56, tau_rate_max, Real, parameter)                                                                             \
+    X(57, supervisor_power, Real, parameter)                                                                         \
+    X(58, supervisor_tracking, Real, parameter)                                                                      \
+    X(59, supervisor_duty, Real, parameter)                                                                          \
+    X(60, supervisor_window, Real, parameter)                                                                        \
+    X(61, supervisor_release, Real, parameter)                                                                       \
+    X(62, supervisor_fade, Real, parameter)                                                                          \
+    X(63, supervisor_hold, Real, parameter)                                                                          \
+    X(64, supervisor, Boolean, parameter)                                                                            \
+    X(65, supervisor_dissipative, Boolean, parameter)                                                                \
+    X(66, supervisor_active, Real, output)                                                                           \
+    X(67, supervisor_trips, Real, output)
 
-#define ALQ_FMU_NVARS 56
+#define ALQ_FMU_NVARS 68
 
 #define ALQ_VR_ENUM(vr, name, type, causality) VR_##name = vr,
 enum { ALQ_FMU_VARIABLES(ALQ_VR_ENUM) VR_COUNT_ };

@@ -9,7 +9,8 @@ master's ``jacobi`` algorithm (tests/test_evaluation_engine.py: same metrics, bi
 Metrics per run: the ride signals of the report (heave/pitch/driver/crew, ISO 2631 weighted RMS and peaks), the
 actuators (RMS of the total power sum_c tau_c adot_c [W], energy drawn int sum_c |tau_c adot_c| dt [J], max |tau|),
 the suspension working space used (largest range of the active corners' deflection [m]) and the minimum tyre load
-[N].
+[N]; the fail-soft supervisor (issue 18, controller/supervisor.py): ``supervisor.trips`` (sum over the four channels
+of their trip counts at the end of the run) and ``supervisor.active_share`` (share of channel-samples tripped).
 """
 
 from __future__ import annotations
@@ -46,6 +47,9 @@ TYRES = ("FL", "FR", "ML", "MR", "RL", "RR")
 RECORD = ("acc_heave", "acc_pitch", "acc_driver", "acc_crew") + tuple(f"tau_app_{c}" for c in ARM_CORNERS) + \
     tuple(f"adot_{c}" for c in ARM_CORNERS) + tuple(f"defl_{c}" for c in ARM_CORNERS) + \
     tuple(f"tyre_{c}" for c in TYRES) + ("heave",)
+#: controller outputs recorded per run (issue 18: the supervisor's trip count and state of each channel)
+SUPERVISOR_RECORD = tuple(f"ctrl_{c}.supervisor_trips" for c in ARM_CORNERS) + \
+    tuple(f"ctrl_{c}.supervisor_active" for c in ARM_CORNERS)
 #: a job: (scenario, baseline, actuator, controller overrides, plant overrides)
 Job = tuple[Scenario, str, str, Mapping[str, Any] | None, Mapping[str, Any] | None]
 
@@ -72,7 +76,7 @@ def simulate(scenario: Scenario, baseline: str, actuator: str, ctrl_overrides: M
                         realism=realism)
     n_steps = n_steps_of(stop_time or scenario.stop_time, h)
     offset = None if acc_step is None else (n_steps_of(acc_step[0], h), acc_step[1])
-    out = loop.run(n_steps, h, RECORD, jacobi=scenario.coupling == "jacobi", acc_offset=offset)
+    out = loop.run(n_steps, h, RECORD + SUPERVISOR_RECORD, jacobi=scenario.coupling == "jacobi", acc_offset=offset)
     out["time"] = np.arange(n_steps + 1) * h
     return out
 
@@ -123,6 +127,11 @@ def run_metrics(cols: Mapping[str, np.ndarray], h: float = BASE_STEP) -> dict[st
         "min_tyre_load": float(min(np.min(cols[f"tyre_{c}"]) for c in TYRES)),
         "heave_final": float(cols["heave"][-1]),
     }
+    if all(n in cols for n in SUPERVISOR_RECORD):
+        m["supervisor"] = {
+            "trips": float(sum(cols[f"ctrl_{c}.supervisor_trips"][-1] for c in ARM_CORNERS)),
+            "active_share": float(np.mean([np.mean(cols[f"ctrl_{c}.supervisor_active"][1:]) for c in ARM_CORNERS])),
+        }
     return m
 
 
@@ -191,7 +200,7 @@ def engine_request(scenario: Scenario, baseline: str, actuator: str, ssp: Path, 
     req: dict[str, Any] = {
         "run_id": f"{scenario.name}-{baseline}-{actuator}", "ssp_path": str(ssp), "ssp_sha": ssp_sha,
         "params": ssp_parameters(scenario, baseline, actuator), "stop_time": scenario.stop_time, "metrics": [],
-        "record": [f"vehicle.{n}" for n in RECORD], "timeout": None}
+        "record": [f"vehicle.{n}" for n in RECORD] + list(SUPERVISOR_RECORD), "timeout": None}
     if scenario.coupling == "jacobi":
         req["algorithm"] = "jacobi"
     return req
@@ -209,6 +218,7 @@ def engine_result(scenario: Scenario, baseline: str, actuator: str, result: Mapp
         try:
             data = result["series"]["data"]
             cols = {n: np.asarray(data[f"vehicle.{n}"], dtype=np.float64) for n in RECORD}
+            cols.update({n: np.asarray(data[n], dtype=np.float64) for n in SUPERVISOR_RECORD if n in data})
             metrics = run_metrics(cols, h=float(result["step_size"]))
         except (KeyError, TypeError, ArithmeticError, ValueError) as exc:
             metrics, err = None, f"metrics: {type(exc).__name__}: {exc}"

@@ -53,8 +53,8 @@ def assemble_heldout(results: Sequence[dict[str, Any]], scenarios: Iterable[Scen
                 for sig, metrics in r["metrics"].items():
                     sig_block[sig] = {}
                     for key, val in metrics.items():
-                        p = ref["metrics"][sig][key]
-                        red = reduction_pct(p, val) if p != 0.0 else math.nan
+                        p = ref["metrics"].get(sig, {}).get(key, math.nan)
+                        red = reduction_pct(p, val) if p != 0.0 and math.isfinite(p) else math.nan
                         sig_block[sig][key] = {"passive": p, "active": val, "reduction_pct": red}
                 block[b] = sig_block
             out[f"{s.name}/{a}"] = block
@@ -94,6 +94,9 @@ def summarise(heldout: dict[str, Any], actuators: Sequence[str], baselines: Sequ
             ws = [x["suspension"]["working_space"]["active"] for x in ok]
             tl = [x["suspension"]["min_tyre_load"]["active"] for x in ok]
             entry["working_space_max_m"] = float(max(ws)) if ws else math.nan
+            trips = [x["supervisor"]["trips"]["active"] for x in ok if "supervisor" in x]
+            entry["supervisor_trips"] = {"total": float(sum(trips)), "max": float(max(trips)) if trips else math.nan,
+                                         "runs_tripped": int(sum(1 for t in trips if t > 0)), "n": len(trips)}
             entry["min_tyre_load_N"] = float(min(tl)) if tl else math.nan
             out[a][b] = entry
     return out

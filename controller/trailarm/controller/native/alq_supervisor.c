@@ -1,0 +1,90 @@
+/* C port of controller/supervisor.py; see alq_supervisor.h. */
+#include "alq_supervisor.h"
+
+#include <math.h>
+
+static const double PI = 3.14159265358979323846; /* math.pi */
+
+static double alpha(double f, double dt) { return 1.0 - exp(-2.0 * PI * f * dt); }
+
+void alq_supervisor_init(AlqSupervisor *s, const AlqParams *p)
+{
+    const double dt = p->dt, rel = p->supervisor_release;
+    s->ap_lo = alpha(4.0, dt);  /* SUPERVISOR_BANDS["power"] */
+    s->ap_hi = alpha(20.0, dt);
+    s->at_lo = alpha(5.0, dt);  /* SUPERVISOR_BANDS["tracking"] */
+    s->at_hi = alpha(50.0, dt);
+    s->aw = 1.0 - exp(-dt / p->supervisor_window);
+    s->p_on = p->supervisor_power;
+    s->e_on = p->supervisor_tracking * p->supervisor_tracking;
+    s->d_on = p->supervisor_duty;
+    s->p_off = rel * p->supervisor_power;
+    s->e_off = (rel * p->supervisor_tracking) * (rel * p->supervisor_tracking);
+    s->d_off = rel * p->supervisor_duty;
+    s->fstep = p->supervisor_fade > 0.0 ? dt / p->supervisor_fade : 1.0;
+    /* Python int(round(hold / dt)): round half to even */
+    {
+        const double x = p->supervisor_hold / dt;
+        double r = floor(x + 0.5);
+        if (r - x == 0.5 && fmod(r, 2.0) != 0.0) r -= 1.0;
+        s->hold = (long long)r;
+    }
+    s->dissipative = p->supervisor_dissipative != 0;
+    s->tau0 = p->tau0;
+    alq_supervisor_reset(s);
+}
+
+void alq_supervisor_reset(AlqSupervisor *s)
+{
+    int i;
+    for (i = 0; i < 6; ++i) s->st[i] = 0.0;
+    s->st[0] = s->tau0;
+    s->power = 0.0;
+    s->tracking_ms = 0.0;
+    s->duty = 0.0;
+    s->active = 0;
+    s->trips = 0;
+    s->weight = 1.0;
+    s->held = 0;
+    s->request = s->tau0;
+}
+
+double alq_supervisor_step(AlqSupervisor *s, double tau, double cmd_prev, double u_prev, double rate)
+{
+    double *st = s->st, e, g, fs, req;
+    const double a_lo = s->ap_lo, a_hi = s->ap_hi, aw = s->aw;
+    st[0] += a_lo * (u_prev - st[0]);
+    st[1] += a_hi * ((u_prev - st[0]) - st[1]);
+    st[2] += a_lo * (rate - st[2]);
+    st[3] += a_hi * ((rate - st[2]) - st[3]);
+    e = cmd_prev - u_prev;
+    st[4] += s->at_lo * (e - st[4]);
+    st[5] += s->at_hi * ((e - st[4]) - st[5]);
+    s->power += aw * (st[1] * st[3] - s->power);
+    s->tracking_ms += aw * (st[5] * st[5] - s->tracking_ms);
+    s->duty += aw * ((s->request != cmd_prev ? 1.0 : 0.0) - s->duty);
+    if (!s->active) {
+        if (s->power > s->p_on || s->tracking_ms > s->e_on || s->duty > s->d_on) {
+            s->active = 1;
+            s->trips += 1;
+            s->held = 0;
+        }
+    } else {
+        s->held += 1;
+        if (s->held >= s->hold && s->power < s->p_off && s->tracking_ms < s->e_off && s->duty < s->d_off)
+            s->active = 0;
+    }
+    g = s->weight;
+    fs = s->fstep;
+    if (s->active) g = g > fs ? g - fs : 0.0;
+    else g = g < 1.0 - fs ? g + fs : 1.0;
+    s->weight = g;
+    if (g == 1.0) {
+        req = tau;
+    } else {
+        const double fb = (s->dissipative && tau * rate < 0.0) ? tau : 0.0;
+        req = g * tau + (1.0 - g) * fb;
+    }
+    s->request = req;
+    return req;
+}
