@@ -102,7 +102,8 @@ def test_back_to_back_vehicle_too_slow_actuator_trips():
     values = {c: vehicle_channel_values(c, sup) for c in CORNERS}
     loop = vehicle_loop(make_road("bump", h=0.04, mode="space", speed=25 / 3.6), VehicleParams(tau_max=5000.0),
                         values, speed=25 / 3.6, realism=Realism(actuator_lag=0.04))
-    record = [f"a_meas_{c}" for c in CORNERS] + [f"tau_app_{c}" for c in CORNERS] + sorted(set(CHANNEL_ACC_MEAS.values()))
+    record = [f"a_meas_{c}" for c in CORNERS] + [f"tau_app_{c}" for c in CORNERS] + \
+        sorted(set(CHANNEL_ACC_MEAS.values()))
     out = loop.run(3000, 1e-3, record)
     for c in ("FL", "ML"):
         py = _assert_bitwise(values[c], out[f"a_meas_{c}"][:-1], out[CHANNEL_ACC_MEAS[c]][:-1],
