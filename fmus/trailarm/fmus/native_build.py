@@ -30,6 +30,8 @@ from ..errors import TrailarmError
 
 HERE = Path(__file__).resolve().parent
 NATIVE_WRAPPER = HERE / "native"
+#: the FMI 2.0 layer every C FMU wrapper of the project is compiled with (fmus/native/fmi2_common.h says what it does)
+FMI2_COMMON = (NATIVE_WRAPPER / "fmi2_common.c", NATIVE_WRAPPER / "fmi2_common.h")
 NAME = "AlqControllerNative"
 REFERENCE = "AlqController"
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -235,5 +237,5 @@ def pack_validated(stage: Path, tmp: Path, out_dir: Path, name: str) -> Path:
     return dest
 
 
-__all__ = ["NativeBuildError", "build_native_fmu", "compile_binaries", "compile_shared", "pack_validated",
-           "stage_sources", "variable_table"]
+__all__ = ["FMI2_COMMON", "NativeBuildError", "build_native_fmu", "compile_binaries", "compile_shared",
+           "pack_validated", "stage_sources", "variable_table"]

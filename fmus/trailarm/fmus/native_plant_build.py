@@ -22,6 +22,7 @@ from pathlib import Path
 from lxml import etree
 
 from trailarm.fmus.native_build import (
+    FMI2_COMMON,
     FMI2_HEADERS,
     NativeBuildError,
     compile_binaries,
@@ -67,8 +68,9 @@ def plant_sources() -> Path:
 
 
 def source_files(spec: NativePlant) -> list[Path]:
-    """The repository's C sources and headers of the FMU (for the GUID and the sources/ folder)."""
-    return [*sorted(plant_sources().glob("*.[ch]")), *(PLANT_WRAPPER / f for f in spec.wrapper)]
+    """The repository's C sources and headers of the FMU (for the GUID and the sources/ folder): the plant port, the
+    shared FMI layer (``fmus/native/fmi2_common``) and the plant's wrapper."""
+    return [*sorted(plant_sources().glob("*.[ch]")), *FMI2_COMMON, *(PLANT_WRAPPER / f for f in spec.wrapper)]
 
 
 def variable_table(spec: NativePlant) -> list[tuple[int, str, str, str]]:

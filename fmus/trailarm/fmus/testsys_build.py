@@ -11,8 +11,8 @@ known answer, for testing and benchmarking co-simulation masters.
 Both interpolate their inputs (``canInterpolateInputs``, ``fmi2SetRealInputDerivatives`` of order 1), accept any
 communication step and save/restore their state (``canGetAndSetFMUstate``; ``rollback=False`` builds a variant
 ``<Name>NoRollback`` that declares and refuses it, for the masters' error paths). One C source
-(``testsys/ts_fmu.c``), one variable table (``testsys/ts_vars.h``), the same flags as the native controller
-(``-std=c99 -O2 -ffp-contract=off``).
+(``testsys/ts_fmu.c``) on the project's shared FMI 2.0 layer (``native/fmi2_common.c``), one variable table
+(``testsys/ts_vars.h``), the same flags as the native controller (``-std=c99 -O2 -ffp-contract=off``).
 """
 
 from __future__ import annotations
@@ -27,11 +27,13 @@ from pathlib import Path
 
 from lxml import etree
 
-from .native_build import FMI2_HEADERS, NativeBuildError, compile_shared, fmi2_header_dir, pack_validated
+from .native_build import FMI2_COMMON, FMI2_HEADERS, NativeBuildError, compile_shared, fmi2_header_dir, pack_validated
 
 HERE = Path(__file__).resolve().parent / "testsys"
 SOURCE = HERE / "ts_fmu.c"
 VARS = HERE / "ts_vars.h"
+#: the files of an FMU's sources/ folder (the C files first)
+FILES = (SOURCE, FMI2_COMMON[0], VARS, FMI2_COMMON[1])
 #: model name -> (C macro selecting it, X-macro table in ts_vars.h, description)
 MODELS = {
     "TsMass": ("TS_MODEL_MASS", "TS_MASS_VARIABLES",
@@ -68,7 +70,9 @@ def _model_description(model: str, identifier: str, guid: str, rollback: bool) -
                           canGetAndSetFMUstate=flag, canSerializeFMUstate=flag,
                           providesDirectionalDerivative="false")
     files = etree.SubElement(cs, "SourceFiles")
-    etree.SubElement(files, "File", name="ts_fmu.c")
+    for path in FILES:
+        if path.suffix == ".c":
+            etree.SubElement(files, "File", name=path.name)
     units = etree.SubElement(root, "UnitDefinitions")
     for unit in dict.fromkeys(r[4] for r in rows):
         u = etree.SubElement(units, "Unit", name=unit)
@@ -119,7 +123,7 @@ def build_test_fmu(model: str, out_dir: Path, rollback: bool = True, cc: str | N
     if shutil.which(cc) is None:
         raise NativeBuildError(f"no C compiler '{cc}' found; install one (Debian: apt-get install gcc) or set CC")
     identifier = model if rollback else f"{model}NoRollback"
-    digest = hashlib.sha256(SOURCE.read_bytes() + VARS.read_bytes() + identifier.encode()).hexdigest()
+    digest = hashlib.sha256(b"".join(p.read_bytes() for p in FILES) + identifier.encode()).hexdigest()
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "trailarm:" + identifier + ":" + digest)) + "}"
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -127,7 +131,7 @@ def build_test_fmu(model: str, out_dir: Path, rollback: bool = True, cc: str | N
         stage = Path(tmp) / "fmu"
         sources = stage / "sources"
         sources.mkdir(parents=True)
-        for path in (SOURCE, VARS):
+        for path in FILES:
             shutil.copy2(path, sources / path.name)
         hdr = fmi2_header_dir()
         for name in FMI2_HEADERS:
@@ -135,10 +139,10 @@ def build_test_fmu(model: str, out_dir: Path, rollback: bool = True, cc: str | N
         defines = [f"-D{MODELS[model][0]}", f'-DTS_NAME="{identifier}"', f'-DTS_GUID="{guid}"',
                    f"-DTS_ROLLBACK={int(rollback)}"]
         (sources / "ts_build.txt").write_text("compile with: cc -std=c99 -O2 -ffp-contract=off -shared -fPIC "
-                                              + " ".join(f"'{d}'" for d in defines) + " ts_fmu.c -lm\n")
+                                              + " ".join(f"'{d}'" for d in defines) + " ts_fmu.c fmi2_common.c -lm\n")
         (stage / "modelDescription.xml").write_bytes(_model_description(model, identifier, guid, rollback))
-        compile_shared([sources / "ts_fmu.c"], sources, stage / "binaries" / "linux64" / f"{identifier}.so", cc,
-                       extra=defines)
+        c_files = [sources / p.name for p in FILES if p.suffix == ".c"]
+        compile_shared(c_files, sources, stage / "binaries" / "linux64" / f"{identifier}.so", cc, extra=defines)
         dest = pack_validated(stage, Path(tmp), out_dir, identifier)
     return dest
 

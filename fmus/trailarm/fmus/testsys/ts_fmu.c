@@ -10,22 +10,19 @@
  * with the classical Runge-Kutta method on ceil(H / h_int) equal sub-steps, the inputs evaluated at the RK4 stages.
  * Any communication step H > 0 is accepted; the communication point must be the FMU's own time (after a rollback
  * through fmi2SetFMUstate: the restored time). No allocation per step, no global state, libc and libm only; log
- * messages contain no '%'. */
-#include "fmi2Functions.h"
+ * messages contain no '%'. The fmi2* functions are fmus/native/fmi2_common.c's (compiled in). */
+#include "fmi2_common.h"
 
 #include "ts_vars.h"
 
 #include <math.h>
-#include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #ifndef TS_ROLLBACK
 #define TS_ROLLBACK 1
 #endif
-#define MSG_LEN 512
-#define TIME_TOL 1e-9
 
 #if defined(TS_MODEL_MASS)
 #define TS_VARIABLES TS_MASS_VARIABLES
@@ -52,55 +49,28 @@ static const double VAR_START[NVARS] = {
     TS_VARIABLES(X)
 #undef X
 };
-
-enum { M_INSTANTIATED = 0, M_INIT, M_STEP, M_TERMINATED, M_ERROR };
+static const int VAR_TYPES[NVARS] = { /* every variable is a Real */
+#define X(vr, name, caus, start, unit, desc) FMI2C_T_Real,
+    TS_VARIABLES(X)
+#undef X
+};
+static const int VAR_CAUS[NVARS] = {
+#define X(vr, name, caus, start, unit, desc) FMI2C_C_##caus,
+    TS_VARIABLES(X)
+#undef X
+};
 
 typedef struct Data {
-    int mode;
+    Fmi2cCore core;      /* mode, start time, the FMU's time */
     double r[NVARS];     /* parameters and inputs as set; outputs as last computed */
     double der[NINPUTS]; /* first derivatives of the inputs for the next step */
-    double time;
     double x, v;         /* TsMass state */
 } Data;
 
 typedef struct Instance {
-    fmi2CallbackFunctions cb;
-    char name[128];
-    int logging_on;
+    Fmi2cInstance base; /* callbacks, name, logging (fmi2_common) */
     Data d;
 } Instance;
-
-typedef struct State {
-    char magic[8];
-    Data d;
-} State;
-
-static const char STATE_MAGIC[8] = {'T', 'S', 'F', 'M', 'U', 'S', 'T', '1'};
-
-static void logf_(Instance *in, fmi2Status status, const char *category, const char *fmt, ...)
-{
-    char msg[MSG_LEN];
-    va_list ap;
-    char *p;
-    if (!in || !in->cb.logger) return;
-    if (status == fmi2OK && !in->logging_on) return;
-    va_start(ap, fmt);
-    vsnprintf(msg, sizeof(msg), fmt, ap);
-    va_end(ap);
-    for (p = msg; *p; ++p)
-        if (*p == '%') *p = '#';
-    in->cb.logger(in->cb.componentEnvironment, in->name, status, category, msg);
-}
-
-static fmi2Status fail(Instance *in, const char *function, const char *what)
-{
-    logf_(in, fmi2Error, "logStatusError", "%s: %s", function, what);
-    return fmi2Error;
-}
-
-#define NEED(c)                                                                                                       \
-    Instance *in = (Instance *)(c);                                                                                   \
-    if (!in) return fmi2Error
 
 /* -------------------------------------------------------------------------------------------- the models */
 static void set_defaults(Data *d)
@@ -142,8 +112,8 @@ static double accel(const Data *d, double x, double v, const double u[NINPUTS])
 static void compute_outputs(Data *d)
 {
     const double *p = d->r;
-    double x = d->mode == M_STEP ? d->x : p[5];
-    double v = d->mode == M_STEP ? d->v : p[6];
+    double x = d->core.mode == FMI2C_STEP ? d->x : p[5];
+    double v = d->core.mode == FMI2C_STEP ? d->v : p[6];
     d->r[11] = x;
     d->r[12] = v;
     d->r[13] = p[3] * (x - p[8]) + p[4] * (v - p[9]);
@@ -187,7 +157,7 @@ static void enter_step_mode(Data *d)
 static void compute_outputs(Data *d)
 {
     const double *p = d->r;
-    d->r[6] = p[0] * p[5] + p[1] * sin(p[2] * d->time + p[3]) + p[4];
+    d->r[6] = p[0] * p[5] + p[1] * sin(p[2] * d->core.time + p[3]) + p[4];
 }
 
 static void advance(Data *d, double H)
@@ -202,404 +172,62 @@ static void enter_step_mode(Data *d)
 }
 #endif
 
-/* -------------------------------------------------------------------------------------------- common functions */
-const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-const char *fmi2GetVersion(void) { return fmi2Version; }
+/* -------------------------------------------------------------------------------------------- FMI hooks */
+static Data *data_of(Fmi2cInstance *b) { return &((Instance *)b)->d; }
 
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
-                               const fmi2String categories[])
-{
-    NEED(c);
-    (void)nCategories;
-    (void)categories;
-    in->logging_on = loggingOn ? 1 : 0;
-    return fmi2OK;
-}
+static void hook_defaults(Fmi2cInstance *b) { set_defaults(data_of(b)); }
 
-fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
-                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
-                              fmi2Boolean visible, fmi2Boolean loggingOn)
+static int hook_build(Fmi2cInstance *b, int exiting, char *msg, size_t len)
 {
-    Instance *in;
-    (void)fmuResourceLocation;
-    (void)visible;
-    if (!functions) return NULL;
-    in = (Instance *)calloc(1, sizeof(Instance));
-    if (!in) return NULL;
-    in->cb = *functions;
-    snprintf(in->name, sizeof(in->name), "%s", instanceName ? instanceName : TS_NAME);
-    in->logging_on = loggingOn ? 1 : 0;
-    if (fmuType != fmi2CoSimulation) {
-        logf_(in, fmi2Error, "logStatusError", "fmi2Instantiate: %s supports co-simulation only", TS_NAME);
-        free(in);
-        return NULL;
-    }
-    if (!fmuGUID || strcmp(fmuGUID, TS_GUID) != 0) {
-        logf_(in, fmi2Error, "logStatusError", "fmi2Instantiate: GUID mismatch: the binary is %s, the "
-              "modelDescription.xml says %s", TS_GUID, fmuGUID ? fmuGUID : "(null)");
-        free(in);
-        return NULL;
-    }
-    set_defaults(&in->d);
-    return in;
+    if (!exiting) return 0;
+    if (check_parameters(data_of(b), msg, len) != 0) return -1;
+    enter_step_mode(data_of(b));
+    return 0;
 }
 
-void fmi2FreeInstance(fmi2Component c) { free(c); }
-
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+static double hook_output(Fmi2cInstance *b, fmi2ValueReference vr)
 {
-    NEED(c);
-    (void)toleranceDefined;
-    (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
-    if (in->d.mode != M_INSTANTIATED) return fail(in, "fmi2SetupExperiment", "only allowed after fmi2Instantiate");
-    if (!isfinite(startTime)) return fail(in, "fmi2SetupExperiment", "startTime must be finite");
-    in->d.time = startTime;
-    return fmi2OK;
+    compute_outputs(data_of(b));
+    return data_of(b)->r[vr];
 }
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+/* from t to t + H; the inputs end at their interpolated value and their derivatives are zero again */
+static int hook_advance(Fmi2cInstance *b, double t, double H)
 {
-    NEED(c);
-    if (in->d.mode != M_INSTANTIATED) return fail(in, "fmi2EnterInitializationMode", "only allowed after "
-                                                  "fmi2Instantiate or fmi2Reset");
-    in->d.mode = M_INIT;
-    return fmi2OK;
-}
-
-fmi2Status fmi2ExitInitializationMode(fmi2Component c)
-{
-    char msg[MSG_LEN];
-    NEED(c);
-    if (in->d.mode != M_INIT) return fail(in, "fmi2ExitInitializationMode", "only allowed in initialization mode");
-    if (check_parameters(&in->d, msg, sizeof(msg)) != 0) {
-        logf_(in, fmi2Error, "logStatusError", "%s '%s': invalid parameters: %s", TS_NAME, in->name, msg);
-        in->d.mode = M_ERROR;
-        return fmi2Error;
-    }
-    enter_step_mode(&in->d);
-    in->d.mode = M_STEP;
-    return fmi2OK;
-}
-
-fmi2Status fmi2Terminate(fmi2Component c)
-{
-    NEED(c);
-    in->d.mode = M_TERMINATED;
-    return fmi2OK;
-}
-
-fmi2Status fmi2Reset(fmi2Component c)
-{
-    NEED(c);
-    set_defaults(&in->d);
-    return fmi2OK;
-}
-
-/* -------------------------------------------------------------------------------------------- get / set */
-static int check_vr(Instance *in, const char *function, fmi2ValueReference vr)
-{
-    char msg[96];
-    if (vr >= NVARS) {
-        snprintf(msg, sizeof(msg), "unknown value reference %u", (unsigned)vr);
-        fail(in, function, msg);
-        return 0;
-    }
-    return 1;
-}
-
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
-{
-    size_t i;
-    NEED(c);
-    if (nvr && (!vr || !value)) return fail(in, "fmi2GetReal", "NULL argument");
-    compute_outputs(&in->d);
-    for (i = 0; i < nvr; ++i) {
-        if (!check_vr(in, "fmi2GetReal", vr[i])) return fmi2Error;
-        value[i] = in->d.r[vr[i]];
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
-{
-    size_t i;
-    char msg[160];
-    NEED(c);
-    if (nvr && (!vr || !value)) return fail(in, "fmi2SetReal", "NULL argument");
-    for (i = 0; i < nvr; ++i) {
-        if (!check_vr(in, "fmi2SetReal", vr[i])) return fmi2Error;
-        if (vr[i] >= FIRST_OUTPUT) {
-            snprintf(msg, sizeof(msg), "%s is an output and cannot be set", VAR_NAMES[vr[i]]);
-            return fail(in, "fmi2SetReal", msg);
-        }
-        if (vr[i] < FIRST_INPUT && in->d.mode != M_INSTANTIATED && in->d.mode != M_INIT) {
-            snprintf(msg, sizeof(msg), "parameter %s is fixed: set it before fmi2ExitInitializationMode",
-                     VAR_NAMES[vr[i]]);
-            return fail(in, "fmi2SetReal", msg);
-        }
-        if (!isfinite(value[i])) {
-            snprintf(msg, sizeof(msg), "%s must be finite", VAR_NAMES[vr[i]]);
-            return fail(in, "fmi2SetReal", msg);
-        }
-        in->d.r[vr[i]] = value[i];
-    }
-    return fmi2OK;
-}
-
-static fmi2Status no_values(Instance *in, const char *function, size_t nvr)
-{
-    return nvr ? fail(in, function, "this FMU has Real variables only") : fmi2OK;
-}
-
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
-{
-    NEED(c);
-    (void)vr;
-    (void)value;
-    return no_values(in, "fmi2GetInteger", nvr);
-}
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
-{
-    NEED(c);
-    (void)vr;
-    (void)value;
-    return no_values(in, "fmi2GetBoolean", nvr);
-}
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
-{
-    NEED(c);
-    (void)vr;
-    (void)value;
-    return no_values(in, "fmi2GetString", nvr);
-}
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
-{
-    NEED(c);
-    (void)vr;
-    (void)value;
-    return no_values(in, "fmi2SetInteger", nvr);
-}
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
-{
-    NEED(c);
-    (void)vr;
-    (void)value;
-    return no_values(in, "fmi2SetBoolean", nvr);
-}
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
-{
-    NEED(c);
-    (void)vr;
-    (void)value;
-    return no_values(in, "fmi2SetString", nvr);
-}
-
-/* -------------------------------------------------------------------------------------------- stepping */
-fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
-                      fmi2Boolean noSetFMUStatePriorToCurrentPoint)
-{
+    Data *d = data_of(b);
     int j;
-    char msg[200];
-    NEED(c);
-    (void)noSetFMUStatePriorToCurrentPoint;
-    if (in->d.mode != M_STEP) return fail(in, "fmi2DoStep", "only allowed after fmi2ExitInitializationMode");
-    if (!(communicationStepSize > 0.0) || !isfinite(communicationStepSize))
-        return fail(in, "fmi2DoStep", "the communication step size must be finite and > 0 s");
-    if (fabs(currentCommunicationPoint - in->d.time) > TIME_TOL * fmax(1.0, fabs(in->d.time))) {
-        snprintf(msg, sizeof(msg), "communication point %.17g s is not the FMU time %.17g s (steps must follow each "
-                 "other; roll back with fmi2SetFMUstate first)", currentCommunicationPoint, in->d.time);
-        return fail(in, "fmi2DoStep", msg);
-    }
-    advance(&in->d, communicationStepSize);
+    (void)t;
+    advance(d, H);
     for (j = 0; j < NINPUTS; ++j) {
-        in->d.r[FIRST_INPUT + j] += in->d.der[j] * communicationStepSize;
-        in->d.der[j] = 0.0;
+        d->r[FIRST_INPUT + j] += d->der[j] * H;
+        d->der[j] = 0.0;
     }
-    in->d.time = currentCommunicationPoint + communicationStepSize;
-    return fmi2OK;
+    return 0;
 }
 
-fmi2Status fmi2CancelStep(fmi2Component c)
-{
-    NEED(c);
-    return fail(in, "fmi2CancelStep", "is not supported (fmi2DoStep never returns fmi2Pending)");
-}
-
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
-{
-    NEED(c);
-    (void)s;
-    (void)value;
-    return fail(in, "fmi2GetStatus", "is not supported (fmi2DoStep never returns fmi2Pending)");
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
-{
-    NEED(c);
-    if (s == fmi2LastSuccessfulTime && value) {
-        *value = in->d.time;
-        return fmi2OK;
-    }
-    return fail(in, "fmi2GetRealStatus", "supports fmi2LastSuccessfulTime only");
-}
-
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
-{
-    NEED(c);
-    (void)s;
-    (void)value;
-    return fail(in, "fmi2GetIntegerStatus", "is not supported");
-}
-
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
-{
-    NEED(c);
-    if (s == fmi2Terminated && value) {
-        *value = fmi2False;
-        return fmi2OK;
-    }
-    return fail(in, "fmi2GetBooleanStatus", "supports fmi2Terminated only");
-}
-
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
-{
-    NEED(c);
-    (void)s;
-    (void)value;
-    return fail(in, "fmi2GetStringStatus", "is not supported");
-}
-
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                       const fmi2Integer order[], const fmi2Real value[])
+static fmi2Status hook_set_input_derivatives(Fmi2cInstance *b, const fmi2ValueReference vr[], size_t nvr,
+                                             const fmi2Integer order[], const fmi2Real value[])
 {
     size_t i;
     char msg[160];
-    NEED(c);
-    if (nvr && (!vr || !order || !value)) return fail(in, "fmi2SetRealInputDerivatives", "NULL argument");
-    for (i = 0; i < nvr; ++i) {
+    if (nvr && (!vr || !order || !value)) return fmi2c_fail(b, "fmi2SetRealInputDerivatives", "NULL argument");
+    for (i = 0; i < nvr; ++i) { /* check all first: a refused call changes nothing */
         if (vr[i] < FIRST_INPUT || vr[i] >= FIRST_OUTPUT) {
             snprintf(msg, sizeof(msg), "value reference %u is not an input", (unsigned)vr[i]);
-            return fail(in, "fmi2SetRealInputDerivatives", msg);
+            return fmi2c_fail(b, "fmi2SetRealInputDerivatives", msg);
         }
         if (order[i] != 1)
-            return fail(in, "fmi2SetRealInputDerivatives", "only order 1 (linear interpolation) is supported");
-        if (!isfinite(value[i])) return fail(in, "fmi2SetRealInputDerivatives", "the derivative must be finite");
-        in->d.der[vr[i] - FIRST_INPUT] = value[i];
+            return fmi2c_fail(b, "fmi2SetRealInputDerivatives", "only order 1 (linear interpolation) is supported");
+        if (!isfinite(value[i])) return fmi2c_fail(b, "fmi2SetRealInputDerivatives", "the derivative must be finite");
     }
+    for (i = 0; i < nvr; ++i) data_of(b)->der[vr[i] - FIRST_INPUT] = value[i];
     return fmi2OK;
 }
 
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                        const fmi2Integer order[], fmi2Real value[])
-{
-    NEED(c);
-    (void)vr;
-    (void)nvr;
-    (void)order;
-    (void)value;
-    return fail(in, "fmi2GetRealOutputDerivatives", "is not supported (maxOutputDerivativeOrder = 0)");
-}
-
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
-                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
-                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
-{
-    NEED(c);
-    (void)vUnknown_ref;
-    (void)nUnknown;
-    (void)vKnown_ref;
-    (void)nKnown;
-    (void)dvKnown;
-    (void)dvUnknown;
-    return fail(in, "fmi2GetDirectionalDerivative", "is not supported (providesDirectionalDerivative = false)");
-}
-
-/* -------------------------------------------------------------------------------------------- FMU state */
-#if TS_ROLLBACK
-#define NO_ROLLBACK(in, f) (void)0
-#else
-#define NO_ROLLBACK(in, f) return fail(in, f, "is not supported (canGetAndSetFMUstate = false)")
-#endif
-
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
-{
-    State *s;
-    NEED(c);
-    NO_ROLLBACK(in, "fmi2GetFMUstate");
-    if (!FMUstate) return fail(in, "fmi2GetFMUstate", "NULL argument");
-    s = (State *)(*FMUstate);
-    if (!s) {
-        s = (State *)calloc(1, sizeof(State));
-        if (!s) return fail(in, "fmi2GetFMUstate", "out of memory");
-    }
-    memcpy(s->magic, STATE_MAGIC, sizeof(STATE_MAGIC));
-    s->d = in->d;
-    *FMUstate = s;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
-{
-    const State *s = (const State *)FMUstate;
-    NEED(c);
-    NO_ROLLBACK(in, "fmi2SetFMUstate");
-    if (!s || memcmp(s->magic, STATE_MAGIC, sizeof(STATE_MAGIC)) != 0)
-        return fail(in, "fmi2SetFMUstate", "not an FMU state of " TS_NAME);
-    in->d = s->d;
-    return fmi2OK;
-}
-
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
-{
-    NEED(c);
-    if (FMUstate) {
-        free(*FMUstate);
-        *FMUstate = NULL;
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
-{
-    NEED(c);
-    NO_ROLLBACK(in, "fmi2SerializedFMUstateSize");
-    (void)FMUstate;
-    if (!size) return fail(in, "fmi2SerializedFMUstateSize", "NULL argument");
-    *size = sizeof(State);
-    return fmi2OK;
-}
-
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
-{
-    const State *s = (const State *)FMUstate;
-    NEED(c);
-    NO_ROLLBACK(in, "fmi2SerializeFMUstate");
-    if (!s || memcmp(s->magic, STATE_MAGIC, sizeof(STATE_MAGIC)) != 0)
-        return fail(in, "fmi2SerializeFMUstate", "not an FMU state of " TS_NAME);
-    if (!serializedState || size < sizeof(State))
-        return fail(in, "fmi2SerializeFMUstate", "buffer smaller than fmi2SerializedFMUstateSize");
-    memcpy(serializedState, s, sizeof(State));
-    return fmi2OK;
-}
-
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
-                                   fmi2FMUstate *FMUstate)
-{
-    State *s;
-    NEED(c);
-    NO_ROLLBACK(in, "fmi2DeSerializeFMUstate");
-    if (!serializedState || !FMUstate || size != sizeof(State) ||
-        memcmp(serializedState, STATE_MAGIC, sizeof(STATE_MAGIC)) != 0)
-        return fail(in, "fmi2DeSerializeFMUstate", "not a serialized state of this " TS_NAME " build");
-    s = (State *)(*FMUstate);
-    if (!s) {
-        s = (State *)calloc(1, sizeof(State));
-        if (!s) return fail(in, "fmi2DeSerializeFMUstate", "out of memory");
-    }
-    memcpy(s, serializedState, sizeof(State));
-    *FMUstate = s;
-    return fmi2OK;
-}
+const Fmi2cModel fmi2c_model = {
+    TS_NAME, TS_GUID, NVARS, VAR_NAMES, VAR_TYPES, VAR_CAUS,
+    sizeof(Instance), offsetof(Instance, d), sizeof(Data),
+    offsetof(Data, r), (size_t)-1, (size_t)-1,
+    0.0, NULL, TS_ROLLBACK, {'T', 'S', 'F', 'M', 'U', 'S', 'T', '1'},
+    hook_defaults, hook_build, hook_output, NULL, hook_advance, NULL, NULL, hook_set_input_derivatives,
+};

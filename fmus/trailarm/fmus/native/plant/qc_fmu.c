@@ -5,8 +5,10 @@
  * the Python model); non-finite inputs are refused by fmi2SetReal with fmi2Error; a communication step that is an
  * integer multiple of 1 ms runs that many 1 ms model steps with the inputs held, any other step is refused; the
  * envelope warnings of fmus/envelope.py. No allocation per step (the ISO 8608 tables are built at initialization),
- * no global state but the read-only ziggurat tables, no dependency but libc and libm. Log messages contain no '%'. */
-#include "fmi2Functions.h"
+ * no global state but the read-only ziggurat tables, no dependency but libc and libm. Log messages contain no '%'.
+ * The fmi2* functions are fmus/native/fmi2_common.c's (the FMI layer shared by every C FMU of the project); this file
+ * is the model: the variable tables, parameters, road, realism, outputs, envelope and one 1 ms step (fmi2c_model). */
+#include "fmi2_common.h"
 
 #include "qc_fmu_guid.h"
 #include "qc_fmu_vars.h"
@@ -14,22 +16,17 @@
 
 #include <ctype.h>
 #include <math.h>
-#include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define STR_LEN 32
+#define STR_LEN FMI2C_STR_LEN
 #define MSG_LEN 1024
-#define STEP_TOL 1e-9
 #define FMU_DT 1e-3
 #define UNLIMITED 1e30
 #define NAME "QuarterCarNative"
 #define MODEL "QuarterCar" /* the model name in messages, as the Python face writes it */
-
-enum { M_INSTANTIATED = 0, M_INIT, M_STEP, M_TERMINATED, M_ERROR };
-enum { T_Real, T_Integer, T_Boolean, T_String };
-enum { C_parameter, C_input, C_output };
 
 static const char *const VAR_NAMES[QC_FMU_NVARS] = {
 #define X(vr, name, type, causality, start) #name,
@@ -37,12 +34,12 @@ static const char *const VAR_NAMES[QC_FMU_NVARS] = {
 #undef X
 };
 static const int VAR_TYPES[QC_FMU_NVARS] = {
-#define X(vr, name, type, causality, start) T_##type,
+#define X(vr, name, type, causality, start) FMI2C_T_##type,
     QC_FMU_VARIABLES(X)
 #undef X
 };
 static const int VAR_CAUS[QC_FMU_NVARS] = {
-#define X(vr, name, type, causality, start) C_##causality,
+#define X(vr, name, type, causality, start) FMI2C_C_##causality,
     QC_FMU_VARIABLES(X)
 #undef X
 };
@@ -60,12 +57,11 @@ typedef struct RoadKey {
 
 /* Everything an FMU state holds (copied by value). */
 typedef struct Data {
-    int mode, built;
+    Fmi2cCore core; /* mode, start time, 1 ms steps since exitInitializationMode */
+    int built;
     double real[QC_FMU_NVARS];
     int integer[QC_FMU_NVARS];
     char str[QC_FMU_NVARS][STR_LEN];
-    double t0;
-    long long n_steps;
     int external;
     RoadKey road_key;
     Envelope env;
@@ -73,46 +69,14 @@ typedef struct Data {
 } Data;
 
 typedef struct Instance {
-    fmi2CallbackFunctions cb;
-    char name[128];
-    int logging_on;
+    Fmi2cInstance base; /* callbacks, name, logging (fmi2_common) */
     TpRoad road; /* owns the ISO 8608 tables */
     RoadKey road_key;
     Data d;
 } Instance;
 
-typedef struct State {
-    char magic[8];
-    Data d;
-} State;
-
-static const char STATE_MAGIC[8] = {'Q', 'C', 'N', 'A', 'T', 'V', '0', '1'};
-
-/* -------------------------------------------------------------------------------------------- logging */
-static void sanitize(char *s)
-{
-    for (; *s; ++s) {
-        unsigned char ch = (unsigned char)*s;
-        if (ch == '%') *s = '#';
-        else if (ch < 32 || ch > 126) *s = ' ';
-    }
-}
-
-static void log_msg(Instance *in, fmi2Status status, const char *category, const char *fmt, ...)
-{
-    char text[MSG_LEN];
-    va_list ap;
-    if (!in || !in->cb.logger) return;
-    if (status == fmi2OK && !in->logging_on) return;
-    va_start(ap, fmt);
-    vsnprintf(text, sizeof(text), fmt, ap);
-    va_end(ap);
-    sanitize(text);
-    in->cb.logger(in->cb.componentEnvironment, in->name, status, category, text);
-}
-
-#define LOG_ERROR(in, ...) log_msg(in, fmi2Error, "logStatusError", __VA_ARGS__)
-#define LOG_WARNING(in, ...) log_msg(in, fmi2Warning, "logStatusWarning", __VA_ARGS__)
+#define LOG_ERROR FMI2C_LOG_ERROR
+#define LOG_WARNING FMI2C_LOG_WARNING
 
 /* -------------------------------------------------------------------------------------------- parameters */
 static void set_defaults(Data *d)
@@ -436,490 +400,57 @@ static void envelope_check(Instance *in, double t)
     }
 }
 
-/* -------------------------------------------------------------------------------------------- helpers */
-static Instance *inst_of(fmi2Component c) { return (Instance *)c; }
+/* -------------------------------------------------------------------------------------------- FMI hooks */
+static Instance *inst_of(Fmi2cInstance *b) { return (Instance *)b; }
 
-static fmi2Status fail(Instance *in, const char *fn, const char *fmt_detail, const char *detail)
+static void hook_defaults(Fmi2cInstance *b) { set_defaults(&inst_of(b)->d); }
+
+static int hook_build(Fmi2cInstance *b, int exiting, char *msg, size_t len)
 {
-    LOG_ERROR(in, "%s: %s %s", fn, fmt_detail, detail ? detail : "");
-    return fmi2Error;
+    (void)exiting;
+    return build_model(inst_of(b), msg, len);
 }
 
-static int check_vr(Instance *in, const char *fn, fmi2ValueReference vr, int type)
+static double hook_output(Fmi2cInstance *b, fmi2ValueReference vr) { return output_value(&inst_of(b)->d, (int)vr); }
+
+/* one 1 ms model step from t with the inputs held, then the envelope checks at t + 1 ms */
+static int hook_sample(Fmi2cInstance *b, double t)
 {
-    static const char *const type_names[] = {"Real", "Integer", "Boolean", "String"};
-    if (vr >= QC_FMU_NVARS) {
-        LOG_ERROR(in, "%s: unknown value reference %u (this FMU has 0..%d)", fn, vr, QC_FMU_NVARS - 1);
-        return 0;
-    }
-    if (VAR_TYPES[vr] != type) {
-        LOG_ERROR(in, "%s: variable %s (value reference %u) is not of type %s", fn, VAR_NAMES[vr], vr,
-                  type_names[type]);
-        return 0;
-    }
-    return 1;
-}
-
-/* may the variable vr be set now? (parameters before the end of initialization, inputs in init and step mode) */
-static int check_settable(Instance *in, const char *fn, fmi2ValueReference vr)
-{
-    int caus = VAR_CAUS[vr], mode = in->d.mode;
-    if (caus == C_output) {
-        LOG_ERROR(in, "%s: %s is an output and cannot be set", fn, VAR_NAMES[vr]);
-        return 0;
-    }
-    if (caus == C_parameter && mode != M_INSTANTIATED && mode != M_INIT) {
-        LOG_ERROR(in, "%s: fixed parameter %s cannot be set after fmi2ExitInitializationMode (reset or "
-                  "re-instantiate the FMU)", fn, VAR_NAMES[vr]);
-        return 0;
-    }
-    if (mode == M_TERMINATED || mode == M_ERROR) {
-        LOG_ERROR(in, "%s: %s cannot be set after fmi2Terminate or an error", fn, VAR_NAMES[vr]);
-        return 0;
-    }
-    return 1;
-}
-
-#define NEED(c)                                                                                                      \
-    Instance *in = inst_of(c);                                                                                       \
-    if (!in) return fmi2Error
-
-/* -------------------------------------------------------------------------------------------- common functions */
-const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-const char *fmi2GetVersion(void) { return fmi2Version; }
-
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
-                               const fmi2String categories[])
-{
-    NEED(c);
-    (void)nCategories;
-    (void)categories;
-    in->logging_on = loggingOn ? 1 : 0;
-    return fmi2OK;
-}
-
-fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
-                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
-                              fmi2Boolean visible, fmi2Boolean loggingOn)
-{
-    Instance *in;
-    (void)fmuResourceLocation;
-    (void)visible;
-    if (!functions) return NULL;
-    in = (Instance *)calloc(1, sizeof(Instance));
-    if (!in) return NULL;
-    in->cb = *functions;
-    snprintf(in->name, sizeof(in->name), "%s", instanceName ? instanceName : "QuarterCarNative");
-    in->logging_on = loggingOn ? 1 : 0;
-    if (fmuType != fmi2CoSimulation) {
-        LOG_ERROR(in, "fmi2Instantiate: QuarterCarNative supports co-simulation only (fmuType = fmi2CoSimulation)");
-        free(in);
-        return NULL;
-    }
-    if (!fmuGUID || strcmp(fmuGUID, QC_FMU_GUID) != 0) {
-        LOG_ERROR(in, "fmi2Instantiate: GUID mismatch: the binary is %s, the modelDescription.xml says %s",
-                  QC_FMU_GUID, fmuGUID ? fmuGUID : "(null)");
-        free(in);
-        return NULL;
-    }
-    set_defaults(&in->d);
-    in->d.mode = M_INSTANTIATED;
-    return in;
-}
-
-void fmi2FreeInstance(fmi2Component c)
-{
-    Instance *in = inst_of(c);
-    if (!in) return;
-    tp_road_free(&in->road);
-    free(in);
-}
-
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
-{
-    NEED(c);
-    (void)toleranceDefined;
-    (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
-    if (in->d.mode != M_INSTANTIATED) return fail(in, "fmi2SetupExperiment", "only allowed after fmi2Instantiate", 0);
-    if (!isfinite(startTime)) return fail(in, "fmi2SetupExperiment", "startTime must be finite", 0);
-    in->d.t0 = startTime;
-    return fmi2OK;
-}
-
-fmi2Status fmi2EnterInitializationMode(fmi2Component c)
-{
+    Instance *in = inst_of(b);
+    Data *d = &in->d;
     char msg[MSG_LEN];
-    NEED(c);
-    if (in->d.mode != M_INSTANTIATED) return fail(in, "fmi2EnterInitializationMode", "only allowed after "
-                                                  "fmi2Instantiate or fmi2Reset", 0);
-    in->d.mode = M_INIT;
-    build_model(in, msg, sizeof(msg)); /* initial outputs readable; a refusal is reported at exit */
-    return fmi2OK;
-}
-
-fmi2Status fmi2ExitInitializationMode(fmi2Component c)
-{
-    char msg[MSG_LEN];
-    NEED(c);
-    if (in->d.mode != M_INIT) return fail(in, "fmi2ExitInitializationMode", "only allowed in initialization mode", 0);
-    if (build_model(in, msg, sizeof(msg)) != 0) {
-        LOG_ERROR(in, "QuarterCarNative '%s': invalid parameters: %s", in->name, msg);
-        in->d.mode = M_ERROR;
-        return fmi2Error;
-    }
-    in->d.n_steps = 0;
-    in->d.mode = M_STEP;
-    return fmi2OK;
-}
-
-fmi2Status fmi2Terminate(fmi2Component c)
-{
-    NEED(c);
-    in->d.mode = M_TERMINATED;
-    return fmi2OK;
-}
-
-fmi2Status fmi2Reset(fmi2Component c)
-{
-    NEED(c);
-    set_defaults(&in->d);
-    in->d.mode = M_INSTANTIATED;
-    return fmi2OK;
-}
-
-/* -------------------------------------------------------------------------------------------- get / set */
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
-{
-    size_t i;
-    NEED(c);
-    if (nvr && (!vr || !value)) return fail(in, "fmi2GetReal", "NULL argument", 0);
-    for (i = 0; i < nvr; ++i) {
-        if (!check_vr(in, "fmi2GetReal", vr[i], T_Real)) return fmi2Error;
-        value[i] = VAR_CAUS[vr[i]] == C_output ? output_value(&in->d, (int)vr[i]) : in->d.real[vr[i]];
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
-{
-    size_t i;
-    NEED(c);
-    if (nvr && (!vr || !value)) return fail(in, "fmi2GetInteger", "NULL argument", 0);
-    for (i = 0; i < nvr; ++i) {
-        if (!check_vr(in, "fmi2GetInteger", vr[i], T_Integer)) return fmi2Error;
-        value[i] = in->d.integer[vr[i]];
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
-{
-    size_t i;
-    NEED(c);
-    if (nvr && (!vr || !value)) return fail(in, "fmi2GetBoolean", "NULL argument", 0);
-    for (i = 0; i < nvr; ++i) {
-        if (!check_vr(in, "fmi2GetBoolean", vr[i], T_Boolean)) return fmi2Error;
-        value[i] = in->d.integer[vr[i]] ? fmi2True : fmi2False;
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
-{
-    size_t i;
-    NEED(c);
-    if (nvr && (!vr || !value)) return fail(in, "fmi2GetString", "NULL argument", 0);
-    for (i = 0; i < nvr; ++i) {
-        if (!check_vr(in, "fmi2GetString", vr[i], T_String)) return fmi2Error;
-        value[i] = in->d.str[vr[i]];
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
-{
-    size_t i;
-    NEED(c);
-    if (nvr && (!vr || !value)) return fail(in, "fmi2SetReal", "NULL argument", 0);
-    for (i = 0; i < nvr; ++i) { /* check all first: a refused call changes nothing */
-        if (!check_vr(in, "fmi2SetReal", vr[i], T_Real) || !check_settable(in, "fmi2SetReal", vr[i]))
-            return fmi2Error;
-        if (VAR_CAUS[vr[i]] == C_input && !isfinite(value[i])) {
-            LOG_ERROR(in, "QuarterCarNative '%s': input %s = %g refused at t = %.17g s: inputs must be finite "
-                      "(check the sensor signal or the connection feeding it)", in->name, VAR_NAMES[vr[i]],
-                      value[i], in->d.t0 + (double)in->d.n_steps * FMU_DT);
-            return fmi2Error;
-        }
-    }
-    for (i = 0; i < nvr; ++i) in->d.real[vr[i]] = value[i];
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
-{
-    size_t i;
-    NEED(c);
-    if (nvr && (!vr || !value)) return fail(in, "fmi2SetInteger", "NULL argument", 0);
-    for (i = 0; i < nvr; ++i)
-        if (!check_vr(in, "fmi2SetInteger", vr[i], T_Integer) || !check_settable(in, "fmi2SetInteger", vr[i]))
-            return fmi2Error;
-    for (i = 0; i < nvr; ++i) in->d.integer[vr[i]] = value[i];
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
-{
-    size_t i;
-    NEED(c);
-    if (nvr && (!vr || !value)) return fail(in, "fmi2SetBoolean", "NULL argument", 0);
-    for (i = 0; i < nvr; ++i)
-        if (!check_vr(in, "fmi2SetBoolean", vr[i], T_Boolean) || !check_settable(in, "fmi2SetBoolean", vr[i]))
-            return fmi2Error;
-    for (i = 0; i < nvr; ++i) in->d.integer[vr[i]] = value[i] ? 1 : 0;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
-{
-    size_t i;
-    NEED(c);
-    if (nvr && (!vr || !value)) return fail(in, "fmi2SetString", "NULL argument", 0);
-    for (i = 0; i < nvr; ++i) {
-        if (!check_vr(in, "fmi2SetString", vr[i], T_String) || !check_settable(in, "fmi2SetString", vr[i]))
-            return fmi2Error;
-        if (!value[i] || strlen(value[i]) >= STR_LEN) {
-            LOG_ERROR(in, "fmi2SetString: %s must be a string of fewer than %d characters (one of the names in its "
-                      "description)", VAR_NAMES[vr[i]], STR_LEN);
-            return fmi2Error;
-        }
-    }
-    for (i = 0; i < nvr; ++i) strcpy(in->d.str[vr[i]], value[i]);
-    return fmi2OK;
-}
-
-/* -------------------------------------------------------------------------------------------- stepping */
-fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
-                      fmi2Boolean noSetFMUStatePriorToCurrentPoint)
-{
-    Data *d;
-    double h = communicationStepSize, k_real, expected;
-    long long k, i;
-    NEED(c);
-    (void)noSetFMUStatePriorToCurrentPoint;
-    d = &in->d;
-    if (d->mode != M_STEP) {
-        LOG_ERROR(in, "QuarterCarNative '%s': fmi2DoStep is only allowed after fmi2ExitInitializationMode "
-                  "(and before fmi2Terminate or an error)", in->name);
-        return fmi2Error;
-    }
-    k_real = floor(h / FMU_DT + 0.5);
-    if (!(h > 0.0) || !isfinite(h) || k_real < 1.0 || fabs(h - k_real * FMU_DT) > STEP_TOL * h ||
-        k_real > 1e15) {
-        LOG_ERROR(in, "QuarterCarNative '%s': communication step size %.17g s refused at t = %.17g s: the "
-                  "model steps at 1 kHz, so the step must be an integer multiple of 0.001 s (e.g. 0.001, "
-                  "0.002, 0.01). Fix: set the master's step (fmpy simulate: --output-interval 0.001).", in->name, h,
-                  currentCommunicationPoint);
-        return fmi2Error;
-    }
-    expected = d->t0 + (double)d->n_steps * FMU_DT;
-    if (currentCommunicationPoint != expected &&
-        !(fabs(currentCommunicationPoint - expected) <= fmax(STEP_TOL * fmax(fabs(currentCommunicationPoint),
-                                                                         fabs(expected)), 1e-12))) {
-        LOG_ERROR(in, "QuarterCarNative '%s': expected currentCommunicationPoint = %.17g s but got %.17g s "
-                  "(communication points must continue the last one).", in->name, expected,
-                  currentCommunicationPoint);
-        return fmi2Error;
-    }
-    k = (long long)k_real;
     attach_road(in);
-    for (i = 0; i < k; ++i) {
-        char msg[MSG_LEN];
-        double t = d->t0 + (double)d->n_steps * FMU_DT;
-        if (tp_qc_step(&d->qc, t, FMU_DT, d->real[VR_tau_cmd], d->external, d->real[VR_road_z],
-                       d->real[VR_road_zdot], msg, sizeof(msg)) != 0) {
-            char b[32];
-            const char *colon = strstr(msg, "Error: ");
-            LOG_ERROR(in, "%s '%s': step at t=%s s failed: %s%s", MODEL, in->name, tp_repr(t, b),
-                      colon ? "" : "ValueError: ", msg);
-            d->mode = M_ERROR;
-            return fmi2Error;
-        }
-        d->n_steps += 1;
-        envelope_check(in, t + FMU_DT);
+    if (tp_qc_step(&d->qc, t, FMU_DT, d->real[VR_tau_cmd], d->external, d->real[VR_road_z],
+                   d->real[VR_road_zdot], msg, sizeof(msg)) != 0) {
+        char rb[32];
+        const char *colon = strstr(msg, "Error: ");
+        LOG_ERROR(in, "%s '%s': step at t=%s s failed: %s%s", MODEL, in->base.name, tp_repr(t, rb),
+                  colon ? "" : "ValueError: ", msg);
+        return -1;
     }
-    return fmi2OK;
+    envelope_check(in, t + FMU_DT);
+    return 0;
 }
 
-fmi2Status fmi2CancelStep(fmi2Component c)
+/* after fmi2SetFMUstate: the state's road tables on this instance */
+static int hook_restored(Fmi2cInstance *b)
 {
-    NEED(c);
-    return fail(in, "fmi2CancelStep", "is not supported (fmi2DoStep never returns fmi2Pending)", 0);
-}
-
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
-{
-    NEED(c);
-    (void)s;
-    (void)value;
-    return fail(in, "fmi2GetStatus", "is not supported (no asynchronous steps)", 0);
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
-{
-    NEED(c);
-    if (s == fmi2LastSuccessfulTime && value) {
-        *value = in->d.t0 + (double)in->d.n_steps * FMU_DT;
-        return fmi2OK;
+    Instance *in = inst_of(b);
+    char msg[MSG_LEN];
+    if (in->d.built && in->d.road_key.built && ensure_road(in, &in->d.road_key, msg, sizeof(msg)) != 0) {
+        LOG_ERROR(in, "fmi2SetFMUstate: the road of the state cannot be rebuilt: %s", msg);
+        return -1;
     }
-    return fail(in, "fmi2GetRealStatus", "supports fmi2LastSuccessfulTime only", 0);
+    attach_road(in);
+    return 0;
 }
 
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
-{
-    NEED(c);
-    (void)s;
-    (void)value;
-    return fail(in, "fmi2GetIntegerStatus", "is not supported", 0);
-}
+static void hook_release(Fmi2cInstance *b) { tp_road_free(&inst_of(b)->road); }
 
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
-{
-    NEED(c);
-    if (s == fmi2Terminated && value) {
-        *value = fmi2False;
-        return fmi2OK;
-    }
-    return fail(in, "fmi2GetBooleanStatus", "supports fmi2Terminated only", 0);
-}
-
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
-{
-    NEED(c);
-    (void)s;
-    (void)value;
-    return fail(in, "fmi2GetStringStatus", "is not supported", 0);
-}
-
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                       const fmi2Integer order[], const fmi2Real value[])
-{
-    NEED(c);
-    (void)vr;
-    (void)nvr;
-    (void)order;
-    (void)value;
-    return fail(in, "fmi2SetRealInputDerivatives", "is not supported (canInterpolateInputs = false)", 0);
-}
-
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                        const fmi2Integer order[], fmi2Real value[])
-{
-    NEED(c);
-    (void)vr;
-    (void)nvr;
-    (void)order;
-    (void)value;
-    return fail(in, "fmi2GetRealOutputDerivatives", "is not supported (maxOutputDerivativeOrder = 0)", 0);
-}
-
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
-                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
-                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
-{
-    NEED(c);
-    (void)vUnknown_ref;
-    (void)nUnknown;
-    (void)vKnown_ref;
-    (void)nKnown;
-    (void)dvKnown;
-    (void)dvUnknown;
-    return fail(in, "fmi2GetDirectionalDerivative", "is not supported (providesDirectionalDerivative = false)", 0);
-}
-
-/* -------------------------------------------------------------------------------------------- FMU state */
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
-{
-    State *s;
-    NEED(c);
-    if (!FMUstate) return fail(in, "fmi2GetFMUstate", "NULL argument", 0);
-    s = (State *)(*FMUstate);
-    if (!s) {
-        s = (State *)calloc(1, sizeof(State));
-        if (!s) return fail(in, "fmi2GetFMUstate", "out of memory", 0);
-    }
-    memcpy(s->magic, STATE_MAGIC, sizeof(STATE_MAGIC));
-    s->d = in->d;
-    *FMUstate = s;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
-{
-    const State *s = (const State *)FMUstate;
-    NEED(c);
-    if (!s || memcmp(s->magic, STATE_MAGIC, sizeof(STATE_MAGIC)) != 0)
-        return fail(in, "fmi2SetFMUstate", "not an FMU state of QuarterCarNative", 0);
-    {
-        char msg[MSG_LEN];
-        in->d = s->d;
-        if (in->d.built && in->d.road_key.built && ensure_road(in, &in->d.road_key, msg, sizeof(msg)) != 0) {
-            LOG_ERROR(in, "fmi2SetFMUstate: the road of the state cannot be rebuilt: %s", msg);
-            return fmi2Error;
-        }
-        attach_road(in);
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
-{
-    NEED(c);
-    if (FMUstate) {
-        free(*FMUstate);
-        *FMUstate = NULL;
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
-{
-    NEED(c);
-    (void)FMUstate;
-    if (!size) return fail(in, "fmi2SerializedFMUstateSize", "NULL argument", 0);
-    *size = sizeof(State);
-    return fmi2OK;
-}
-
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
-{
-    const State *s = (const State *)FMUstate;
-    NEED(c);
-    if (!s || memcmp(s->magic, STATE_MAGIC, sizeof(STATE_MAGIC)) != 0)
-        return fail(in, "fmi2SerializeFMUstate", "not an FMU state of QuarterCarNative", 0);
-    if (!serializedState || size < sizeof(State))
-        return fail(in, "fmi2SerializeFMUstate", "buffer smaller than fmi2SerializedFMUstateSize", 0);
-    memcpy(serializedState, s, sizeof(State));
-    return fmi2OK;
-}
-
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
-                                   fmi2FMUstate *FMUstate)
-{
-    State *s;
-    NEED(c);
-    if (!serializedState || !FMUstate || size != sizeof(State) ||
-        memcmp(serializedState, STATE_MAGIC, sizeof(STATE_MAGIC)) != 0)
-        return fail(in, "fmi2DeSerializeFMUstate", "not a serialized state of this QuarterCarNative build "
-                    "(same FMU version and platform needed)", 0);
-    s = (State *)(*FMUstate);
-    if (!s) {
-        s = (State *)calloc(1, sizeof(State));
-        if (!s) return fail(in, "fmi2DeSerializeFMUstate", "out of memory", 0);
-    }
-    memcpy(s, serializedState, sizeof(State));
-    *FMUstate = s;
-    return fmi2OK;
-}
+const Fmi2cModel fmi2c_model = {
+    NAME, QC_FMU_GUID, QC_FMU_NVARS, VAR_NAMES, VAR_TYPES, VAR_CAUS,
+    sizeof(Instance), offsetof(Instance, d), sizeof(Data),
+    offsetof(Data, real), offsetof(Data, integer), offsetof(Data, str),
+    FMU_DT, "the model steps at 1 kHz", 1, {'Q', 'C', 'N', 'A', 'T', 'V', '0', '1'},
+    hook_defaults, hook_build, hook_output, hook_sample, NULL, hook_restored, hook_release, NULL,
+};
