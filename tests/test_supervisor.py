@@ -296,3 +296,22 @@ def test_parameter_refusals_name_the_field_python_and_native(bad, want):
     finally:
         nat.slave.freeInstance()
     assert any(want in m for _, m in msgs), (want, msgs)
+
+
+def test_evaluation_counts_the_trips_per_run():
+    """study.evaluation: every run's metrics carry supervisor.trips (sum over the four channels) and active_share;
+    the summary per actuator and baseline counts them (an ad-hoc scenario, not a set one)."""
+    from trailarm.study.evaluation import Scenario, assemble_heldout, jobs_for, run_jobs, summarise
+
+    sc = Scenario(name="slow_actuator", group="actuator", road={"kind": "bump", "h": 0.04, "speed_kmh": 25.0},
+                  stop_time=3.0, realism={"actuator_lag": 0.04})
+    ctrl = {"supervisor": True, "supervisor_tracking": 2000.0, "supervisor_hold": 100.0}
+    res = run_jobs(jobs_for([sc], ("lq_fixed",), ("limited_5kNm",), ctrl) + jobs_for([sc], ("passive",),
+                                                                                       ("limited_5kNm",)), workers=1)
+    by = {r["baseline"]: r["metrics"] for r in res}
+    assert by["lq_fixed"]["supervisor"]["trips"] == 4.0  # every channel trips once and is held
+    assert 0.3 < by["lq_fixed"]["supervisor"]["active_share"] < 1.0
+    assert by["passive"]["supervisor"] == {"trips": 0.0, "active_share": 0.0}
+    table = assemble_heldout(res, [sc], ("limited_5kNm",), ("passive", "lq_fixed"))
+    s = summarise(table, ("limited_5kNm",), ("passive", "lq_fixed"))["limited_5kNm"]["lq_fixed"]["supervisor_trips"]
+    assert s == {"total": 4.0, "max": 4.0, "runs_tripped": 1, "n": 1}
