@@ -315,3 +315,22 @@ def test_evaluation_counts_the_trips_per_run():
     table = assemble_heldout(res, [sc], ("limited_5kNm",), ("passive", "lq_fixed"))
     s = summarise(table, ("limited_5kNm",), ("passive", "lq_fixed"))["limited_5kNm"]["lq_fixed"]["supervisor_trips"]
     assert s == {"total": 4.0, "max": 4.0, "runs_tripped": 1, "n": 1}
+
+
+def test_hold_backs_off_for_every_further_trip():
+    """A channel that keeps tripping stays off longer: the n-th hold is supervisor_hold * backoff^(n-1)."""
+    s = _sup(supervisor_tracking=50.0, supervisor_window=0.005, supervisor_fade=0.0, supervisor_hold=0.1,
+             supervisor_backoff=3.0)
+    held = []
+    k = 0
+    for _ in range(3):
+        while not s.active:  # a 20 Hz tracking error far above the threshold trips at once
+            s.step(0.0, 500.0 * math.sin(2 * math.pi * 20.0 * k * 1e-3), 0.0, 0.0)
+            k += 1
+        n = 0
+        while s.active:  # the actuator follows again: the hold alone keeps it off
+            s.step(0.0, 0.0, 0.0, 0.0)
+            n += 1
+            k += 1
+        held.append(n)
+    assert held == [100, 300, 900] and s.trips == 3

@@ -98,14 +98,16 @@ def trips(args) -> dict[str, Any]:
     sset = load_set(TUNING_SET)
     scenarios = list(sset.scenarios)
     sup = {"supervisor": True, "supervisor_tracking": args.tracking, "supervisor_power": args.power,
-           "supervisor_duty": args.duty}
+           "supervisor_duty": args.duty, "supervisor_window": args.window, "supervisor_fade": args.fade,
+           "supervisor_hold": args.hold, "supervisor_backoff": args.backoff}
     if args.rate:
         sup["tau_rate_max"] = args.rate
     passive = run_jobs(jobs_for(scenarios, ("passive",), sset.actuators))
     out: dict[str, Any] = {"set": str(TUNING_SET.relative_to(REPO)), "supervisor": sup, "settings": {}}
-    for setting, (baseline, ctrl) in SETTINGS.items():
+    for setting in args.settings.split(","):
+        baseline, ctrl = SETTINGS[setting]
         per: dict[str, Any] = {}
-        for label, extra in (("off", {}), ("on", sup)):
+        for label, extra in ((("off", {}),) if not args.skip_off else ()) + (("on", sup),):
             res = run_jobs(jobs_for(scenarios, (baseline,), sset.actuators, {**ctrl, **extra}))
             table = assemble_heldout(res + passive, scenarios, sset.actuators, ("passive", baseline))
             for key, blk in table.items():
@@ -126,7 +128,7 @@ def trips(args) -> dict[str, Any]:
         print(f"== {setting}: trips without actuator dynamics (false trips) {false_trips}, "
               f"with actuator dynamics {act_trips}")
         for k, r in per.items():
-            print(f"  {k:46s} off {r['off']}  on {r['on']}")
+            print(f"  {k:46s} off {r.get('off')}  on {r['on']}")
         out["settings"][setting] = {"false_trips": false_trips, "actuator_trips": act_trips, "rows": per}
     return out
 
@@ -138,6 +140,12 @@ def main(argv=None) -> int:
     ap.add_argument("--power", type=float, default=math.inf, help="supervisor_power [W]")
     ap.add_argument("--duty", type=float, default=math.inf, help="supervisor_duty")
     ap.add_argument("--rate", type=float, default=0.0, help="tau_rate_max [N m/s] (0 = off)")
+    ap.add_argument("--window", type=float, default=0.2, help="supervisor_window [s]")
+    ap.add_argument("--fade", type=float, default=0.2, help="supervisor_fade [s]")
+    ap.add_argument("--hold", type=float, default=2.0, help="supervisor_hold [s]")
+    ap.add_argument("--backoff", type=float, default=2.0, help="supervisor_backoff")
+    ap.add_argument("--settings", default=",".join(SETTINGS), help="comma-separated settings")
+    ap.add_argument("--skip-off", action="store_true", help="run the supervisor-on rows only")
     ap.add_argument("--tag", default="", help="suffix of the output file")
     args = ap.parse_args(argv)
     out = chatter(args) if args.what == "chatter" else trips(args)

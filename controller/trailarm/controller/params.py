@@ -137,7 +137,9 @@ class AlqParams:
     supervisor_fade : float
         Fade time between the ALQ command and the fallback [s] (0 = switch).
     supervisor_hold : float
-        Minimum time at the fallback after a trip [s].
+        Minimum time at the fallback after the first trip [s].
+    supervisor_backoff : float
+        Factor (>= 1) on the hold time for every further trip.
     supervisor_dissipative : bool
         Fallback keeps the torque that opposes the arm rate (τ·ȧ < 0) instead of zero torque.
     """
@@ -195,6 +197,7 @@ class AlqParams:
     supervisor_release: float = 0.25
     supervisor_fade: float = 0.2
     supervisor_hold: float = 2.0
+    supervisor_backoff: float = 2.0
     supervisor_dissipative: bool = False
 
     def __post_init__(self) -> None:

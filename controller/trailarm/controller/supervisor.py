@@ -23,7 +23,8 @@ State machine, with hysteresis: *engaged* → a trip (any detector above its thr
 ``supervisor_fade``; the request becomes ``g·τ + (1 − g)·τ_fb`` with ``τ_fb = 0`` (passive) or, with
 ``supervisor_dissipative``, ``τ`` when it opposes the arm rate (``τ·ȧ < 0``) else 0. After ``supervisor_hold``
 seconds, and once every detector is below ``supervisor_release`` × its threshold, it re-engages: ``g`` rises back
-to 1 in ``supervisor_fade``. The channel clips the blended request (torque and rate limits) as it clips its own.
+to 1 in ``supervisor_fade``. Every further trip multiplies the hold by ``supervisor_backoff`` (a channel that keeps
+tripping stays off longer: ``hold · backoff^(trips − 1)``). The channel clips the blended request (torque and rate limits) as it clips its own.
 
 Everything is plain float arithmetic in a fixed order, ported operation for operation to ``native/alq_supervisor.c``.
 """
@@ -34,7 +35,7 @@ import math
 from typing import Any
 
 from ..errors import ParameterError
-from ..validate import nonnegative, positive, positive_or_inf
+from ..validate import finite, nonnegative, positive, positive_or_inf
 
 __all__ = ["Supervisor", "check_supervisor_params", "SUPERVISOR_BANDS"]
 
@@ -59,6 +60,10 @@ def check_supervisor_params(p: Any) -> None:
                              f"of each trip threshold (got {p.supervisor_release!r})")
     nonnegative("AlqParams", "supervisor_fade", p.supervisor_fade, "s")
     nonnegative("AlqParams", "supervisor_hold", p.supervisor_hold, "s")
+    finite("AlqParams", "supervisor_backoff", p.supervisor_backoff)
+    if p.supervisor_backoff < 1.0:
+        raise ParameterError(f"AlqParams.supervisor_backoff must be >= 1 (the factor on the hold time per further "
+                             f"trip; 1 = fixed hold) (got {p.supervisor_backoff!r})")
     if p.supervisor and math.isinf(p.supervisor_power) and math.isinf(p.supervisor_tracking) and \
             math.isinf(p.supervisor_duty):
         raise ParameterError("AlqParams.supervisor is on but every detector is off (supervisor_power, "
@@ -108,7 +113,8 @@ class Supervisor:
         self._e_off = (rel * p.supervisor_tracking) * (rel * p.supervisor_tracking)
         self._d_off = rel * p.supervisor_duty
         self._fstep = dt / p.supervisor_fade if p.supervisor_fade > 0.0 else 1.0
-        self._hold = int(round(p.supervisor_hold / dt))
+        self._hold0 = p.supervisor_hold / dt
+        self._backoff = p.supervisor_backoff
         self._dissipative = p.supervisor_dissipative
         self._tau0 = p.tau0
         self.reset()
@@ -124,6 +130,7 @@ class Supervisor:
         self.trips = 0
         self.weight = 1.0
         self.held = 0
+        self.hold = self._hold0
         self.request = t0
 
     @property
@@ -162,9 +169,11 @@ class Supervisor:
                 self.active = True
                 self.trips += 1
                 self.held = 0
+                if self.trips > 1:
+                    self.hold = self.hold * self._backoff
         else:
             self.held += 1
-            if self.held >= self._hold and self.power < self._p_off and self.tracking_ms < self._e_off and \
+            if self.held >= self.hold and self.power < self._p_off and self.tracking_ms < self._e_off and \
                     self.duty < self._d_off:
                 self.active = False
         g = self.weight
@@ -184,11 +193,11 @@ class Supervisor:
 
     def get_state(self) -> tuple:
         return (list(self.st), self.power, self.tracking_ms, self.duty, self.active, self.trips, self.weight,
-                self.held, self.request)
+                self.held, self.hold, self.request)
 
     def set_state(self, state: tuple) -> None:
         st, self.power, self.tracking_ms, self.duty, self.active, self.trips, self.weight, self.held, \
-            self.request = state
+            self.hold, self.request = state
         self.st = [float(x) for x in st]
         self.active = bool(self.active)
         self.trips = int(self.trips)

@@ -58,6 +58,7 @@ void alq_params_default(AlqParams *p)
     p->supervisor_release = 0.25;
     p->supervisor_fade = 0.2;
     p->supervisor_hold = 2.0;
+    p->supervisor_backoff = 2.0;
     p->supervisor_dissipative = 0;
 }
 
@@ -161,6 +162,10 @@ int alq_params_check(const AlqParams *p, char *msg, size_t len)
              "threshold (got %.17g)", p->supervisor_release);
     NONNEGATIVE("supervisor_fade", p->supervisor_fade, " s");
     NONNEGATIVE("supervisor_hold", p->supervisor_hold, " s");
+    FINITE("supervisor_backoff", p->supervisor_backoff);
+    if (p->supervisor_backoff < 1.0)
+        FAIL("AlqParams.supervisor_backoff must be >= 1 (the factor on the hold time per further trip; 1 = fixed "
+             "hold) (got %.17g)", p->supervisor_backoff);
     if (p->supervisor && isinf(p->supervisor_power) && isinf(p->supervisor_tracking) && isinf(p->supervisor_duty))
         FAIL("AlqParams.supervisor is on but every detector is off (supervisor_power, supervisor_tracking and "
              "supervisor_duty are inf); give at least one finite threshold");

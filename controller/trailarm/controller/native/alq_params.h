@@ -60,7 +60,8 @@ typedef struct AlqParams {
     double supervisor_window;   /* detector averaging time constant [s] */
     double supervisor_release;  /* re-engage below this fraction of every threshold, in (0, 1) */
     double supervisor_fade;     /* fade time [s] */
-    double supervisor_hold;     /* minimum time at the fallback after a trip [s] */
+    double supervisor_hold;     /* minimum time at the fallback after the first trip [s] */
+    double supervisor_backoff;  /* factor (>= 1) on the hold for every further trip */
     int supervisor_dissipative; /* fallback keeps the torque that opposes the arm rate */
 } AlqParams;
 

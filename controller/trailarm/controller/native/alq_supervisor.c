@@ -22,13 +22,8 @@ void alq_supervisor_init(AlqSupervisor *s, const AlqParams *p)
     s->e_off = (rel * p->supervisor_tracking) * (rel * p->supervisor_tracking);
     s->d_off = rel * p->supervisor_duty;
     s->fstep = p->supervisor_fade > 0.0 ? dt / p->supervisor_fade : 1.0;
-    /* Python int(round(hold / dt)): round half to even */
-    {
-        const double x = p->supervisor_hold / dt;
-        double r = floor(x + 0.5);
-        if (r - x == 0.5 && fmod(r, 2.0) != 0.0) r -= 1.0;
-        s->hold = (long long)r;
-    }
+    s->hold0 = p->supervisor_hold / dt;
+    s->backoff = p->supervisor_backoff;
     s->dissipative = p->supervisor_dissipative != 0;
     s->tau0 = p->tau0;
     alq_supervisor_reset(s);
@@ -46,6 +41,7 @@ void alq_supervisor_reset(AlqSupervisor *s)
     s->trips = 0;
     s->weight = 1.0;
     s->held = 0;
+    s->hold = s->hold0;
     s->request = s->tau0;
 }
 
@@ -68,10 +64,11 @@ double alq_supervisor_step(AlqSupervisor *s, double tau, double cmd_prev, double
             s->active = 1;
             s->trips += 1;
             s->held = 0;
+            if (s->trips > 1) s->hold = s->hold * s->backoff;
         }
     } else {
         s->held += 1;
-        if (s->held >= s->hold && s->power < s->p_off && s->tracking_ms < s->e_off && s->duty < s->d_off)
+        if ((double)s->held >= s->hold && s->power < s->p_off && s->tracking_ms < s->e_off && s->duty < s->d_off)
             s->active = 0;
     }
     g = s->weight;

@@ -14,12 +14,11 @@ typedef struct AlqSupervisor {
     /* constants */
     double ap_lo, ap_hi, at_lo, at_hi, aw;
     double p_on, e_on, d_on, p_off, e_off, d_off;
-    double fstep, tau0;
-    long long hold;
+    double fstep, tau0, hold0, backoff;
     int dissipative;
     /* state */
     double st[6]; /* LP_lo(u), BP(u), LP_lo(adot), BP(adot), LP_lo(e), BP(e) */
-    double power, tracking_ms, duty, weight, request;
+    double power, tracking_ms, duty, weight, request, hold; /* hold: current hold [samples] */
     int active;
     long long trips, held;
 } AlqSupervisor;

@@ -78,7 +78,8 @@ SUPERVISOR = {
     "supervisor_window": ("s", "supervisor: averaging time constant of the detectors"),
     "supervisor_release": ("1", "supervisor: re-engage when every detector is below this fraction of its threshold"),
     "supervisor_fade": ("s", "supervisor: fade time between the ALQ command and the fallback (0 = switch)"),
-    "supervisor_hold": ("s", "supervisor: minimum time at the fallback after a trip"),
+    "supervisor_hold": ("s", "supervisor: minimum time at the fallback after the first trip"),
+    "supervisor_backoff": ("1", "supervisor: factor (>= 1) on the hold time for every further trip"),
 }
 MODES = ("alq", "ordinary_alq", "passive", "skyhook")
 GAIN_UPDATES = ("are", "newton")

@@ -116,6 +116,7 @@ static void set_defaults(Data *d)
     d->real[VR_supervisor_release] = p.supervisor_release;
     d->real[VR_supervisor_fade] = p.supervisor_fade;
     d->real[VR_supervisor_hold] = p.supervisor_hold;
+    d->real[VR_supervisor_backoff] = p.supervisor_backoff;
     d->integer[VR_supervisor] = p.supervisor;
     d->integer[VR_supervisor_dissipative] = p.supervisor_dissipative;
     d->real[VR_arm_angle] = p.r_init;
@@ -201,6 +202,7 @@ static int read_params(const Data *d, AlqParams *p, char *msg, size_t len)
     ALQ_FMU_LIMIT(supervisor_release);
     ALQ_FMU_LIMIT(supervisor_fade);
     ALQ_FMU_LIMIT(supervisor_hold);
+    ALQ_FMU_LIMIT(supervisor_backoff);
 #undef ALQ_FMU_LIMIT
     p->supervisor = d->integer[VR_supervisor] != 0;
     p->supervisor_dissipative = d->integer[VR_supervisor_dissipative] != 0;

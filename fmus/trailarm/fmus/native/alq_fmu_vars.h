@@ -70,12 +70,13 @@
     X(61, supervisor_release, Real, parameter)                                                                       \
     X(62, supervisor_fade, Real, parameter)                                                                          \
     X(63, supervisor_hold, Real, parameter)                                                                          \
-    X(64, supervisor, Boolean, parameter)                                                                            \
-    X(65, supervisor_dissipative, Boolean, parameter)                                                                \
-    X(66, supervisor_active, Real, output)                                                                           \
-    X(67, supervisor_trips, Real, output)
+    X(64, supervisor_backoff, Real, parameter)                                                                       \
+    X(65, supervisor, Boolean, parameter)                                                                            \
+    X(66, supervisor_dissipative, Boolean, parameter)                                                                \
+    X(67, supervisor_active, Real, output)                                                                           \
+    X(68, supervisor_trips, Real, output)
 
-#define ALQ_FMU_NVARS 68
+#define ALQ_FMU_NVARS 69
 
 #define ALQ_VR_ENUM(vr, name, type, causality) VR_##name = vr,
 enum { ALQ_FMU_VARIABLES(ALQ_VR_ENUM) VR_COUNT_ };
