@@ -98,7 +98,7 @@ def test_back_to_back_vehicle_too_slow_actuator_trips():
     from trailarm.plant.vehicle_params import VehicleParams
     from trailarm.study.inprocess import CHANNEL_ACC_MEAS, CORNERS, vehicle_channel_values, vehicle_loop
 
-    sup = {"tau_max": 5000.0, "supervisor": True, "supervisor_tracking": 2000.0}
+    sup = {"tau_max": 5000.0, "supervisor": True}
     values = {c: vehicle_channel_values(c, sup) for c in CORNERS}
     loop = vehicle_loop(make_road("bump", h=0.04, mode="space", speed=25 / 3.6), VehicleParams(tau_max=5000.0),
                         values, speed=25 / 3.6, realism=Realism(actuator_lag=0.04))
@@ -201,7 +201,7 @@ def test_healthy_ideal_actuator_never_trips_and_changes_no_bit():
     base = {"plant.road_kind": "bump", "plant.road_mode": "space", "controller.use_measured_torque": True}
     off = run_quarter_car(stop_time=6.0, overrides=base)
     on_loop = run_quarter_car(stop_time=6.0, overrides={**base, "controller.supervisor": True,
-                                                        "controller.supervisor_tracking": 2000.0})
+                                                        })
     np.testing.assert_array_equal(off["tau_cmd"], on_loop["tau_cmd"])
     assert np.max(np.abs(off["tau_cmd"])) > 1000.0
 
@@ -225,7 +225,7 @@ def test_too_slow_actuator_trips_and_the_energy_injection_stops():
         return loop.run(8000, 1e-3, rec)
 
     off = run({})
-    on = run({"supervisor": True, "supervisor_tracking": 2000.0, "supervisor_hold": 100.0})
+    on = run({"supervisor": True, "supervisor_hold": 100.0})
     for c in CORNERS:
         assert on[f"ctrl_{c}.supervisor_trips"][-1] == 1
         act = on[f"ctrl_{c}.supervisor_active"]
@@ -305,7 +305,7 @@ def test_evaluation_counts_the_trips_per_run():
 
     sc = Scenario(name="slow_actuator", group="actuator", road={"kind": "bump", "h": 0.04, "speed_kmh": 25.0},
                   stop_time=3.0, realism={"actuator_lag": 0.04})
-    ctrl = {"supervisor": True, "supervisor_tracking": 2000.0, "supervisor_hold": 100.0}
+    ctrl = {"supervisor": True, "supervisor_hold": 100.0}
     res = run_jobs(jobs_for([sc], ("lq_fixed",), ("limited_5kNm",), ctrl) + jobs_for([sc], ("passive",),
                                                                                        ("limited_5kNm",)), workers=1)
     by = {r["baseline"]: r["metrics"] for r in res}

@@ -1,7 +1,7 @@
 """Issue 18 items 3-4 on the TUNING set only: torque-command chatter and the fail-soft supervisor's trips.
 
     .venv/bin/python tools/supervisor_eval.py chatter      # 10-500 Hz content of the torque, today vs tau_rate_max
-    .venv/bin/python tools/supervisor_eval.py trips [--tracking 2000] [--power inf]   # trips and ride per scenario
+    .venv/bin/python tools/supervisor_eval.py trips [--tracking 1500] [--window 0.05] ...   # trips and ride
 
 Settings: ``shipped`` (the vehicle SSP's channel, eq. 4, lq_fixed), ``anch_1e-2`` and ``anch_1`` (reference_form
 anchored with lq_weight 1e-2 / 1). Reads only ``studies/sets/tuning.toml``; writes ``out/tuning/supervisor_*.json``.
@@ -134,20 +134,25 @@ def trips(args) -> dict[str, Any]:
 
 
 def main(argv=None) -> int:
+    from trailarm.controller.params import AlqParams
+
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("what", choices=("chatter", "trips"))
-    ap.add_argument("--tracking", type=float, default=2000.0, help="supervisor_tracking [N m]")
-    ap.add_argument("--power", type=float, default=math.inf, help="supervisor_power [W]")
-    ap.add_argument("--duty", type=float, default=math.inf, help="supervisor_duty")
+    ap.add_argument("--tracking", type=float, default=None, help="supervisor_tracking [N m]")
+    ap.add_argument("--power", type=float, default=None, help="supervisor_power [W]")
+    ap.add_argument("--duty", type=float, default=None, help="supervisor_duty")
     ap.add_argument("--rate", type=float, default=0.0, help="tau_rate_max [N m/s] (0 = off)")
-    ap.add_argument("--window", type=float, default=0.2, help="supervisor_window [s]")
-    ap.add_argument("--fade", type=float, default=0.2, help="supervisor_fade [s]")
-    ap.add_argument("--hold", type=float, default=2.0, help="supervisor_hold [s]")
-    ap.add_argument("--backoff", type=float, default=2.0, help="supervisor_backoff")
+    ap.add_argument("--window", type=float, default=None, help="supervisor_window [s]")
+    ap.add_argument("--fade", type=float, default=None, help="supervisor_fade [s]")
+    ap.add_argument("--hold", type=float, default=None, help="supervisor_hold [s]")
+    ap.add_argument("--backoff", type=float, default=None, help="supervisor_backoff")
     ap.add_argument("--settings", default=",".join(SETTINGS), help="comma-separated settings")
     ap.add_argument("--skip-off", action="store_true", help="run the supervisor-on rows only")
     ap.add_argument("--tag", default="", help="suffix of the output file")
     args = ap.parse_args(argv)
+    for name in ("tracking", "power", "duty", "window", "fade", "hold", "backoff"):  # default: AlqParams' own
+        if getattr(args, name) is None:
+            setattr(args, name, float(getattr(AlqParams(), f"supervisor_{name}")))
     out = chatter(args) if args.what == "chatter" else trips(args)
     path = REPO / "out" / "tuning" / f"supervisor_{args.what}{args.tag}.json"
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -191,11 +191,11 @@ class AlqParams:
     tau_rate_max: float = math.inf
     supervisor: bool = False
     supervisor_power: float = math.inf
-    supervisor_tracking: float = 2.0e3
+    supervisor_tracking: float = 1.5e3
     supervisor_duty: float = math.inf
-    supervisor_window: float = 0.2
+    supervisor_window: float = 0.05
     supervisor_release: float = 0.25
-    supervisor_fade: float = 0.2
+    supervisor_fade: float = 0.05
     supervisor_hold: float = 2.0
     supervisor_backoff: float = 2.0
     supervisor_dissipative: bool = False

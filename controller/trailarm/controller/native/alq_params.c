@@ -52,11 +52,11 @@ void alq_params_default(AlqParams *p)
     p->tau_rate_max = INFINITY;
     p->supervisor = 0;
     p->supervisor_power = INFINITY;
-    p->supervisor_tracking = 2.0e3;
+    p->supervisor_tracking = 1.5e3;
     p->supervisor_duty = INFINITY;
-    p->supervisor_window = 0.2;
+    p->supervisor_window = 0.05;
     p->supervisor_release = 0.25;
-    p->supervisor_fade = 0.2;
+    p->supervisor_fade = 0.05;
     p->supervisor_hold = 2.0;
     p->supervisor_backoff = 2.0;
     p->supervisor_dissipative = 0;
