@@ -31,6 +31,7 @@ from .model import GradientEstimator, projection_bounds
 from .observer import ObserverBank, steady_state_direction
 from .params import AlqParams
 from .reference import AnchoredReference, ReferenceCalculator
+from .ride import RidePath
 
 __all__ = ["AlqChannel", "AlqChannelState"]
 
@@ -103,6 +104,10 @@ class AlqChannel:
         self._tau_lim = 0.0 if p.mode == "passive" else p.tau_max
         self._switching = p.mode == "alq"
         self._skyhook = p.mode == "skyhook"
+        self._ride_only = p.mode == "ride"
+        self._ride = (RidePath(p.ride_gain, p.ride_cutoff, p.velocity_cutoff, p.hf_cutoff, p.dt, p.arm_length,
+                               p.ride_cancel, p.strut_lever, p.strut_c1, p.strut_c2_bump, p.strut_c2_reb)
+                      if p.ride_active else None)
         self._anchored = p.reference_form == "anchored"
         self._aref = (AnchoredReference(p.r_min, p.r_max, p.r_init, p.velocity_gain, p.velocity_cutoff,
                                         p.anchor_cutoff, p.dt, hf_cutoff=p.hf_cutoff) if self._anchored else None)
@@ -148,6 +153,8 @@ class AlqChannel:
         self._ref.reset(0.0)
         if self._aref is not None:
             self._aref.reset(y0)
+        if self._ride is not None:
+            self._ride.reset(y0)
         self._w = (p.tau0 / self._u_scale) / p.q1
         self._y_prev = y0
         self._r_prev = r0
@@ -213,6 +220,11 @@ class AlqChannel:
         r_ext = None if reference is None else _check_finite("reference", reference)
         if self._skyhook:
             return self._skyhook_step(y, body_velocity, arm_rate)
+        ride = self._ride
+        if ride is not None:
+            if self._ride_only:
+                return self._ride_step(y, acc)
+            u_prev -= ride.torque  # the servo's read-back: the applied torque less the ride torque commanded
 
         q1 = self._q1
         us = self._u_scale
@@ -267,6 +279,8 @@ class AlqChannel:
         tau_unsat = (u_bar + q1 * self._w) * us
         if self._governor and switched and r_ext is None:
             r, u_bar, tau_unsat = self._govern(r, u_bar, tau_unsat, lq.k_list)
+        if ride is not None:
+            tau_unsat += ride.update(y, acc)
         lim = self._tau_lim
         tau = lim if tau_unsat > lim else (-lim if tau_unsat < -lim else tau_unsat)
         self._y_prev = y
@@ -316,6 +330,18 @@ class AlqChannel:
             ldot = lever * w
             c2 = p.strut_c2_reb if ldot > 0.0 else p.strut_c2_bump
             tau += (p.strut_c1 + c2 * abs(ldot)) * ldot * lever
+        lim = self._tau_lim
+        self.tau_unsat = tau
+        tau = lim if tau > lim else (-lim if tau < -lim else tau)
+        self.step_index += 1
+        self._y_prev = y
+        self._tau_prev = tau
+        self.tau_cmd = tau
+        return tau
+
+    def _ride_step(self, y: float, acc: float) -> float:
+        """Mode ``"ride"``: the band-limited ride path alone (controller/ride.py), clipped to ±tau_max."""
+        tau = self._ride.update(y, acc) if self._ride is not None else 0.0
         lim = self._tau_lim
         self.tau_unsat = tau
         tau = lim if tau > lim else (-lim if tau < -lim else tau)
@@ -401,6 +427,8 @@ class AlqChannel:
             "step_index": self.step_index,
             "aref": None if self._aref is None else (list(self._aref.stages), self._aref.started,
                                                      self._aref.velocity),
+            "ride": None if self._ride is None else (list(self._ride.stages), self._ride.started,
+                                                     self._ride.velocity, self._ride.torque),
         }
         return AlqChannelState(self.params, data)
 
@@ -431,3 +459,9 @@ class AlqChannel:
             self._aref.stages = [float(x) for x in stages]
             self._aref.started = bool(started)
             self._aref.velocity = float(vel)
+        if self._ride is not None and d.get("ride") is not None:
+            stages, started, vel, torque = d["ride"]
+            self._ride.stages = [float(x) for x in stages]
+            self._ride.started = bool(started)
+            self._ride.velocity = float(vel)
+            self._ride.torque = float(torque)

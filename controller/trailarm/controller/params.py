@@ -15,7 +15,7 @@ from ..validate import finite, nonnegative, positive, positive_or_inf
 
 __all__ = ["AlqParams", "DEFAULT_THETA0", "MODES", "GAIN_UPDATES", "REFERENCE_FORMS"]
 
-MODES = ("alq", "ordinary_alq", "passive", "skyhook")
+MODES = ("alq", "ordinary_alq", "passive", "skyhook", "ride")
 REFERENCE_FORMS = ("eq4", "anchored")
 GAIN_UPDATES = ("are", "newton")
 
@@ -120,6 +120,17 @@ class AlqParams:
         Strut-damping cancellation of the skyhook mode: lever ``dl/da`` [m/rad] at the design angle and the strut's
         bleed [N s/m] and orifice [N s²/m²] coefficients; the passive damping torque ``(c1 + c2|l̇|) l̇ · l'`` with
         ``l̇ = l' ȧ`` is added back (0 = no cancellation).
+    ride_gain : float
+        Band-limited ride path (:class:`controller.ride.RidePath`, issue 18): sky-hook rate c [N s/m] on the channel's
+        own body-velocity estimate (the anchored form's ``s/(s + w_v)^2`` of the acceleration, ``velocity_cutoff``).
+        0 (default) with ``ride_cancel = 0``: no ride path (bit for bit the channel without it). In the ALQ modes the
+        ride torque is added to the servo's command (the servo's read-back excludes it); ``mode = "ride"``: the ride
+        path alone (no servo).
+    ride_cutoff : float
+        Corner of the ride path's 2nd-order roll-off (two first-order sections) and of its arm-rate filter [Hz].
+    ride_cancel : float
+        Fraction in [0, 1] of the strut's passive damping torque (``strut_lever``, ``strut_c1``, ``strut_c2_*``) that
+        the ride path adds back, through the same roll-off (cancellation below the ride band only).
     """
 
     dt: float = 1e-3
@@ -165,6 +176,14 @@ class AlqParams:
     strut_c1: float = 0.0
     strut_c2_bump: float = 0.0
     strut_c2_reb: float = 0.0
+    ride_gain: float = 0.0
+    ride_cutoff: float = 2.0
+    ride_cancel: float = 0.0
+
+    @property
+    def ride_active(self) -> bool:
+        """The ride path runs (``mode = "ride"``, or a non-zero ``ride_gain`` / ``ride_cancel``)."""
+        return self.mode == "ride" or self.ride_gain != 0.0 or self.ride_cancel != 0.0
 
     def __post_init__(self) -> None:
         if self.reference_form not in REFERENCE_FORMS:
@@ -180,6 +199,12 @@ class AlqParams:
             nonnegative("AlqParams", name, getattr(self, name))
         positive("AlqParams", "arm_length", self.arm_length, "m")
         finite("AlqParams", "strut_lever", self.strut_lever)
+        nonnegative("AlqParams", "ride_gain", self.ride_gain)
+        positive("AlqParams", "ride_cutoff", self.ride_cutoff, "Hz")
+        nonnegative("AlqParams", "ride_cancel", self.ride_cancel)
+        if self.ride_cancel > 1.0:
+            raise ParameterError(f"AlqParams.ride_cancel must be in [0, 1] (a fraction of the strut's passive damping; "
+                                 f"got {self.ride_cancel})")
         if self.mode not in MODES:
             raise ParameterError(f"AlqParams.mode must be one of {MODES} (got {self.mode!r})")
         if self.gain_update not in GAIN_UPDATES:

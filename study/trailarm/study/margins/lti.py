@@ -38,7 +38,7 @@ class MarginsError(TrailarmError, ValueError):
 
 
 # ------------------------------------------------------------------------------------------ the channel, linearised
-_STATE_KEYS = ("bank", "lpf", "w", "y_prev", "r_prev", "aref", "est")
+_STATE_KEYS = ("bank", "lpf", "w", "y_prev", "r_prev", "aref", "ride", "est")
 
 
 def _leaves(obj: Any, path: tuple = ()) -> list[tuple]:
@@ -71,16 +71,18 @@ def _set(obj: Any, path: tuple, value: float) -> Any:
     return obj
 
 
-def _state_paths(data: dict) -> list[tuple]:
+def _state_paths(data: dict, ride_only: bool = False) -> list[tuple]:
     paths = []
-    for key in _STATE_KEYS:
+    for key in (("ride",) if ride_only else _STATE_KEYS):  # mode "ride" carries nothing else between steps
         if key not in data or data[key] is None:
             continue
         for p in _leaves(data[key], (key,)):
             if key == "est" and p[1] in ("theta", "eps"):
                 continue  # θ̂ is a parameter here (γ = 0); eps is an output
-            if key == "aref" and p[1] == 1:
+            if key in ("aref", "ride") and p[1] == 1:
                 continue  # the 'started' flag
+            if key == "ride" and p[1] == 2:
+                continue  # the velocity read-out (a copy of stages[1] - stages[2])
             paths.append(p)
     return paths
 
@@ -109,7 +111,7 @@ def channel_lti(params, arm_angle: float, eps: float = 1e-6) -> tuple[np.ndarray
         ch.step(arm_angle, 0.0, p.tau0)
     base = ch.get_state()
     base = type(base)(p_forced, copy.deepcopy(base.data))
-    paths = _state_paths(base.data)
+    paths = _state_paths(base.data, ride_only=p.mode == "ride")
     u0 = np.array([arm_angle, 0.0, p.tau0])
 
     def run(data: dict, u: np.ndarray) -> tuple[np.ndarray, float]:
