@@ -66,8 +66,9 @@ def parse(name: str) -> dict[str, Any] | None:
 
 
 def tune(ctrl: dict[str, Any], quick: bool = False) -> dict[str, Any]:
-    from trailarm.study.evaluation import TUNING_SET, assemble_heldout, jobs_for, load_set, run_jobs
     from tune_eval import score_block  # type: ignore[import-not-found]
+
+    from trailarm.study.evaluation import TUNING_SET, assemble_heldout, jobs_for, load_set, run_jobs
 
     sset = load_set(TUNING_SET)
     assert sset.name == "tuning"
@@ -120,7 +121,7 @@ def _scen_of(key: str, act: str) -> str:
 
 def _margin_one(args: tuple) -> list[dict]:
     from trailarm.study.margins.lti import PLANT_VARIATIONS
-    from trailarm.study.margins.settings import analyse, shipped_settings, with_overrides
+    from trailarm.study.margins.settings import analyse, shipped_settings
 
     name, ctrl, vnames = args
     settings = [s for s in shipped_settings() if s.name == name]
