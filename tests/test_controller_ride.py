@@ -130,3 +130,23 @@ def test_validation_names_the_field():
     with pytest.raises(ParameterError, match="ride_gain"):
         AlqParams(ride_gain=-1.0)
     assert not AlqParams().ride_active and AlqParams(mode="ride").ride_active
+
+
+@pytest.mark.parametrize("variation", ["damping x0.5", "payload -25%", "damping x4"])
+def test_final_setting_meets_the_margin_targets_on_the_hardest_corners(variation):
+    """docs/evaluation.md "Design for a real actuator": the final ride-path setting (c 10 kN s/m, f_r 1.5 Hz, full
+    cancellation below it) meets every issue-18 margin target on the corners where its margins are smallest (damping
+    x0.5: PM 51 deg) and on the heavily damped one, at the slowest and the fastest strut speed."""
+    from dataclasses import replace
+
+    from trailarm.study import margins as M
+    from trailarm.study.evaluation.baselines import skyhook_cancellation
+    from trailarm.study.margins.lti import PLANT_VARIATIONS
+    from trailarm.study.margins.settings import analyse
+
+    s = next(s for s in M.shipped_settings() if s.name == "vehicle front")
+    s = replace(s, params=replace(s.params, mode="ride", ride_gain=10e3, ride_cutoff=1.5, ride_cancel=1.0,
+                                  **skyhook_cancellation()))
+    rows = analyse(s, strut_speeds=(0.05, 0.5), variations={variation: PLANT_VARIATIONS[variation]})
+    for r in rows:
+        assert r["misses"] == [], (variation, r["v_hat"], r["misses"])
