@@ -249,9 +249,12 @@ class AlqChannel:
                 nb = self._nb
                 a_rows = ((-theta[nb], 1.0, 0.0), (-theta[nb + 1], 0.0, 1.0), (0.0, 0.0, 0.0))
                 lq.update(a_rows, self._b_hat)
-            else:
-                a_hat, b_hat, _ = build(theta, self._n, self._m, q1, self._a_star)
-                lq.update(a_hat, b_hat)
+            else:  # general order: Â = [−θ̂1 | I; 0] as rows of plain floats (alq_channel.c a_hat_rows)
+                nb = self._nb
+                n = self._n
+                a_rows = [[-theta[nb + i]] + [1.0 if j == i else 0.0 for j in range(n)] for i in range(n)]
+                a_rows.append([0.0] * (n + 1))
+                lq.update(a_rows, self._b_hat)
         # 5. reference switching (step 7)
         switched = False
         if self._switching and abs(r - self._r_prev) > self.params.ref_change_tol:

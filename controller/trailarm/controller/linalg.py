@@ -27,6 +27,7 @@ import numpy as np
 __all__ = [
     "expm", "zoh", "foh", "lyap", "care", "kleinman_step", "care_residual", "max_real_eig",
     "lyap3", "hurwitz3", "pd3", "kleinman3",
+    "NMAX", "lyapN", "charpolyN", "routh", "hurwitzN", "pdN", "closed_loopN", "kleinmanN", "solveN", "careN",
 ]  # fmt: skip
 
 # Diagonal [q/q] Padé coefficients c_k = (2q-k)! q! / ((2q)! k! (q-k)!), q = 8.
@@ -504,4 +505,339 @@ def care3(a: Mat3 | list, b: tuple[float, float, float] | list, r: float) -> Mat
         if d0 * d0 + d1 * d1 + d2 * d2 <= 1e-28 * kk:  # converged to rounding: one polishing step
             step = kleinman3(a, b, 1.0, r, k)
             return None if step is None else step[1]
+    return None
+
+
+# -- scalar N×N kernels for the general model order (N ≠ 3; control-spec §1.7 "Riccati", §8). Plain Python floats in
+# the loop order of the C port (``native/alq_linalg.c``, ``alq_*N``), so both compute the same bits. Matrices are
+# lists (or tuples) of N row sequences, N ≤ NMAX.
+
+#: largest error-system order of the plain-float path: n ≤ 4 (the hop-mode design model) plus the Q1 integral state
+NMAX = 5
+
+
+def _sym_index(n: int) -> list[list[int]]:
+    """Index of the unknown ``p_ij`` (``i ≤ j``, row-major upper triangle) in the Lyapunov system of order ``n``."""
+    idx = [[0] * n for _ in range(n)]
+    u = 0
+    for i in range(n):
+        for j in range(i, n):
+            idx[i][j] = u
+            idx[j][i] = u
+            u += 1
+    return idx
+
+
+_SYM = {n: _sym_index(n) for n in range(1, NMAX + 1)}
+
+
+#: pivot threshold of :func:`lyapN` relative to max|m_ij|: a companion-form closed loop of N = 5 with poles near 64 rad/s
+#: has entries ~1e9 and legitimate pivots ~1e-9 of them (1e-14, the threshold of lyap3, refused it); a truly
+#: singular system (eigenvalues of M and −M shared) is excluded before by the Hurwitz tests of the callers
+LYAPN_TINY = 1e-20
+
+
+def lyapN(m, w) -> list[list[float]] | None:
+    """Solve ``Mᵀ P + P M + W = 0`` for an N×N ``M`` and symmetric ``W`` (upper triangle read) in plain floats.
+
+    The ``N(N+1)/2`` unknowns ``p_ij`` (``i ≤ j``, row-major) satisfy the equations ``(i, j)``, ``i ≤ j``:
+    ``Σ_k m_ki p_kj + Σ_k p_ik m_kj = −w_ij``; Gaussian elimination with partial pivoting (a pivot ≤
+    LYAPN_TINY·max|m_ij| means singular: ``M`` and ``−M`` share an eigenvalue). For N = 3 this is the system of :func:`lyap3`, built and
+    eliminated in the same order (the pivot threshold is :data:`LYAPN_TINY`, not lyap3's 1e-14). Returns the
+    symmetric ``P`` (list of rows) or ``None``.
+    """
+    n = len(m)
+    idx = _SYM[n] if n in _SYM else _sym_index(n)
+    nu = n * (n + 1) // 2
+    rows = []
+    for i in range(n):
+        for j in range(i, n):
+            row = [0.0] * (nu + 1)
+            for k in range(n):
+                row[idx[k][j]] += m[k][i]
+            for k in range(n):
+                row[idx[i][k]] += m[k][j]
+            row[nu] = -w[i][j]
+            rows.append(row)
+    scale = abs(m[0][0])
+    for i in range(n):
+        mi = m[i]
+        for j in range(n):
+            v = abs(mi[j])
+            if v > scale:
+                scale = v
+    tiny = LYAPN_TINY * scale
+    if not tiny > 0.0:  # zero or NaN matrix
+        return None
+    for c in range(nu):
+        piv = c
+        best = abs(rows[c][c])
+        for r in range(c + 1, nu):
+            v = abs(rows[r][c])
+            if v > best:
+                best = v
+                piv = r
+        if not best > tiny:
+            return None
+        if piv != c:
+            rows[c], rows[piv] = rows[piv], rows[c]
+        rc = rows[c]
+        inv = 1.0 / rc[c]
+        tail = rc[c + 1 :]
+        for r in range(c + 1, nu):
+            rr = rows[r]
+            f = rr[c]
+            if f != 0.0:
+                f *= inv
+                rr[c + 1 :] = [u - f * v for u, v in zip(rr[c + 1 :], tail, strict=True)]  # cols ≤ c: not read again
+    x = [0.0] * nu
+    for i in range(nu - 1, -1, -1):
+        ri = rows[i]
+        acc = ri[nu]
+        for c in range(i + 1, nu):
+            acc -= ri[c] * x[c]
+        x[i] = acc / ri[i]
+    return [[x[idx[i][j]] for j in range(n)] for i in range(n)]
+
+
+def charpolyN(m) -> list[float]:
+    """Characteristic polynomial ``det(sI − M) = s^N + c_1 s^{N−1} + … + c_N`` of an N×N ``M``: ``[1, c_1, …, c_N]``.
+
+    Similarity reduction to upper Hessenberg form by stabilised elementary transformations (Gaussian elimination with
+    partial pivoting, EISPACK ``elmhes``; Wilkinson 1965 §6.8), then the recurrence of the Hessenberg determinant
+    ``p_k = (s − h_kk) p_{k−1} − Σ_{i<k} h_ik (Π_{j=i+1..k} h_{j,j−1}) p_{i−1}``. Plain floats, order of the C port.
+    """
+    n = len(m)
+    h = [[float(v) for v in row] for row in m]
+    for c in range(n - 2):
+        piv = c + 1
+        best = abs(h[c + 1][c])
+        for r in range(c + 2, n):
+            v = abs(h[r][c])
+            if v > best:
+                best = v
+                piv = r
+        if not best > 0.0:
+            continue
+        if piv != c + 1:
+            h[c + 1], h[piv] = h[piv], h[c + 1]
+            for row in h:
+                row[c + 1], row[piv] = row[piv], row[c + 1]
+        hp = h[c + 1]
+        for r in range(c + 2, n):
+            hr = h[r]
+            f = hr[c] / hp[c]
+            if f == 0.0:
+                continue
+            for j in range(c, n):
+                hr[j] -= f * hp[j]
+            for row in h:
+                row[c + 1] += f * row[r]
+    # p[k]: coefficients (descending, leading 1) of the characteristic polynomial of the leading k×k block
+    p = [[1.0]]
+    for k in range(n):
+        hk = h[k][k]
+        prev = p[k]
+        cur = prev + [0.0]
+        for i in range(k + 1):
+            cur[i + 1] -= hk * prev[i]
+        prod = 1.0
+        for i in range(k - 1, -1, -1):  # rows i < k of column k, with Π_{j=i+1..k} h_{j,j-1}
+            prod *= h[i + 1][i]
+            t = h[i][k] * prod
+            if t != 0.0:
+                q = p[i]
+                off = k + 1 - len(q) + 1
+                for j in range(len(q)):
+                    cur[off + j] -= t * q[j]
+        p.append(cur)
+    return p[n]
+
+
+def routh(c) -> bool:
+    """Routh–Hurwitz: whether every root of ``c[0] s^N + … + c[N]`` (``c[0] > 0``) has a negative real part.
+
+    All ``N + 1`` entries of the first column of the Routh array must be ``> 0`` (a zero or NaN entry gives ``False``).
+    """
+    n = len(c) - 1
+    r0 = [c[i] for i in range(0, n + 1, 2)]
+    r1 = [c[i] for i in range(1, n + 1, 2)]
+    if not r0[0] > 0.0:
+        return False
+    for _ in range(n):
+        a = r1[0] if r1 else 0.0
+        if not a > 0.0:
+            return False
+        b0 = r0[0]
+        nxt = []
+        for j in range(len(r0) - 1):
+            u = r1[j + 1] if j + 1 < len(r1) else 0.0
+            nxt.append((a * r0[j + 1] - b0 * u) / a)
+        r0, r1 = r1, nxt
+    return True
+
+
+def hurwitzN(m, margin: float = 0.0) -> bool:
+    """Whether every eigenvalue of the N×N ``M`` has real part ``< −margin``: Routh–Hurwitz on the characteristic
+    polynomial (:func:`charpolyN`) of ``M + margin·I`` (the test of :func:`hurwitz3`, general N). NaN → ``False``."""
+    n = len(m)
+    ms = [list(row) for row in m]
+    for i in range(n):
+        ms[i][i] += margin
+    for row in ms:
+        for v in row:
+            if not math.isfinite(v):
+                return False
+    return routh(charpolyN(ms))
+
+
+def pdN(p) -> bool:
+    """Whether the symmetric N×N ``P`` is positive definite: Gaussian elimination without pivoting (the pivots are
+    ratios of the leading principal minors, cf. :func:`pd3`); every pivot must be ``> 0`` (NaN → ``False``)."""
+    n = len(p)
+    a = [list(row) for row in p]
+    for c in range(n):
+        ac = a[c]
+        d = ac[c]
+        if not d > 0.0:
+            return False
+        for r in range(c + 1, n):
+            ar = a[r]
+            f = ar[c] / d
+            for j in range(c + 1, n):
+                ar[j] -= f * ac[j]
+    return True
+
+
+def closed_loopN(a, b, k) -> list[list[float]]:
+    """``A − b kᵀ`` (N×N, plain floats)."""
+    return [[aij - bi * kj for aij, kj in zip(ai, k, strict=True)] for ai, bi in zip(a, b, strict=True)]
+
+
+def kleinmanN(a, b, q00: float, r: float, k) -> tuple[list[float], list[list[float]]] | None:
+    """One Kleinman step of the single-input N-state CARE with ``Q = q00·e1e1ᵀ`` in plain floats (cf.
+    :func:`kleinman3`): ``(A − b k)ᵀ P + P (A − b k) + Q + r kᵀk = 0`` by :func:`lyapN`, ``k_new = bᵀP/r``."""
+    n = len(k)
+    ac = closed_loopN(a, b, k)
+    w = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        rki = r * k[i]
+        wi = w[i]
+        for j in range(i, n):
+            wi[j] = rki * k[j]
+    w[0][0] = q00 + w[0][0]
+    p = lyapN(ac, w)
+    if p is None:
+        return None
+    k_new = []
+    for j in range(n):
+        acc = b[0] * p[0][j]
+        for i in range(1, n):
+            acc += b[i] * p[i][j]
+        k_new.append(acc / r)
+    return k_new, p
+
+
+def solveN(a, rhs) -> list[float] | None:
+    """``A x = rhs`` (N×N, one right-hand side) by Gaussian elimination with partial pivoting; ``None`` if singular."""
+    n = len(a)
+    rows = [list(row) + [v] for row, v in zip(a, rhs, strict=True)]
+    for c in range(n):
+        piv = c
+        best = abs(rows[c][c])
+        for r in range(c + 1, n):
+            v = abs(rows[r][c])
+            if v > best:
+                best = v
+                piv = r
+        if not best > 0.0:
+            return None
+        if piv != c:
+            rows[c], rows[piv] = rows[piv], rows[c]
+        rc = rows[c]
+        for r in range(c + 1, n):
+            rr = rows[r]
+            f = rr[c] / rc[c]
+            if f == 0.0:
+                continue
+            for j in range(c + 1, n + 1):
+                rr[j] -= f * rc[j]
+    x = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        ri = rows[i]
+        acc = ri[n]
+        for c in range(i + 1, n):
+            acc -= ri[c] * x[c]
+        x[i] = acc / ri[i]
+    for v in x:
+        if not math.isfinite(v):
+            return None
+    return x
+
+
+def _bass_gainN(a, b) -> list[float] | None:
+    """Bass's stabilising gain of a controllable single-input N-state ``(A, b)`` (cf. :func:`_bass_gain3`).
+
+    ``(A + βI) Z + Z (A + βI)ᵀ = 2 b bᵀ`` has ``Z ≻ 0`` when every eigenvalue of ``A`` has real part ``> −β``; then
+    ``k = bᵀ Z⁻¹`` places every eigenvalue of ``A − b k`` on ``Re s = −β``. β is the smallest power of two ≥ 2 with
+    ``Re λ(A) > −β/2`` (doubling, tested by :func:`hurwitzN` on ``−A``; exact arithmetic, at most 64 doublings):
+    ``care3``'s entrywise bound ``1 + Σ|a_ij|`` is ≈ 7e4 rad/s for the n = 4 corner model (poles ≤ 45 rad/s) and gives
+    a gain so large that the first Lyapunov system is numerically singular. ``Z g = b`` by :func:`solveN` (Z is
+    symmetric). ``None`` if no β was found or ``Z`` is singular.
+    """
+    n = len(b)
+    neg = [[-v for v in row] for row in a]
+    beta = 1.0
+    for _ in range(64):
+        if hurwitzN(neg, -beta):  # every Re λ(−A) < β
+            break
+        beta *= 2.0
+    else:
+        return None
+    beta *= 2.0
+    mt = [[a[j][i] + (beta if i == j else 0.0) for j in range(n)] for i in range(n)]
+    w = [[-2.0 * b[i] * b[j] for j in range(n)] for i in range(n)]
+    z = lyapN(mt, w)
+    if z is None:
+        return None
+    return solveN(z, list(b))
+
+
+#: cap of the Kleinman iterations of :func:`careN` (Bass start; the C port has the same cap)
+CARE_MAX_ITER = 100
+
+
+def careN(a, b, r: float) -> list[list[float]] | None:
+    """CARE ``AᵀP + PA − PbbᵀP/r + e1e1ᵀ = 0`` of a single-input N-state system in plain floats (cf. :func:`care3`).
+
+    Kleinman iterations (:func:`kleinmanN`) from Bass's stabilising gain until ``‖ΔK‖² ≤ 1e-28 ‖K‖²`` (or, for an
+    ill-conditioned system, until the change stops shrinking once ``‖ΔK‖² ≤ 1e-16 ‖K‖²``: the rounding floor), then one
+    polishing step; at most :data:`CARE_MAX_ITER` iterations. The same operations in the same order as ``alq_careN``
+    of the C port. ``None`` if the iteration fails (singular Lyapunov system, Bass gain not stabilising,
+    non-finite, no convergence).
+    """
+    k = _bass_gainN(a, b)
+    if k is None or not hurwitzN(closed_loopN(a, b, k), 0.0):
+        return None
+    n = len(k)
+    d_prev = math.inf
+    for _ in range(CARE_MAX_ITER):
+        step = kleinmanN(a, b, 1.0, r, k)
+        if step is None:
+            return None
+        k_new, _p = step
+        d = 0.0
+        kk = 0.0
+        for i in range(n):
+            di = k_new[i] - k[i]
+            d += di * di
+            kk += k_new[i] * k_new[i]
+        k = k_new
+        if not math.isfinite(kk):
+            return None
+        # converged to rounding, or at the rounding floor (the change no longer shrinks once below 1e-8 relative)
+        if d <= 1e-28 * kk or (d <= 1e-16 * kk and d >= d_prev):
+            step = kleinmanN(a, b, 1.0, r, k)
+            return None if step is None else step[1]
+        d_prev = d
     return None

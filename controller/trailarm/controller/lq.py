@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .linalg import care, care3, hurwitz3, kleinman3, kleinman_step, pd3
+from .linalg import care, care3, careN, closed_loopN, hurwitz3, hurwitzN, kleinman3, kleinman_step, kleinmanN, pd3, pdN
 
 __all__ = [
     "poly_power",
@@ -26,6 +26,8 @@ __all__ = [
     "build",
     "safe_lq",
     "safe_lq3",
+    "safe_lqN",
+    "care_lqN",
     "LqResult",
     "LqGainScheduler",
 ]
@@ -310,6 +312,87 @@ def _closed_loop3(a, b, k):
     )
 
 
+def _checkN(a, b, k, p, gain_bound: float, margin: float) -> str:
+    """Guards of control-spec §1.7 in plain floats (``check`` of the C port): finite, ``P ≻ 0`` (:func:`pdN`),
+    ``‖K‖ ≤ gain_bound``, ``Â − B̂K`` Hurwitz with ``margin`` (:func:`hurwitzN`)."""
+    n = len(k)
+    ks = k[0]
+    kk = k[0] * k[0]
+    for i in range(1, n):
+        ks += k[i]
+        kk += k[i] * k[i]
+    ps = 0.0
+    for row in p:
+        for v in row:
+            ps += v
+    if not math.isfinite(ks + ps):
+        return "non-finite solution"
+    if not pdN(p):
+        return "P not positive definite"
+    if math.sqrt(kk) > gain_bound:
+        return "gain bound exceeded"
+    if not hurwitzN(closed_loopN(a, b, k), margin):
+        return "closed loop not Hurwitz"
+    return "ok"
+
+
+def care_lqN(a, b, lam: float, gain_bound: float, margin: float) -> tuple[tuple[float, ...], tuple, str]:
+    """Full LQ design of an N-state error system in plain floats (``alq_safe_lq_careN`` of the C port): ``P`` by
+    :func:`controller.linalg.careN` (Bass gain + Kleinman, capped), ``k = bᵀP/λ``, the guards of :func:`_checkN`.
+    Returns ``(k, P, reason)``; ``reason`` is ``"ok"`` or why the design is refused."""
+    p = careN(a, b, lam)
+    if p is None:
+        return (), (), "solver failed: Kleinman iteration (careN) did not converge"
+    n = len(b)
+    k = []
+    for j in range(n):
+        acc = b[0] * p[0][j]
+        for i in range(1, n):
+            acc += b[i] * p[i][j]
+        k.append(acc / lam)
+    return tuple(k), tuple(tuple(row) for row in p), _checkN(a, b, k, p, gain_bound, margin)
+
+
+def safe_lqN(
+    a, b, lam: float, k_prev: tuple[float, ...], p_prev: tuple, method: str = "are", gain_bound: float = math.inf,
+    margin: float = 1e-6, tol: float = _NEWTON_TOL, max_iter: int = _NEWTON_MAX_ITER,
+) -> tuple[tuple[float, ...], tuple, bool, str, str]:
+    """Plain-float guarded LQ update of an N-state error system (N ≠ 3; the general-order twin of :func:`safe_lq3`).
+
+    Kleinman iterations (:func:`controller.linalg.kleinmanN`, Lyapunov by Gaussian elimination on the N(N+1)/2
+    unknowns) warm-started at ``k_prev`` while ``Â − B̂k_prev`` is Hurwitz, at most ``max_iter`` (``"newton"``: one);
+    the guards of :func:`_checkN` on the result. Fallback: the full plain-float design :func:`care_lqN` (not numpy's
+    ``care``: the C port computes exactly this, so the native FMU follows the same bits). Returns ``(k, p, accepted,
+    reason, path)`` like :func:`safe_lq3`; on rejection ``k_prev, p_prev``.
+    """
+    if method not in ("are", "newton"):
+        raise ValueError(f"safe_lq: unknown method {method!r} (use 'are' or 'newton')")
+    n = len(b)
+    k = k_prev
+    if hurwitzN(closed_loopN(a, b, k), 0.0):
+        n_iter = 1 if method == "newton" else max_iter
+        for _ in range(n_iter):
+            step = kleinmanN(a, b, 1.0, lam, k)
+            if step is None:
+                break
+            k_new, p = step
+            d = 0.0
+            kk = 0.0
+            for i in range(n):
+                di = k_new[i] - k[i]
+                d += di * di
+                kk += k_new[i] * k_new[i]
+            k = k_new
+            if method == "newton" or d <= tol * tol * kk:
+                if _checkN(a, b, k, p, gain_bound, margin) == "ok":
+                    return tuple(k), tuple(tuple(row) for row in p), True, "ok", "scalar"
+                break
+    k_c, p_c, reason = care_lqN(a, b, lam, gain_bound, margin)
+    if reason == "ok":
+        return k_c, p_c, True, reason, "care"
+    return k_prev, p_prev, False, reason, "care"
+
+
 def _rows(p: np.ndarray) -> tuple:
     return tuple(tuple(row) for row in p.tolist())
 
@@ -318,8 +401,9 @@ class LqGainScheduler:
     """Holds the last good LQ gain and updates it every ``every`` samples (control-spec §1.7 step 6).
 
     For a 3-state error system (the default n = 2) the update runs in scalar Python floats (:func:`safe_lq3`:
-    warm-started Kleinman iterations, Routh–Hurwitz and leading-minor guards, full CARE as fallback); other orders use
-    the numpy :func:`safe_lq`.
+    warm-started Kleinman iterations, Routh–Hurwitz and leading-minor guards, full numpy CARE as fallback); other
+    orders (N ≤ ``linalg.NMAX``) run the plain-float general path :func:`safe_lqN` / :func:`care_lqN` (the C port's
+    algorithm, same bits; no numpy).
 
     Parameters
     ----------
@@ -344,6 +428,9 @@ class LqGainScheduler:
     last_path : str
         ``"scalar"`` or ``"care"``: the solver of the last update (diagnostics).
     """
+
+    #: True: orders N != 3 use the numpy safe_lq (Hamiltonian CARE) as before the plain-float path (comparisons only)
+    numpy_general = False
 
     def __init__(self, lam: float, method: str, every: int, gain_bound: float, margin: float) -> None:
         self.lam = lam
@@ -385,6 +472,19 @@ class LqGainScheduler:
                 self.accepted = 0
                 self.rejected = 0
                 return
+        if n != 3 and not self.numpy_general:  # general order: the plain-float design of the C port (no numpy fallback: same bits, same refusal)
+            k, p, reason = care_lqN(a.tolist(), b.tolist(), self.lam, self.gain_bound, self.margin)
+            if reason != "ok":
+                raise ValueError(
+                    f"initial LQ design failed ({reason}); check theta0 (b0 must be non-zero), lq_weight > 0 "
+                    "and gain_bound"
+                )
+            self.k_list, self.p_rows = k, p
+            self.last_reason = reason
+            self.last_path = "care"
+            self.accepted = 0
+            self.rejected = 0
+            return
         res = safe_lq(a, b, self.lam, np.zeros(n), np.zeros((n, n)), "are", self.gain_bound, self.margin)
         if not res.accepted:
             raise ValueError(
@@ -419,6 +519,25 @@ class LqGainScheduler:
             else:
                 self.rejected += 1
             return ok
+        if self.numpy_general:
+            return self._update_numpy(a, b)
+        if isinstance(a, np.ndarray):
+            a = a.tolist()
+            b = b.tolist()
+        k, p, ok, reason, path = safe_lqN(a, b, self.lam, self.k_list, self.p_rows, self.method, self.gain_bound,
+                                          self.margin)  # fmt: skip
+        self.last_path = path
+        self.last_reason = reason
+        if ok:
+            self.accepted += 1
+            self.k_list = k
+            self.p_rows = p
+        else:
+            self.rejected += 1
+        return ok
+
+    def _update_numpy(self, a, b) -> bool:
+        """The numpy :func:`safe_lq` update (before the plain-float general path; kept for comparisons)."""
         res = safe_lq(np.asarray(a, dtype=float), np.asarray(b, dtype=float), self.lam, self.k, self.p, self.method,
                       self.gain_bound, self.margin)  # fmt: skip
         self.last_path = "care"

@@ -65,10 +65,15 @@ def alq_params(values: Mapping[str, Any]) -> Any:
     """``AlqParams`` from AlqController FMU parameter values (the FMU face's mapping, mirrored)."""
     from trailarm.controller.params import AlqParams
 
-    kw = {k: v for k, v in values.items() if k not in _FMU_ONLY and not k.startswith("theta0_")}
-    theta = [values[f"theta0_{n}"] for n in ("b0", "a1", "a0") if f"theta0_{n}" in values]
-    if theta:
-        kw["theta0"] = tuple(float(x) for x in theta)
+    kw = {k: v for k, v in values.items()
+          if k not in _FMU_ONLY and not k.startswith("theta0_") and k not in ("model_n", "model_m")}
+    n, m = int(values.get("model_n", 2)), int(values.get("model_m", 0))
+    if n != 2 or m != 0:
+        kw["n"], kw["m"] = n, m
+    # theta = (b_m .. b_0, a_(n-1) .. a_0) from theta0_b0..b3, theta0_a0..a3 (faces/alq_controller.py model_theta0)
+    names = [f"b{i}" for i in range(m, -1, -1)] + [f"a{j}" for j in range(n - 1, -1, -1)]
+    if any(f"theta0_{x}" in values for x in names):
+        kw["theta0"] = tuple(float(values.get(f"theta0_{x}", 0.0)) for x in names)
     for key in ("tau_max", "hf_cutoff", "anchor_cutoff"):
         if key in kw and kw[key] >= UNLIMITED:
             kw[key] = math.inf

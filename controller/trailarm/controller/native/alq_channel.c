@@ -1,4 +1,4 @@
-/* C port of controller/channel.py (the n = 2, m = 0 paths); see alq_channel.h. The per-sample update order and every
+/* C port of controller/channel.py (its n = 2 unrolled paths and its general-order paths); see alq_channel.h. The per-sample update order and every
  * floating-point operation follow AlqChannel.step. */
 #include "alq_channel.h"
 
@@ -11,26 +11,33 @@ static double clip_ref(const AlqChannel *c, double r)
     return r < c->params.r_min ? c->params.r_min : (r > c->params.r_max ? c->params.r_max : r);
 }
 
-/* build(theta) of lq.py: A = [-theta1 | I; 0] with theta1 = (a1, a0, 0) */
-static void a_hat_rows(const double theta[3], double a[9])
+/* the channel's a_rows (build(theta) of lq.py): A = [-theta1 | I; 0] with theta1 = (a_(n-1) .. a_0, 0), N x N */
+static void a_hat_rows(const AlqChannel *c, const double *theta, double *a)
 {
-    a[0] = -theta[1]; a[1] = 1.0; a[2] = 0.0;
-    a[3] = -theta[2]; a[4] = 0.0; a[5] = 1.0;
-    a[6] = 0.0;       a[7] = 0.0; a[8] = 0.0;
+    const int big_n = c->nst;
+    int i;
+    for (i = 0; i < big_n * big_n; ++i) a[i] = 0.0;
+    for (i = 0; i < c->n; ++i) {
+        a[i * big_n] = -theta[c->nb + i];
+        a[i * big_n + i + 1] = 1.0;
+    }
 }
 
 int alq_channel_init(AlqChannel *c, const AlqParams *p, char *msg, size_t len)
 {
-    double lower[3], upper[3], a[9], b_hat[3], k_o[3];
-    int r;
+    double lower[ALQ_THETA_MAX], upper[ALQ_THETA_MAX], a[ALQ_NMAX * ALQ_NMAX], b_hat[ALQ_NMAX], k_o[ALQ_NMAX];
+    int r, i, nth;
     memset(c, 0, sizeof(*c));
     if (alq_params_check(p, msg, len) != 0) return ALQ_ERR_PARAMS;
     c->params = *p;
+    c->n = p->n;
+    c->m = p->m;
+    c->nb = p->m + 1;
+    c->nst = p->n + 1;
+    nth = c->nb + c->n;
     c->u_scale = alq_params_torque_scale(p);
-    c->theta0[0] = p->theta0[0] * c->u_scale;
-    c->theta0[1] = p->theta0[1];
-    c->theta0[2] = p->theta0[2];
-    alq_poly_power(p->observer_pole, 3, c->a_star);
+    for (i = 0; i < nth; ++i) c->theta0[i] = i < c->nb ? p->theta0[i] * c->u_scale : p->theta0[i];
+    alq_poly_power(p->observer_pole, c->nst, c->a_star);
     c->q1 = p->q1;
     c->dt = p->dt;
     c->y_op = p->r_init;
@@ -43,26 +50,26 @@ int alq_channel_init(AlqChannel *c, const AlqParams *p, char *msg, size_t len)
         alq_anchored_init(&c->aref, p->r_min, p->r_max, p->r_init, p->velocity_gain, p->velocity_cutoff,
                           p->anchor_cutoff, p->dt, p->hf_cutoff);
     c->governor = c->anchored && c->switching && isfinite(p->tau_max);
-    if (p->theta0[2] == 0.0) { /* Python: ZeroDivisionError in AlqChannel.__init__ for every form (both FMUs refuse) */
+    if (p->theta0[nth - 1] == 0.0) { /* Python: ZeroDivisionError in AlqChannel.__init__ for every form (both FMUs refuse) */
         if (msg && len) snprintf(msg, len, "AlqParams.theta0: a0 must be non-zero (the channel needs the static "
                                  "compliance b0/a0; got a0 = 0 with an explicit torque_scale)");
         return ALQ_ERR_PARAMS;
     }
-    c->compliance = p->theta0[0] / p->theta0[2]; /* th0_si[m] / th0_si[-1] */
-    alq_projection_bounds(c->theta0, p->box_frac, p->b0_min_frac, lower, upper);
-    if (alq_estimator_init(&c->est, c->theta0, p->filter_pole, p->dt, p->gamma, p->alpha_n, lower, upper, p->foh,
-                           p->sigma0, p->sigma_m0, p->dead_zone) != 0 ||
-        alq_observer_init(&c->bank, c->a_star, p->dt, p->r_min, p->r_max) != 0) {
+    c->compliance = p->theta0[c->m] / p->theta0[nth - 1]; /* th0_si[m] / th0_si[-1] */
+    alq_projection_bounds(nth, c->m, c->theta0, p->box_frac, p->b0_min_frac, lower, upper);
+    if (alq_estimator_init(&c->est, c->n, c->m, c->theta0, p->filter_pole, p->dt, p->gamma, p->alpha_n, lower, upper,
+                           p->foh, p->sigma0, p->sigma_m0, p->dead_zone) != 0 ||
+        alq_observer_init(&c->bank, c->nst, c->a_star, p->dt, p->r_min, p->r_max) != 0) {
         if (msg && len) snprintf(msg, len, "AlqParams: the filter or observer discretisation failed (check dt, "
                                  "filter_pole and observer_pole)");
         return ALQ_ERR_PARAMS;
     }
     alq_reference_init(&c->ref, p->r_init, p->r_min, p->r_max, p->k_ref, p->acc_scale, p->lpf_cutoff, p->dt,
                        p->hf_cutoff);
-    alq_lq_scheduler_init(&c->lq, p->lq_weight, p->gain_update == ALQ_GAIN_NEWTON, p->gain_update_steps,
+    alq_lq_scheduler_init(&c->lq, c->nst, p->lq_weight, p->gain_update == ALQ_GAIN_NEWTON, p->gain_update_steps,
                           p->gain_bound, p->stability_margin);
-    a_hat_rows(c->theta0, a);
-    alq_e_system_vectors(c->theta0, p->q1, c->a_star, b_hat, k_o);
+    a_hat_rows(c, c->theta0, a);
+    alq_e_system_vectors(c->n, c->m, c->theta0, p->q1, c->a_star, b_hat, k_o);
     r = alq_lq_scheduler_initialise(&c->lq, a, b_hat);
     if (r != ALQ_LQ_OK) {
         if (msg && len)
@@ -78,7 +85,8 @@ int alq_channel_init(AlqChannel *c, const AlqParams *p, char *msg, size_t len)
 int alq_channel_reset(AlqChannel *c, double arm_angle, double reference, char *msg, size_t len)
 {
     const AlqParams *p = &c->params;
-    double y0 = arm_angle, r0, v[3];
+    double y0 = arm_angle, r0, v[ALQ_NMAX];
+    int i;
     if (!isfinite(y0)) {
         if (msg && len) snprintf(msg, len, "AlqChannel: arm_angle must be finite (got %.17g)", y0);
         return ALQ_ERR_INPUT;
@@ -94,10 +102,9 @@ int alq_channel_reset(AlqChannel *c, double arm_angle, double reference, char *m
     c->lq.accepted = 0;
     c->lq.rejected = 0;
     c->lq.last_reason = ALQ_LQ_OK;
-    alq_e_system_vectors(c->theta0, p->q1, c->a_star, c->b_hat, c->k_o);
-    v[0] = 1.0; /* steady_state_direction(theta0) */
-    v[1] = c->theta0[1];
-    v[2] = c->theta0[2];
+    alq_e_system_vectors(c->n, c->m, c->theta0, p->q1, c->a_star, c->b_hat, c->k_o);
+    v[0] = 1.0; /* steady_state_direction(theta0) = (1, a_(n-1) .. a_0) */
+    for (i = 0; i < c->n; ++i) v[i + 1] = c->theta0[c->nb + i];
     alq_observer_reset(&c->bank, v, y0, r0);
     alq_reference_reset(&c->ref, 0.0);
     if (c->anchored) alq_anchored_reset(&c->aref, y0);
@@ -120,20 +127,25 @@ static void govern(AlqChannel *c, double *r, double *u_bar, double *tau_r)
 {
     const double hl = c->params.headroom * c->tau_lim, us = c->u_scale, w_term = c->q1 * c->w;
     const double *k = c->lq.k;
-    double delta, x2[3], tau2, slope, target, r_new, x_new[3], u_new;
+    double delta, x2[ALQ_NMAX], tau2, slope, target, r_new, x_new[ALQ_NMAX], u_new, s;
+    int i;
     if (-hl <= *tau_r && *tau_r <= hl) return;
     delta = *r + 1e-3 <= c->params.r_max ? 1e-3 : -1e-3;
     alq_observer_interpolate(&c->bank, *r + delta, x2);
-    tau2 = (-(0.0 + k[0] * x2[0] + k[1] * x2[1] + k[2] * x2[2]) + w_term) * us;
+    s = 0.0; /* sum(k * x): sequential from 0 */
+    for (i = 0; i < c->nst; ++i) s += k[i] * x2[i];
+    tau2 = (-s + w_term) * us;
     slope = (tau2 - *tau_r) / delta;
     if (!(fabs(slope) > 1e-9 * (fabs(*tau_r) + 1.0))) return;
     target = *tau_r > 0.0 ? hl : -hl;
     r_new = clip_ref(c, *r + (target - *tau_r) / slope);
     alq_observer_interpolate(&c->bank, r_new, x_new);
-    c->bank.x_hat[0] = x_new[0];
-    c->bank.x_hat[1] = x_new[1];
-    c->bank.x_hat[2] = x_new[2];
-    u_new = -(0.0 + k[0] * x_new[0] + k[1] * x_new[1] + k[2] * x_new[2]);
+    s = 0.0;
+    for (i = 0; i < c->nst; ++i) {
+        c->bank.x_hat[i] = x_new[i];
+        s += k[i] * x_new[i];
+    }
+    u_new = -s;
     *r = r_new;
     *u_bar = u_new;
     *tau_r = (u_new + w_term) * us;
@@ -173,8 +185,8 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
                      double body_velocity, double arm_rate, char *msg, size_t len)
 {
     const double y = arm_angle, acc = acc_vertical, q1 = c->q1, us = c->u_scale;
-    double u_prev = c->tau_prev, u_bar_prev, y_dev, r, eps, u_bar, tau_unsat, lim, tau;
-    int switched;
+    double u_prev = c->tau_prev, u_bar_prev, y_dev, r, eps, u_bar, tau_unsat, lim, tau, s;
+    int switched, i;
     const double *theta;
     if (!isfinite(y)) {
         if (msg && len) snprintf(msg, len, "AlqChannel: arm_angle must be finite (got %.17g)", y);
@@ -208,12 +220,12 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
     /* 3. adaptive law and certainty-equivalence vectors (steps 2-5) */
     eps = alq_estimator_adapt(&c->est, y_dev);
     theta = c->est.theta;
-    alq_e_system_vectors(theta, q1, c->a_star, c->b_hat, c->k_o);
+    alq_e_system_vectors(c->n, c->m, theta, q1, c->a_star, c->b_hat, c->k_o);
     /* 4. LQ gain (step 6) */
     c->step_index += 1;
     if (c->step_index % c->lq.every == 0) {
-        double a[9];
-        a_hat_rows(theta, a);
+        double a[ALQ_NMAX * ALQ_NMAX];
+        a_hat_rows(c, theta, a);
         alq_lq_scheduler_update(&c->lq, a, c->b_hat);
     }
     /* 5. reference switching (step 7) */
@@ -223,7 +235,9 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
         switched = 1;
     }
     /* 6. control law and saturation (step 8) */
-    u_bar = -(0.0 + c->lq.k[0] * c->bank.x_hat[0] + c->lq.k[1] * c->bank.x_hat[1] + c->lq.k[2] * c->bank.x_hat[2]);
+    s = 0.0; /* -sum(k * x), sequential from 0 (the n = 2 branch of Python writes the same sum unrolled) */
+    for (i = 0; i < c->nst; ++i) s += c->lq.k[i] * c->bank.x_hat[i];
+    u_bar = -s;
     tau_unsat = (u_bar + q1 * c->w) * us;
     if (c->governor && switched && reference != reference) govern(c, &r, &u_bar, &tau_unsat);
     lim = c->tau_lim;
@@ -238,16 +252,14 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
     return ALQ_OK;
 }
 
-void alq_channel_theta_hat(const AlqChannel *c, double out[3])
+void alq_channel_theta_hat(const AlqChannel *c, double *out)
 {
-    out[0] = c->est.theta[0] / c->u_scale;
-    out[1] = c->est.theta[1];
-    out[2] = c->est.theta[2];
+    int i;
+    for (i = 0; i < c->nb + c->n; ++i) out[i] = i < c->nb ? c->est.theta[i] / c->u_scale : c->est.theta[i];
 }
 
-void alq_channel_lq_gain(const AlqChannel *c, double out[3])
+void alq_channel_lq_gain(const AlqChannel *c, double *out)
 {
-    out[0] = c->lq.k[0] * c->u_scale;
-    out[1] = c->lq.k[1] * c->u_scale;
-    out[2] = c->lq.k[2] * c->u_scale;
+    int i;
+    for (i = 0; i < c->nst; ++i) out[i] = c->lq.k[i] * c->u_scale;
 }

@@ -1,4 +1,5 @@
-/* One adaptive-LQ trailing-arm channel: C counterpart of controller/channel.py (AlqChannel), n = 2, m = 0.
+/* One adaptive-LQ trailing-arm channel: C counterpart of controller/channel.py (AlqChannel), model orders
+ * n <= ALQ_N_MAX, 0 <= m <= n - 1 (error-system order N = n + 1 <= ALQ_NMAX; fixed-size arrays).
  *
  * The struct holds every constant and state by value (no pointers, no allocation, no global state), so a channel
  * can be copied with memcpy (FMU state save/restore) and any number of channels can live in one process. */
@@ -16,7 +17,8 @@
 typedef struct AlqChannel {
     AlqParams params;
     /* constants */
-    double u_scale, theta0[3], a_star[3], q1, dt, y_op, u_op, tau_lim;
+    int n, m, nb, nst;   /* model orders, m + 1, N = n + 1 */
+    double u_scale, theta0[ALQ_THETA_MAX], a_star[ALQ_NMAX], q1, dt, y_op, u_op, tau_lim;
     int switching, skyhook, anchored, governor;
     double compliance; /* static compliance b0/a0 of theta0 [rad/(N m)] (anchored form) */
     AlqEstimator est;
@@ -24,9 +26,9 @@ typedef struct AlqChannel {
     AlqReference ref;
     AlqAnchoredReference aref; /* used if anchored */
     AlqLqScheduler lq;
-    double lq_initial_k[3], lq_initial_p[9];
+    double lq_initial_k[ALQ_NMAX], lq_initial_p[ALQ_NMAX * ALQ_NMAX];
     /* state */
-    double b_hat[3], k_o[3], w, y_prev, r_prev, tau_prev;
+    double b_hat[ALQ_NMAX], k_o[ALQ_NMAX], w, y_prev, r_prev, tau_prev;
     double tau_cmd, tau_unsat, reference, estimation_error;
     long long step_index;
 } AlqChannel;
@@ -47,8 +49,8 @@ int alq_channel_reset(AlqChannel *c, double arm_angle, double reference, char *m
 int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, double tau_applied, double reference,
                      double body_velocity, double arm_rate, char *msg, size_t len);
 
-/* Read-outs in SI units, like AlqChannel.theta_hat / lq_gain. */
-void alq_channel_theta_hat(const AlqChannel *c, double out[3]);
-void alq_channel_lq_gain(const AlqChannel *c, double out[3]);
+/* Read-outs in SI units, like AlqChannel.theta_hat (m + 1 + n entries) / lq_gain (N entries). */
+void alq_channel_theta_hat(const AlqChannel *c, double *out);
+void alq_channel_lq_gain(const AlqChannel *c, double *out);
 
 #endif

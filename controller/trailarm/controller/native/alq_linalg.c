@@ -302,3 +302,301 @@ int alq_care3(const double a[9], const double b[3], double r, double p[9])
     }
     return -1;
 }
+
+/* ---------------------------------------------------------------------------------- general order N (linalg *N) */
+
+static void sym_index(int n, int idx[ALQ_NMAX][ALQ_NMAX])
+{
+    int i, j, u = 0;
+    for (i = 0; i < n; ++i)
+        for (j = i; j < n; ++j) {
+            idx[i][j] = u;
+            idx[j][i] = u;
+            ++u;
+        }
+}
+
+int alq_lyapN(int n, const double *m, const double *w, double *p)
+{
+    double rows[ALQ_NSYM_MAX][ALQ_NSYM_MAX + 1], x[ALQ_NSYM_MAX], scale, tiny;
+    int idx[ALQ_NMAX][ALQ_NMAX], nu = n * (n + 1) / 2, i, j, k, c, r, e = 0;
+    if (n < 1 || n > ALQ_NMAX) return -1;
+    sym_index(n, idx);
+    for (i = 0; i < n; ++i)
+        for (j = i; j < n; ++j, ++e) {
+            double *row = rows[e];
+            for (k = 0; k <= nu; ++k) row[k] = 0.0;
+            for (k = 0; k < n; ++k) row[idx[k][j]] += m[k * n + i];
+            for (k = 0; k < n; ++k) row[idx[i][k]] += m[k * n + j];
+            row[nu] = -w[i * n + j];
+        }
+    scale = fabs(m[0]);
+    for (i = 0; i < n * n; ++i) {
+        double v = fabs(m[i]);
+        if (v > scale) scale = v;
+    }
+    tiny = 1e-20 * scale; /* linalg.LYAPN_TINY */
+    if (!(tiny > 0.0)) return -1;
+    for (c = 0; c < nu; ++c) {
+        int piv = c;
+        double best = fabs(rows[c][c]), inv;
+        for (r = c + 1; r < nu; ++r) {
+            double v = fabs(rows[r][c]);
+            if (v > best) {
+                best = v;
+                piv = r;
+            }
+        }
+        if (!(best > tiny)) return -1;
+        if (piv != c) {
+            for (j = 0; j <= nu; ++j) {
+                double t = rows[c][j];
+                rows[c][j] = rows[piv][j];
+                rows[piv][j] = t;
+            }
+        }
+        inv = 1.0 / rows[c][c];
+        for (r = c + 1; r < nu; ++r) {
+            double f = rows[r][c];
+            if (f != 0.0) {
+                f *= inv;
+                for (j = c + 1; j <= nu; ++j) rows[r][j] = rows[r][j] - f * rows[c][j];
+            }
+        }
+    }
+    for (i = nu - 1; i >= 0; --i) {
+        double acc = rows[i][nu];
+        for (c = i + 1; c < nu; ++c) acc -= rows[i][c] * x[c];
+        x[i] = acc / rows[i][i];
+    }
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j) p[i * n + j] = x[idx[i][j]];
+    return 0;
+}
+
+void alq_charpolyN(int n, const double *m, double out[ALQ_NMAX + 1])
+{
+    double h[ALQ_NMAX][ALQ_NMAX], poly[ALQ_NMAX + 1][ALQ_NMAX + 1];
+    int i, j, c, r, k;
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j) h[i][j] = m[i * n + j];
+    for (c = 0; c < n - 2; ++c) {
+        int piv = c + 1;
+        double best = fabs(h[c + 1][c]);
+        for (r = c + 2; r < n; ++r) {
+            double v = fabs(h[r][c]);
+            if (v > best) {
+                best = v;
+                piv = r;
+            }
+        }
+        if (!(best > 0.0)) continue;
+        if (piv != c + 1) {
+            for (j = 0; j < n; ++j) { /* rows */
+                double t = h[c + 1][j];
+                h[c + 1][j] = h[piv][j];
+                h[piv][j] = t;
+            }
+            for (i = 0; i < n; ++i) { /* columns */
+                double t = h[i][c + 1];
+                h[i][c + 1] = h[i][piv];
+                h[i][piv] = t;
+            }
+        }
+        for (r = c + 2; r < n; ++r) {
+            double f = h[r][c] / h[c + 1][c];
+            if (f == 0.0) continue;
+            for (j = c; j < n; ++j) h[r][j] -= f * h[c + 1][j];
+            for (i = 0; i < n; ++i) h[i][c + 1] += f * h[i][r];
+        }
+    }
+    poly[0][0] = 1.0; /* poly[k]: k + 1 coefficients of det(sI - H[:k, :k]), descending */
+    for (k = 0; k < n; ++k) {
+        const double hk = h[k][k];
+        double *cur = poly[k + 1], prod = 1.0;
+        const double *prev = poly[k];
+        for (i = 0; i <= k; ++i) cur[i] = prev[i];
+        cur[k + 1] = 0.0;
+        for (i = 0; i <= k; ++i) cur[i + 1] -= hk * prev[i];
+        for (i = k - 1; i >= 0; --i) {
+            double t;
+            prod *= h[i + 1][i];
+            t = h[i][k] * prod;
+            if (t != 0.0) {
+                const double *q = poly[i];
+                const int off = k + 1 - i;
+                for (j = 0; j <= i; ++j) cur[off + j] -= t * q[j];
+            }
+        }
+    }
+    for (i = 0; i <= n; ++i) out[i] = poly[n][i];
+}
+
+int alq_routh(int n, const double *c)
+{
+    double r0[ALQ_NMAX + 2] = {0.0}, r1[ALQ_NMAX + 2] = {0.0}, nxt[ALQ_NMAX + 2];
+    int l0 = 0, l1 = 0, i, it, j;
+    for (i = 0; i <= n; i += 2) r0[l0++] = c[i];
+    for (i = 1; i <= n; i += 2) r1[l1++] = c[i];
+    if (!(r0[0] > 0.0)) return 0;
+    for (it = 0; it < n; ++it) {
+        const double a = l1 > 0 ? r1[0] : 0.0, b0 = r0[0];
+        int ln = 0;
+        if (!(a > 0.0)) return 0;
+        for (j = 0; j < l0 - 1; ++j) {
+            const double u = j + 1 < l1 ? r1[j + 1] : 0.0;
+            nxt[ln++] = (a * r0[j + 1] - b0 * u) / a;
+        }
+        for (j = 0; j < l1; ++j) r0[j] = r1[j];
+        l0 = l1;
+        for (j = 0; j < ln; ++j) r1[j] = nxt[j];
+        l1 = ln;
+    }
+    return 1;
+}
+
+int alq_hurwitzN(int n, const double *m, double margin)
+{
+    double ms[ALQ_NMAX * ALQ_NMAX], c[ALQ_NMAX + 1];
+    int i;
+    for (i = 0; i < n * n; ++i) ms[i] = m[i];
+    for (i = 0; i < n; ++i) ms[i * n + i] += margin;
+    for (i = 0; i < n * n; ++i)
+        if (!isfinite(ms[i])) return 0;
+    alq_charpolyN(n, ms, c);
+    return alq_routh(n, c);
+}
+
+int alq_pdN(int n, const double *p)
+{
+    double a[ALQ_NMAX * ALQ_NMAX];
+    int i, c, r, j;
+    for (i = 0; i < n * n; ++i) a[i] = p[i];
+    for (c = 0; c < n; ++c) {
+        const double d = a[c * n + c];
+        if (!(d > 0.0)) return 0;
+        for (r = c + 1; r < n; ++r) {
+            const double f = a[r * n + c] / d;
+            for (j = c + 1; j < n; ++j) a[r * n + j] -= f * a[c * n + j];
+        }
+    }
+    return 1;
+}
+
+void alq_closed_loopN(int n, const double *a, const double *b, const double *k, double *out)
+{
+    int i, j;
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j) out[i * n + j] = a[i * n + j] - b[i] * k[j];
+}
+
+int alq_kleinmanN(int n, const double *a, const double *b, double q00, double r, const double *k, double *k_new,
+                  double *p)
+{
+    double ac[ALQ_NMAX * ALQ_NMAX], w[ALQ_NMAX * ALQ_NMAX];
+    int i, j;
+    alq_closed_loopN(n, a, b, k, ac);
+    for (i = 0; i < n * n; ++i) w[i] = 0.0;
+    for (i = 0; i < n; ++i) {
+        const double rki = r * k[i];
+        for (j = i; j < n; ++j) w[i * n + j] = rki * k[j];
+    }
+    w[0] = q00 + w[0];
+    if (alq_lyapN(n, ac, w, p) != 0) return -1;
+    for (j = 0; j < n; ++j) {
+        double acc = b[0] * p[j];
+        for (i = 1; i < n; ++i) acc += b[i] * p[i * n + j];
+        k_new[j] = acc / r;
+    }
+    return 0;
+}
+
+int alq_solveN(int n, const double *a, const double *rhs, double *x)
+{
+    double rows[ALQ_NMAX][ALQ_NMAX + 1];
+    int i, j, c, r;
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < n; ++j) rows[i][j] = a[i * n + j];
+        rows[i][n] = rhs[i];
+    }
+    for (c = 0; c < n; ++c) {
+        int piv = c;
+        double best = fabs(rows[c][c]);
+        for (r = c + 1; r < n; ++r) {
+            double v = fabs(rows[r][c]);
+            if (v > best) {
+                best = v;
+                piv = r;
+            }
+        }
+        if (!(best > 0.0)) return -1;
+        if (piv != c) {
+            for (j = 0; j <= n; ++j) {
+                double t = rows[c][j];
+                rows[c][j] = rows[piv][j];
+                rows[piv][j] = t;
+            }
+        }
+        for (r = c + 1; r < n; ++r) {
+            double f = rows[r][c] / rows[c][c];
+            if (f == 0.0) continue;
+            for (j = c + 1; j <= n; ++j) rows[r][j] -= f * rows[c][j];
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        double acc = rows[i][n];
+        for (c = i + 1; c < n; ++c) acc -= rows[i][c] * x[c];
+        x[i] = acc / rows[i][i];
+    }
+    for (i = 0; i < n; ++i)
+        if (!isfinite(x[i])) return -1;
+    return 0;
+}
+
+/* linalg._bass_gainN: beta = the smallest power of two >= 2 with Re eig(A) > -beta/2 (doubling, at most 64). */
+static int bass_gainN(int n, const double *a, const double *b, double *k)
+{
+    double neg[ALQ_NMAX * ALQ_NMAX], mt[ALQ_NMAX * ALQ_NMAX], w[ALQ_NMAX * ALQ_NMAX], z[ALQ_NMAX * ALQ_NMAX];
+    double beta = 1.0;
+    int i, j, it, found = 0;
+    for (i = 0; i < n * n; ++i) neg[i] = -a[i];
+    for (it = 0; it < 64; ++it) {
+        if (alq_hurwitzN(n, neg, -beta)) {
+            found = 1;
+            break;
+        }
+        beta *= 2.0;
+    }
+    if (!found) return -1;
+    beta *= 2.0;
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j) {
+            mt[i * n + j] = a[j * n + i] + (i == j ? beta : 0.0);
+            w[i * n + j] = -2.0 * b[i] * b[j];
+        }
+    if (alq_lyapN(n, mt, w, z) != 0) return -1;
+    return alq_solveN(n, z, b, k);
+}
+
+int alq_careN(int n, const double *a, const double *b, double r, double *p)
+{
+    double k[ALQ_NMAX], k_new[ALQ_NMAX], ac[ALQ_NMAX * ALQ_NMAX], d_prev = INFINITY;
+    int it, i;
+    if (bass_gainN(n, a, b, k) != 0) return -1;
+    alq_closed_loopN(n, a, b, k, ac);
+    if (!alq_hurwitzN(n, ac, 0.0)) return -1;
+    for (it = 0; it < ALQ_CARE_MAX_ITER; ++it) {
+        double d = 0.0, kk = 0.0;
+        if (alq_kleinmanN(n, a, b, 1.0, r, k, k_new, p) != 0) return -1;
+        for (i = 0; i < n; ++i) {
+            const double di = k_new[i] - k[i];
+            d += di * di;
+            kk += k_new[i] * k_new[i];
+        }
+        for (i = 0; i < n; ++i) k[i] = k_new[i];
+        if (!isfinite(kk)) return -1;
+        if (d <= 1e-28 * kk || (d <= 1e-16 * kk && d >= d_prev)) return alq_kleinmanN(n, a, b, 1.0, r, k, k_new, p);
+        d_prev = d;
+    }
+    return -1;
+}

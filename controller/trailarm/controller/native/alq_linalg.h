@@ -10,7 +10,13 @@
 #ifndef ALQ_LINALG_H
 #define ALQ_LINALG_H
 
-#define ALQ_EXPM_MAX 6 /* largest matrix passed to alq_expm (6x6: ZOH of the 3-state observer) */
+#include "alq_params.h"
+
+/* largest matrix passed to alq_expm: 2 N_MAX = 10 (ZOH of the N-state observer with an identity input matrix); the
+ * estimator's FOH needs n + 2 <= 6 */
+#define ALQ_EXPM_MAX (2 * ALQ_NMAX)
+#define ALQ_NSYM_MAX (ALQ_NMAX * (ALQ_NMAX + 1) / 2) /* unknowns of the symmetric N x N Lyapunov equation */
+#define ALQ_CARE_MAX_ITER 100                          /* linalg.CARE_MAX_ITER */
 
 /* e^A of the n x n matrix a (n <= ALQ_EXPM_MAX) into out; returns 0, or -1 for non-finite input / singular Pade
  * denominator. */
@@ -42,5 +48,38 @@ void alq_closed_loop3(const double a[9], const double b[3], const double k[3], d
 /* Stabilising solution of A^T P + P A - P b b^T P / r + Q = 0 with Q = e1 e1^T (3 states, single input).
  * Returns 0, or -1 if no stabilising solution was found (not stabilisable, or no convergence). */
 int alq_care3(const double a[9], const double b[3], double r, double p[9]);
+
+/* -- general order N <= ALQ_NMAX (controller/linalg.py *N functions, same operations in the same order). Square
+ * matrices are row-major n x n arrays (stride n). */
+
+/* M^T P + P M + W = 0 (W symmetric, upper triangle read): Gaussian elimination with partial pivoting on the
+ * N(N+1)/2 unknowns. Returns 0, or -1 if singular. */
+int alq_lyapN(int n, const double *m, const double *w, double *p);
+
+/* det(sI - M) = s^N + c[1] s^(N-1) + .. + c[N] (c[0] = 1): Hessenberg reduction (elmhes) + the Hessenberg
+ * determinant recurrence. */
+void alq_charpolyN(int n, const double *m, double c[ALQ_NMAX + 1]);
+
+/* Routh-Hurwitz: every root of c[0] s^n + .. + c[n] in the open left half plane (first column > 0). */
+int alq_routh(int n, const double *c);
+
+/* Every eigenvalue of M has real part < -margin (Routh-Hurwitz of the characteristic polynomial of M + margin I). */
+int alq_hurwitzN(int n, const double *m, double margin);
+
+/* Symmetric P positive definite (Gaussian elimination without pivoting, every pivot > 0). */
+int alq_pdN(int n, const double *p);
+
+/* A - b k^T */
+void alq_closed_loopN(int n, const double *a, const double *b, const double *k, double *out);
+
+/* One Kleinman step with Q = q00 e1 e1^T. Returns 0, or -1 if the Lyapunov system is singular. */
+int alq_kleinmanN(int n, const double *a, const double *b, double q00, double r, const double *k, double *k_new,
+                  double *p);
+
+/* A x = rhs by Gaussian elimination with partial pivoting. Returns 0, or -1 (singular or non-finite result). */
+int alq_solveN(int n, const double *a, const double *rhs, double *x);
+
+/* Stabilising CARE solution (Q = e1 e1^T): Bass gain + Kleinman, at most ALQ_CARE_MAX_ITER iterations. 0 or -1. */
+int alq_careN(int n, const double *a, const double *b, double r, double *p);
 
 #endif

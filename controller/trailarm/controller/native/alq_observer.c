@@ -1,38 +1,73 @@
-/* C port of controller/observer.py (the N = 3 unrolled branches); see alq_observer.h. */
+/* C port of controller/observer.py (the N = 3 unrolled branches and the general ones); see alq_observer.h. */
 #include "alq_observer.h"
 
 #include "alq_linalg.h"
 
-int alq_observer_init(AlqObserverBank *b, const double a_star[3], double dt, double r_min, double r_max)
+int alq_observer_init(AlqObserverBank *b, int nst, const double *a_star, double dt, double r_min, double r_max)
 {
-    double a_o[9] = {0.0}, eye[9] = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0};
+    double a_o[ALQ_NMAX * ALQ_NMAX] = {0.0}, eye[ALQ_NMAX * ALQ_NMAX] = {0.0};
     int i, j;
-    for (i = 0; i < 3; ++i) a_o[i * 3] = -a_star[i];
-    a_o[0 * 3 + 1] = 1.0;
-    a_o[1 * 3 + 2] = 1.0;
-    if (alq_zoh(3, 3, a_o, eye, dt, b->phi, b->gam) != 0) return -1;
+    b->nst = nst;
+    for (i = 0; i < nst; ++i) {
+        a_o[i * nst] = -a_star[i];
+        if (i + 1 < nst) a_o[i * nst + i + 1] = 1.0;
+        eye[i * nst + i] = 1.0;
+    }
+    if (alq_zoh(nst, nst, a_o, eye, dt, b->phi, b->gam) != 0) return -1;
     b->r_grid[0] = r_min;
     b->r_grid[1] = 0.5 * (r_min + r_max);
     b->r_grid[2] = r_max;
-    for (i = 0; i < 3; ++i) {
-        for (j = 0; j < 3; ++j) b->x[i][j] = 0.0;
+    for (i = 0; i < ALQ_NMAX; ++i) {
+        for (j = 0; j < 3; ++j) b->x[j][i] = 0.0;
         b->x_hat[i] = 0.0;
     }
     return 0;
 }
 
-void alq_observer_reset(AlqObserverBank *b, const double v[3], double y, double r)
+void alq_observer_reset(AlqObserverBank *b, const double *v, double y, double r)
 {
     int i, j;
     for (j = 0; j < 3; ++j)
-        for (i = 0; i < 3; ++i) b->x[j][i] = v[i] * (y - b->r_grid[j]);
-    for (i = 0; i < 3; ++i) b->x_hat[i] = v[i] * (y - r);
+        for (i = 0; i < b->nst; ++i) b->x[j][i] = v[i] * (y - b->r_grid[j]);
+    for (i = 0; i < b->nst; ++i) b->x_hat[i] = v[i] * (y - r);
 }
 
-void alq_observer_propagate(AlqObserverBank *b, double u_bar, double y, double r, const double b_hat[3],
-                            const double k_o[3])
+/* ObserverBank.propagate, general branch: sequential sums (sum(map(mul, ...))) in the order of the Python code */
+static void propagate_general(AlqObserverBank *b, double u_bar, double y, double r, const double *b_hat,
+                              const double *k_o)
+{
+    const int n = b->nst;
+    const double *g = b->gam, *p = b->phi;
+    double drive[ALQ_NMAX], gv[ALQ_NMAX], hv[ALQ_NMAX], old[ALQ_NMAX];
+    int i, j, o;
+    for (i = 0; i < n; ++i) drive[i] = b_hat[i] * u_bar + k_o[i] * y;
+    for (i = 0; i < n; ++i) {
+        double s = 0.0, t = 0.0;
+        for (j = 0; j < n; ++j) s += g[i * n + j] * drive[j];
+        for (j = 0; j < n; ++j) t += g[i * n + j] * k_o[j];
+        gv[i] = s;
+        hv[i] = t;
+    }
+    for (o = 0; o < 4; ++o) { /* X_min, X_mid, X_max, then the active observer */
+        double *x = o < 3 ? b->x[o] : b->x_hat;
+        const double rj = o < 3 ? b->r_grid[o] : r;
+        for (i = 0; i < n; ++i) old[i] = x[i];
+        for (i = 0; i < n; ++i) {
+            double s = 0.0;
+            for (j = 0; j < n; ++j) s += p[i * n + j] * old[j];
+            x[i] = s + gv[i] - hv[i] * rj;
+        }
+    }
+}
+
+void alq_observer_propagate(AlqObserverBank *b, double u_bar, double y, double r, const double *b_hat,
+                            const double *k_o)
 {
     const double *g = b->gam, *p = b->phi;
+    if (b->nst != 3) {
+        propagate_general(b, u_bar, y, r, b_hat, k_o);
+        return;
+    }
     const double d0 = b_hat[0] * u_bar + k_o[0] * y;
     const double d1 = b_hat[1] * u_bar + k_o[1] * y;
     const double d2 = b_hat[2] * u_bar + k_o[2] * y;
@@ -57,11 +92,12 @@ void alq_observer_propagate(AlqObserverBank *b, double u_bar, double y, double r
     }
 }
 
-void alq_observer_interpolate(const AlqObserverBank *b, double r, double out[3])
+void alq_observer_interpolate(const AlqObserverBank *b, double r, double *out)
 {
     const double r_min = b->r_grid[0], r_mid = b->r_grid[1], r_max = b->r_grid[2];
     const double *a, *m = b->x[1];
     double w_hi, w_mid;
+    int i;
     r = r < r_min ? r_min : (r > r_max ? r_max : r);
     if (r >= r_mid) {
         w_hi = (r - r_mid) / (r_max - r_mid);
@@ -72,16 +108,13 @@ void alq_observer_interpolate(const AlqObserverBank *b, double r, double out[3])
         w_mid = (r - r_min) / (r_mid - r_min);
         a = b->x[0];
     }
-    out[0] = w_hi * a[0] + w_mid * m[0];
-    out[1] = w_hi * a[1] + w_mid * m[1];
-    out[2] = w_hi * a[2] + w_mid * m[2];
+    for (i = 0; i < b->nst; ++i) out[i] = w_hi * a[i] + w_mid * m[i];
 }
 
 void alq_observer_switch_reference(AlqObserverBank *b, double r)
 {
-    double out[3];
+    double out[ALQ_NMAX];
+    int i;
     alq_observer_interpolate(b, r, out);
-    b->x_hat[0] = out[0];
-    b->x_hat[1] = out[1];
-    b->x_hat[2] = out[2];
+    for (i = 0; i < b->nst; ++i) b->x_hat[i] = out[i];
 }

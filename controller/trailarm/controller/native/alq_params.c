@@ -19,6 +19,9 @@ void alq_params_default(AlqParams *p)
     p->theta0[0] = 0.0029226441165525517; /* DEFAULT_THETA0 of params.py */
     p->theta0[1] = 7.182116235129779;
     p->theta0[2] = 123.73765395545448;
+    for (int i = 3; i < ALQ_THETA_MAX; ++i) p->theta0[i] = 0.0;
+    p->n = 2;
+    p->m = 0;
     p->tau0 = 0.0;
     p->lq_weight = 1e-4;
     p->q1 = 5.0;
@@ -54,7 +57,7 @@ void alq_params_default(AlqParams *p)
 double alq_params_torque_scale(const AlqParams *p)
 {
     if (p->torque_scale != 0.0) return p->torque_scale;
-    return p->theta0[0] != 0.0 ? fabs(p->theta0[2] / p->theta0[0]) : NAN;
+    return p->theta0[p->m] != 0.0 ? fabs(p->theta0[p->m + p->n] / p->theta0[p->m]) : NAN;
 }
 
 #define FAIL(...)                                                                                                    \
@@ -97,6 +100,11 @@ int alq_params_check(const AlqParams *p, char *msg, size_t len)
         FAIL("AlqParams.mode must be one of ('alq', 'ordinary_alq', 'passive', 'skyhook')");
     if (p->gain_update != ALQ_GAIN_ARE && p->gain_update != ALQ_GAIN_NEWTON)
         FAIL("AlqParams.gain_update must be one of ('are', 'newton')");
+    if (p->n < 1) FAIL("AlqParams.n must be >= 1 (got %d)", p->n);
+    if (p->n > ALQ_N_MAX)
+        FAIL("AlqParams.n must be <= %d in the native channel (its fixed-size arrays; got %d)", ALQ_N_MAX, p->n);
+    if (!(0 <= p->m && p->m <= p->n - 1))
+        FAIL("AlqParams.m must satisfy 0 <= m <= n-1 = %d (got %d)", p->n - 1, p->m);
     if (p->gain_update_steps < 1) FAIL("AlqParams.gain_update_steps must be >= 1 (got %d)", p->gain_update_steps);
     POSITIVE("dt", p->dt, " s");
     FINITE("r_min", p->r_min);
@@ -128,9 +136,9 @@ int alq_params_check(const AlqParams *p, char *msg, size_t len)
     POSITIVE("b0_min_frac", p->b0_min_frac, "");
     if (p->b0_min_frac > 1.0) FAIL("AlqParams.b0_min_frac must be <= 1 (got %.17g)", p->b0_min_frac);
     POSITIVE_OR_INF("gain_bound", p->gain_bound, "", "use inf for no bound");
-    for (i = 0; i < 3; ++i)
+    for (i = 0; i < p->m + 1 + p->n; ++i)
         if (!isfinite(p->theta0[i])) FAIL("AlqParams.theta0[%d] must be finite (got %.17g)", i, p->theta0[i]);
-    if (p->theta0[0] == 0.0)
+    if (p->theta0[p->m] == 0.0)
         FAIL("AlqParams.theta0: b0 (entry m) must be non-zero (static gain torque -> angle, control-spec 1.1)");
     if (p->torque_scale != 0.0) {
         POSITIVE("torque_scale", p->torque_scale, " N m");

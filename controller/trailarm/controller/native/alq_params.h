@@ -1,11 +1,17 @@
 /* Parameters of one ALQ channel: C counterpart of controller/params.py (AlqParams).
  *
- * The native channel implements the controller model order of the FMU (n = 2, m = 0: theta = (b0, a1, a0) of
- * b0/(s^2 + a1 s + a0)); every other field has the meaning, unit and default of AlqParams. */
+ * Model orders 1 <= n <= ALQ_N_MAX, 0 <= m <= n - 1 (theta = (b_m .. b_0, a_(n-1) .. a_0) of
+ * (b_m s^m + .. + b_0) / (s^n + a_(n-1) s^(n-1) + .. + a_0); default n = 2, m = 0); the error system has
+ * N = n + 1 <= ALQ_NMAX states (the Q1 integral state included). Every field has the meaning, unit and default of
+ * AlqParams. */
 #ifndef ALQ_PARAMS_H
 #define ALQ_PARAMS_H
 
 #include <stddef.h>
+
+#define ALQ_N_MAX 4                     /* largest model order n (the hop-mode design model of issue 18) */
+#define ALQ_NMAX (ALQ_N_MAX + 1)        /* largest error-system order N = n + 1 (linalg.NMAX) */
+#define ALQ_THETA_MAX (2 * ALQ_N_MAX)   /* largest m + 1 + n */
 
 enum { ALQ_MODE_ALQ = 0, ALQ_MODE_ORDINARY = 1, ALQ_MODE_PASSIVE = 2, ALQ_MODE_SKYHOOK = 3 };
 enum { ALQ_REF_EQ4 = 0, ALQ_REF_ANCHORED = 1 };
@@ -20,7 +26,8 @@ typedef struct AlqParams {
     double lpf_cutoff;       /* acceleration low-pass [Hz] */
     double hf_cutoff;        /* high-frequency guard section [Hz] (inf disables) */
     double tau_max;          /* torque limit [N m] (inf = ideal actuator) */
-    double theta0[3];        /* initial model (b0 [rad/(N m s2)], a1 [1/s], a0 [1/s2]) */
+    double theta0[ALQ_THETA_MAX]; /* initial model (b_m .. b_0, a_(n-1) .. a_0), SI; first m + 1 + n entries used */
+    int n, m;                /* model orders (deg Rp = n, deg Zp = m) */
     double tau0;             /* static torque at the operating point [N m] */
     double lq_weight;        /* LQ weight lambda (normalised torque units) */
     double q1;               /* Q1(s) = s + q1 [1/s] */
@@ -59,7 +66,7 @@ void alq_params_default(AlqParams *p);
 /* Validate like AlqParams.__post_init__: 0 if valid, else -1 with a message naming the field and the limit. */
 int alq_params_check(const AlqParams *p, char *msg, size_t len);
 
-/* torque_scale, or |a0/b0| of theta0. */
+/* torque_scale, or |a0/b0| of theta0 (b0 = theta0[m], a0 = theta0[m + n]). */
 double alq_params_torque_scale(const AlqParams *p);
 
 #endif

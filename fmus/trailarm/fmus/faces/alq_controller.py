@@ -59,13 +59,53 @@ TUNING = {
     "strut_c2_bump": ("N.s2/m2", "mode skyhook: strut orifice damping (compression) to cancel"),
     "strut_c2_reb": ("N.s2/m2", "mode skyhook: strut orifice damping (extension) to cancel"),
 }
-MODEL = {  # controller model n = 2, m = 0: a/tau = b0 / (s^2 + a1 s + a0)
-    "b0": ("rad/(N.m.s2)", "initial model numerator b0 of b0/(s^2+a1 s+a0), from the plant linearisation"),
-    "a1": ("1/s", "initial model denominator coefficient a1 of b0/(s^2+a1 s+a0)"),
-    "a0": ("1/s2", "initial model denominator coefficient a0 of b0/(s^2+a1 s+a0)"),
+MODEL = {  # controller model n = 2, m = 0 (the default): a/tau = b0 / (s^2 + a1 s + a0)
+    "b0": ("rad/(N.m.s2)", "initial model numerator b0 of b0/(s^2+a1 s+a0), from the plant linearisation "
+           "(general model_n: b0 of (b_m s^m+..+b0)/(s^n+..+a0), unit rad/(N.m.s^n))"),
+    "a1": ("1/s", "initial model denominator coefficient a1 of b0/(s^2+a1 s+a0) (general model_n: a1 of "
+           "s^n+..+a1 s+a0, unit 1/s^(n-1); 0 if model_n = 1)"),
+    "a0": ("1/s2", "initial model denominator coefficient a0 of b0/(s^2+a1 s+a0) (general model_n: unit 1/s^n)"),
 }
+#: the general model (issue 18): (b_m s^m + .. + b_0)/(s^n + a_(n-1) s^(n-1) + .. + a_0), n = model_n <= N_MAX,
+#: m = model_m <= n - 1. Units: b_i [rad/(N.m.s^(n-i))], a_j [1/s^(n-j)] (for n = 2 those of MODEL); the entries a
+#: model does not use must be 0. Registered after the outputs of the n = 2 interface (its value references stay).
+N_MAX = 4
+MODEL_EXTRA = {
+    "b1": ("1", "initial model numerator coefficient b1 of (b_m s^m+..+b0)/(s^n+..+a0), model_m >= 1 "
+           "[rad/(N.m.s^(n-1))]; 0 if unused"),
+    "b2": ("1", "initial model numerator coefficient b2, model_m >= 2 [rad/(N.m.s^(n-2))]; 0 if unused"),
+    "b3": ("1", "initial model numerator coefficient b3, model_m = 3 [rad/(N.m.s^(n-3))]; 0 if unused"),
+    "a2": ("1", "initial model denominator coefficient a2, model_n >= 3 [1/s^(n-2)]; 0 if unused"),
+    "a3": ("1", "initial model denominator coefficient a3, model_n = 4 [1/s^(n-3)]; 0 if unused"),
+}
+#: theta0 / theta_hat entry names, b_0..b_3 and a_0..a_3
+B_NAMES = ("b0", "b1", "b2", "b3")
+A_NAMES = ("a0", "a1", "a2", "a3")
+
+
+def theta_names(n: int, m: int) -> tuple[str, ...]:
+    """FMU names of the entries of theta = (b_m .. b_0, a_(n-1) .. a_0) for model orders n, m (AlqParams order)."""
+    return tuple(B_NAMES[i] for i in range(m, -1, -1)) + tuple(A_NAMES[j] for j in range(n - 1, -1, -1))
 MODES = ("alq", "ordinary_alq", "passive", "skyhook")
 GAIN_UPDATES = ("are", "newton")
+
+
+def model_theta0(values: dict[str, Any], n: int, m: int) -> tuple[float, ...]:
+    """AlqParams.theta0 from the FMU's theta0_b0..b3, theta0_a0..a3 values (missing names = 0) for orders n, m.
+
+    Raises ValueError naming the parameter when an entry the model does not use is non-zero (a theta0 filled for
+    another model order) or the orders are out of range."""
+    if not 1 <= n <= N_MAX:
+        raise ValueError(f"model_n = {n} is outside its declared range [1, {N_MAX}]")
+    if not 0 <= m <= n - 1:
+        raise ValueError(f"model_m = {m} must satisfy 0 <= model_m <= model_n - 1 = {n - 1}")
+    used = theta_names(n, m)
+    for name in B_NAMES + A_NAMES:
+        v = float(values.get(name, 0.0))
+        if name not in used and v != 0.0:
+            raise ValueError(f"theta0_{name} = {v!r} is not used by the model (model_n = {n}, model_m = {m} uses "
+                             f"{', '.join('theta0_' + u for u in used)}); set it to 0 or raise model_n / model_m")
+    return tuple(float(values.get(name, 0.0)) for name in used)
 
 
 class AlqController(TrailarmSlave):
@@ -75,7 +115,9 @@ class AlqController(TrailarmSlave):
                    "equation, reference-switching observer bank, eq. 4 reference, torque and range limits")
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=5.0, step_size=1e-3)
     #: array-valued read-outs (numpy copies in the channel): computed only when an importer reads them
-    lazy_outputs = frozenset(("theta_hat_b0", "theta_hat_a1", "theta_hat_a0", "lq_gain_1", "lq_gain_2", "lq_gain_3"))
+    lazy_outputs = frozenset(("theta_hat_b0", "theta_hat_a1", "theta_hat_a0", "lq_gain_1", "lq_gain_2", "lq_gain_3",
+                              "theta_hat_b1", "theta_hat_b2", "theta_hat_b3", "theta_hat_a2", "theta_hat_a3",
+                              "lq_gain_4", "lq_gain_5"))
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -128,15 +170,30 @@ class AlqController(TrailarmSlave):
                           depends_on=[])
         self.add_real("estimation_error", "output", "rad", "normalised estimation error epsilon of the gradient law",
                       depends_on=[])
+        # issue 18: the general design model (after the n = 2 interface, whose value references are unchanged)
+        self.add_integer("model_n", "parameter", f"controller model order n = deg Rp (1..{N_MAX}; 2: "
+                         "b0/(s^2+a1 s+a0), 4: the hop-mode model, controller/README); error system N = n + 1",
+                         start=defaults.n, min=1, max=N_MAX)
+        self.add_integer("model_m", "parameter", "controller model numerator degree m = deg Zp (0..model_n-1)",
+                         start=defaults.m, min=0, max=N_MAX - 1)
+        for name, (unit, text) in MODEL_EXTRA.items():
+            self.add_real(f"theta0_{name}", "parameter", unit, text, start=0.0)
+        for name in MODEL_EXTRA:
+            self.add_real(f"theta_hat_{name}", "output", "1", f"estimated model coefficient {name} (0 if the model "
+                          "does not use it)", depends_on=[])
+        for i in range(3, N_MAX + 1):
+            self.add_real(f"lq_gain_{i + 1}", "output", "1", f"LQ gain Kc[{i}] (normalised torque per observer state; "
+                          f"0 if N = model_n + 1 <= {i})", depends_on=[])
         self.channel = None
 
     def _params(self) -> AlqParams:
         values: dict[str, Any] = self.read_parameter_table(TUNING)
-        theta0 = tuple(float(getattr(self, f"theta0_{name}")) for name in MODEL)
+        n, m = int(self.model_n), int(self.model_m)
+        theta0 = model_theta0({name: getattr(self, f"theta0_{name}") for name in B_NAMES + A_NAMES}, n, m)
         tau_max = fmi_limit(self.tau_max)
         values["anchor_cutoff"] = fmi_limit(self.anchor_cutoff)
         return AlqParams(mode=str(self.mode), gain_update=str(self.gain_update), theta0=theta0, tau_max=tau_max,
-                         reference_form=str(self.reference_form),
+                         reference_form=str(self.reference_form), n=n, m=m,
                          gain_update_steps=int(self.gain_update_steps), foh=bool(self.foh),
                          torque_scale=float(self.torque_scale) or None, **values)
 
@@ -155,8 +212,13 @@ class AlqController(TrailarmSlave):
 
     def refresh_outputs(self) -> None:
         ch = self.channel
-        self.theta_hat_b0, self.theta_hat_a1, self.theta_hat_a0 = (float(x) for x in ch.theta_hat)
-        self.lq_gain_1, self.lq_gain_2, self.lq_gain_3 = (float(x) for x in ch.lq_gain)
+        p = ch.params
+        th = dict(zip(theta_names(p.n, p.m), (float(x) for x in ch.theta_hat), strict=True))
+        for name in B_NAMES + A_NAMES:
+            setattr(self, f"theta_hat_{name}", th.get(name, 0.0))
+        k = [float(x) for x in ch.lq_gain]
+        for i in range(N_MAX + 1):
+            setattr(self, f"lq_gain_{i + 1}", k[i] if i < len(k) else 0.0)
 
     def advance(self, t: float, h: float) -> None:
         d = self.__dict__

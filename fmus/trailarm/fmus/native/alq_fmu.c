@@ -145,11 +145,49 @@ static void set_defaults(Data *d)
     d->integer[VR_gain_update_steps] = p.gain_update_steps;
     d->integer[VR_foh] = p.foh ? 1 : 0;
     d->integer[VR_use_measured_torque] = 0;
+    d->integer[VR_model_n] = p.n; /* issue 18: the general design model (theta0_b1..b3, a2, a3 start at 0) */
+    d->integer[VR_model_m] = p.m;
     d->real[VR_arm_angle] = p.r_init;
     d->real[VR_acc_vertical] = 0.0;
     d->real[VR_tau_applied] = 0.0;
     d->real[VR_body_velocity] = 0.0;
     d->real[VR_arm_rate] = 0.0;
+}
+
+/* issue 18: theta0 = (b_m .. b_0, a_(n-1) .. a_0) from theta0_b0..b3, theta0_a0..a3 and model_n, model_m
+ * (faces/alq_controller.py model_theta0, same checks and messages): an entry the model does not use must be 0. */
+static const int THETA_B_VR[ALQ_N_MAX] = {VR_theta0_b0, VR_theta0_b1, VR_theta0_b2, VR_theta0_b3};
+static const int THETA_A_VR[ALQ_N_MAX] = {VR_theta0_a0, VR_theta0_a1, VR_theta0_a2, VR_theta0_a3};
+static const int THETA_HAT_B_VR[ALQ_N_MAX] = {VR_theta_hat_b0, VR_theta_hat_b1, VR_theta_hat_b2, VR_theta_hat_b3};
+static const int THETA_HAT_A_VR[ALQ_N_MAX] = {VR_theta_hat_a0, VR_theta_hat_a1, VR_theta_hat_a2, VR_theta_hat_a3};
+static const int LQ_GAIN_VR[ALQ_NMAX] = {VR_lq_gain_1, VR_lq_gain_2, VR_lq_gain_3, VR_lq_gain_4, VR_lq_gain_5};
+
+static int read_theta0(const Data *d, AlqParams *p, char *msg, size_t len)
+{
+    const int n = d->integer[VR_model_n], m = d->integer[VR_model_m];
+    int i, k = 0;
+    if (!(n >= 1 && n <= ALQ_N_MAX)) {
+        snprintf(msg, len, "model_n = %d is outside its declared range [1, %d]", n, ALQ_N_MAX);
+        return -1;
+    }
+    if (!(m >= 0 && m <= n - 1)) {
+        snprintf(msg, len, "model_m = %d must satisfy 0 <= model_m <= model_n - 1 = %d", m, n - 1);
+        return -1;
+    }
+    for (i = 0; i < 2 * ALQ_N_MAX; ++i) {
+        const int is_b = i < ALQ_N_MAX, j = is_b ? i : i - ALQ_N_MAX;
+        const double v = d->real[is_b ? THETA_B_VR[j] : THETA_A_VR[j]];
+        if ((is_b ? j > m : j >= n) && v != 0.0) {
+            snprintf(msg, len, "%s = %.17g is not used by the model (model_n = %d, model_m = %d); set it to 0 or "
+                     "raise model_n / model_m", VAR_NAMES[is_b ? THETA_B_VR[j] : THETA_A_VR[j]], v, n, m);
+            return -1;
+        }
+    }
+    p->n = n;
+    p->m = m;
+    for (i = m; i >= 0; --i) p->theta0[k++] = d->real[THETA_B_VR[i]];
+    for (i = n - 1; i >= 0; --i) p->theta0[k++] = d->real[THETA_A_VR[i]];
+    return 0;
 }
 
 /* The AlqParams of the current parameter values (AlqController.py _params); -1 with a message if a string is
@@ -211,9 +249,7 @@ static int read_params(const Data *d, AlqParams *p, char *msg, size_t len)
     p->strut_c2_bump = d->real[VR_strut_c2_bump];
     p->strut_c2_reb = d->real[VR_strut_c2_reb];
     p->anchor_cutoff = d->real[VR_anchor_cutoff] >= ALQ_FMU_UNLIMITED ? INFINITY : d->real[VR_anchor_cutoff];
-    p->theta0[0] = d->real[VR_theta0_b0];
-    p->theta0[1] = d->real[VR_theta0_a1];
-    p->theta0[2] = d->real[VR_theta0_a0];
+    if (read_theta0(d, p, msg, len) != 0) return -1;
     p->torque_scale = d->real[VR_torque_scale];
     p->tau_max = d->real[VR_tau_max] >= ALQ_FMU_UNLIMITED ? INFINITY : d->real[VR_tau_max];
     p->gain_update_steps = d->integer[VR_gain_update_steps];
@@ -244,19 +280,32 @@ static int build_model(Data *d, char *msg, size_t len)
 
 static double output_value(const Data *d, int vr)
 {
-    double v[3];
+    double v[ALQ_THETA_MAX];
+    const AlqChannel *c = &d->ch;
+    int i;
     if (!d->built) return 0.0;
     switch (vr) {
-    case VR_tau_cmd: return d->ch.tau_cmd;
-    case VR_reference: return d->ch.reference;
-    case VR_estimation_error: return d->ch.estimation_error;
-    case VR_theta_hat_b0: case VR_theta_hat_a1: case VR_theta_hat_a0:
-        alq_channel_theta_hat(&d->ch, v);
-        return v[vr - VR_theta_hat_b0];
-    default:
-        alq_channel_lq_gain(&d->ch, v);
-        return v[vr - VR_lq_gain_1];
+    case VR_tau_cmd: return c->tau_cmd;
+    case VR_reference: return c->reference;
+    case VR_estimation_error: return c->estimation_error;
+    default: break;
     }
+    for (i = 0; i < ALQ_N_MAX; ++i) { /* theta = (b_m .. b_0, a_(n-1) .. a_0); unused entries read 0 */
+        if (vr == THETA_HAT_B_VR[i] || vr == THETA_HAT_A_VR[i]) {
+            const int is_b = vr == THETA_HAT_B_VR[i];
+            if (is_b ? i > c->m : i >= c->n) return 0.0;
+            alq_channel_theta_hat(c, v);
+            return is_b ? v[c->m - i] : v[c->nb + c->n - 1 - i];
+        }
+    }
+    for (i = 0; i < ALQ_NMAX; ++i) {
+        if (vr == LQ_GAIN_VR[i]) {
+            if (i >= c->nst) return 0.0;
+            alq_channel_lq_gain(c, v);
+            return v[i];
+        }
+    }
+    return 0.0;
 }
 
 /* -------------------------------------------------------------------------------------------- helpers */

@@ -61,9 +61,23 @@
     X(52, lq_gain_1, Real, output)                                                                                   \
     X(53, lq_gain_2, Real, output)                                                                                   \
     X(54, lq_gain_3, Real, output)                                                                                   \
-    X(55, estimation_error, Real, output)
+    X(55, estimation_error, Real, output)                                                                            \
+    X(56, model_n, Integer, parameter)                                                                               \
+    X(57, model_m, Integer, parameter)                                                                               \
+    X(58, theta0_b1, Real, parameter)                                                                                \
+    X(59, theta0_b2, Real, parameter)                                                                                \
+    X(60, theta0_b3, Real, parameter)                                                                                \
+    X(61, theta0_a2, Real, parameter)                                                                                \
+    X(62, theta0_a3, Real, parameter)                                                                                \
+    X(63, theta_hat_b1, Real, output)                                                                                \
+    X(64, theta_hat_b2, Real, output)                                                                                \
+    X(65, theta_hat_b3, Real, output)                                                                                \
+    X(66, theta_hat_a2, Real, output)                                                                                \
+    X(67, theta_hat_a3, Real, output)                                                                                \
+    X(68, lq_gain_4, Real, output)                                                                                   \
+    X(69, lq_gain_5, Real, output)
 
-#define ALQ_FMU_NVARS 56
+#define ALQ_FMU_NVARS 70
 
 #define ALQ_VR_ENUM(vr, name, type, causality) VR_##name = vr,
 enum { ALQ_FMU_VARIABLES(ALQ_VR_ENUM) VR_COUNT_ };
@@ -76,7 +90,9 @@ enum { ALQ_FMU_VARIABLES(ALQ_VR_ENUM) VR_COUNT_ };
     R(anchor_cutoff, real, 0.0, HUGE_VAL)                                                                            \
     R(torque_scale, real, 0.0, HUGE_VAL)                                                                             \
     R(tau_max, real, 0.0, HUGE_VAL)                                                                                  \
-    R(gain_update_steps, integer, 1, 2147483647)
+    R(gain_update_steps, integer, 1, 2147483647)                                                                     \
+    R(model_n, integer, 1, 4)                                                                                        \
+    R(model_m, integer, 0, 3)
 
 /* "no limit" stand-in of fmus/layer.py (UNLIMITED): tau_max values >= this mean an ideal actuator */
 #define ALQ_FMU_UNLIMITED 1e30
