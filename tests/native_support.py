@@ -15,7 +15,8 @@ from tests.isolated import project_fmu
 INPUTS = ("arm_angle", "acc_vertical", "tau_applied", "body_velocity", "arm_rate")
 #: outputs compared back to back (every output of the FMU)
 OUTPUTS = ("tau_cmd", "reference", "theta_hat_b0", "theta_hat_a1", "theta_hat_a0", "lq_gain_1", "lq_gain_2",
-           "lq_gain_3", "estimation_error")
+           "lq_gain_3", "estimation_error", "theta_hat_b1", "theta_hat_b2", "theta_hat_b3", "theta_hat_a2",
+           "theta_hat_a3", "lq_gain_4", "lq_gain_5")
 
 
 class NativeController:
@@ -69,7 +70,15 @@ class NativeController:
 
 
 def python_outputs(ch) -> list[float]:
-    return [ch.tau_cmd, ch.reference, *map(float, ch.theta_hat), *map(float, ch.lq_gain), ch.estimation_error]
+    """The FMU outputs of a Python channel (the face's mapping: theta_hat_<name> by coefficient, 0 if unused)."""
+    p = ch.params
+    names = [f"b{i}" for i in range(p.m, -1, -1)] + [f"a{j}" for j in range(p.n - 1, -1, -1)]
+    th = dict(zip(names, map(float, ch.theta_hat), strict=True))
+    k = list(map(float, ch.lq_gain)) + [0.0] * (5 - len(ch.lq_gain))
+    vals = {"tau_cmd": ch.tau_cmd, "reference": ch.reference, "estimation_error": ch.estimation_error,
+            **{f"theta_hat_{x}": th.get(x, 0.0) for x in ("b0", "b1", "b2", "b3", "a0", "a1", "a2", "a3")},
+            **{f"lq_gain_{i + 1}": k[i] for i in range(5)}}
+    return [vals[name] for name in OUTPUTS]
 
 
 def replay(values: dict[str, Any], y: np.ndarray, acc: np.ndarray, tau: np.ndarray, vel: np.ndarray | None = None,

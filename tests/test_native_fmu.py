@@ -525,3 +525,91 @@ def test_build_without_mingw_says_so_in_one_line_and_keeps_sources(tmp_path, mon
     with pytest.raises(nb.NativeBuildError, match="gcc-mingw-w64-x86-64"):
         nb.build_native_fmu(tmp_path / "w", project_fmu("AlqController"), log=lines.append)
     assert not (tmp_path / "w" / "AlqControllerNative.fmu").exists()
+
+
+# ---------------------------------------------------------------------------------------------- issue 18: general N
+def _model_values(n: int, m: int, params=None) -> dict:
+    """model_n, model_m and theta0_* of the quarter car's (n, m) model: the exact a/τ for (4, 2) (the hop-mode design
+    model), the equation-error fit otherwise."""
+    from trailarm.controller.design import fmu_model_values, hop_model_from_quarter_car, theta0_from_quarter_car
+
+    th = (hop_model_from_quarter_car(params).theta0 if (n, m) == (4, 2)
+          else theta0_from_quarter_car(params, n=n, m=m))
+    return fmu_model_values(th, n, m)
+
+
+#: (n, m) -> random-input parameter set (the hop-mode model with adaptation, saturation, the governor, Newton
+#: updates; the other orders the native channel supports)
+GENERAL_SETS = {
+    (4, 2): dict(tau_max=40.0, use_measured_torque=True, lq_weight=1e-2, observer_pole=15.0, gamma=1e4),
+    (4, 3): dict(gain_update="newton", gain_update_steps=3, lq_weight=1e-2, observer_pole=15.0),
+    (3, 1): dict(reference_form="anchored", velocity_gain=8.0, velocity_cutoff=0.3, headroom=0.8, tau_max=40.0,
+                 use_measured_torque=True, lq_weight=1e-2, observer_pole=15.0),
+    (1, 0): dict(foh=False, sigma0=2.0, sigma_m0=0.05, dead_zone=1e-5, lq_weight=1e-2),
+    (2, 1): dict(lq_weight=1e-3, tau_max=60.0),
+}
+
+
+@pytest.mark.parametrize(("n", "m"), sorted(GENERAL_SETS))
+def test_back_to_back_general_order_random_inputs(n, m):
+    """Random inputs (as test_back_to_back_random_inputs) for model orders other than n = 2, m = 0: the C channel's
+    general-N paths (observer bank, estimator, plain-float LQ: Bass + Kleinman, Lyapunov on N(N+1)/2 unknowns,
+    Routh-Hurwitz, P > 0 by pivots) give the Python channel's bits from the first sample."""
+    rng = np.random.default_rng(100 + 10 * n + m)
+    k = 4000
+    y = 0.45 + 0.06 * np.sin(np.arange(k) * 0.004) + np.cumsum(rng.normal(0.0, 4e-4, k))
+    acc = np.repeat(rng.normal(0.0, 2.5, k // 50), 50) + rng.normal(0.0, 0.3, k)
+    tau = rng.normal(0.0, 30.0, k)
+    values = {**GENERAL_SETS[n, m], **_model_values(n, m)}
+    moved: list = []
+    nat, py = _assert_back_to_back(values, y, acc, tau, f"n={n} m={m}", instrument=_governor_counter(moved))
+    assert py[:, 1].min() < 0.475 < py[:, 1].max()
+    gains = [OUTPUTS.index(f"lq_gain_{i + 1}") for i in range(5)]
+    assert np.all(py[:, gains[: n + 1]] != 0.0) and np.all(py[:, gains[n + 1:]] == 0.0)  # N = n + 1 gains
+    if values.get("reference_form") == "anchored":
+        assert len(moved) > 100, len(moved)
+
+
+@pytest.mark.parametrize("case_name", ["bump_25", "sine_25"])
+def test_back_to_back_quarter_car_hop_model(case_name):
+    """quarter_car.ssp's channel with the n = 4, m = 2 design model (exact corner a/τ), the anchored reference and a
+    5 kN m limit, adapting, in the in-process closed loop on the paper roads: the native channel replays it bit for
+    bit (the replay is the closed loop's own channel)."""
+    from trailarm.study.cases import CASES
+    from trailarm.study.evaluation import ANCHORED
+    from trailarm.study.inprocess import quarter_car_values, run_quarter_car
+
+    case = CASES[case_name]
+    ctrl_over = {**ANCHORED, **_model_values(4, 2), "tau_max": 5000.0, "use_measured_torque": True, "gamma": 1e3}
+    overrides = {"plant.road_kind": case.road_kind, "plant.road_speed": case.speed, "plant.road_mode": "space",
+                 **{f"controller.{k}": v for k, v in ctrl_over.items()}}
+    out = run_quarter_car(stop_time=case.stop_time, overrides=overrides)
+    _, ctrl = quarter_car_values(overrides)
+    assert ctrl["model_n"] == 4
+    nat, py = _assert_back_to_back(ctrl, out["arm_angle"][:-1], out["acc_body"][:-1], out["tau_applied"][:-1],
+                                   f"{case_name} n=4")
+    np.testing.assert_array_equal(py[:, 0], out["tau_cmd"][1:])
+    assert np.max(np.abs(py[:, 0])) > 100.0 and py[-1, OUTPUTS.index("lq_gain_5")] != 0.0
+
+
+@pytest.mark.parametrize(("bad", "want"), [
+    ({"model_n": 5}, "model_n = 5"),
+    ({"model_n": 2, "model_m": 2}, "model_m = 2 must satisfy 0 <= model_m <= model_n - 1 = 1"),
+    ({"theta0_a3": 5.0}, "theta0_a3 = 5 is not used by the model (model_n = 2, model_m = 0"),
+])
+def test_general_model_refusals_name_the_parameter(bad, want):
+    """model_n / model_m out of range, or a theta0 entry the model does not use: exitInitializationMode fails with
+    a message naming the parameter, in both FMUs' words (faces/alq_controller.py model_theta0)."""
+    from trailarm.fmus.faces.alq_controller import model_theta0
+
+    with pytest.raises(ValueError) as err:
+        model_theta0({"b0": 1.0, "a1": 2.0, "a0": 3.0, "a3": bad.get("theta0_a3", 0.0)}, bad.get("model_n", 2),
+                     bad.get("model_m", 0))
+    assert want in str(err.value).replace("5.0 is", "5 is")
+    msgs: list = []
+    nat = NativeController(bad, logger=_capturing_logger(msgs))
+    try:
+        assert nat.slave.dll.fmi2ExitInitializationMode(nat.slave.component) == 3
+    finally:
+        nat.slave.freeInstance()
+    assert any(want in m for _, m in msgs), (want, msgs)

@@ -54,6 +54,8 @@ __all__ = [
     "theta0_from_quarter_car",
     "initial_model_from_quarter_car",
     "lq_weight_for_crossover",
+    "hop_model_from_quarter_car",
+    "fmu_model_values",
 ]
 
 REDUCTIONS = ("eqerr", "dc_hf", "dc_body", "hop_hf", "exact")
@@ -274,3 +276,40 @@ def lq_weight_for_crossover(
     s = 2j * math.pi * f_c
     ge = np.polyval(b * us, s) * (s + q1) / (np.polyval(np.r_[1.0, a], s) * s)
     return float(abs(ge) ** 2)
+
+
+def hop_model_from_quarter_car(
+    params: QuarterCarParams | None = None, tau0: float = 0.0, v_hat: float = 0.15
+) -> InitialModel:
+    """The n = 4, m = 2 design model of issue 18: θ0 = the corner's exact linearised a/τ (plant-spec §2.5).
+
+    ``G(s) = (b2 s² + b1 s + b0)/(s⁴ + a3 s³ + a2 s² + a1 s + a0)``: the body mode (≈ 1 Hz), the wheel hop (≈ 7 Hz)
+    and the lightly damped arm-locked zero pair (≈ 2.6 Hz) are all in the controller's model, so the LQ design no
+    longer believes in phase it does not have (controller/README.md, "Issue 18"). ``θ0 = (b2, b1, b0, a3, a2, a1,
+    a0)`` in SI units; strut damping by describing function at ``v_hat`` (the linearisation the margins study uses).
+    For a vehicle corner pass ``study.project.corner_quarter_car(wheel_load)``.
+
+    Returns
+    -------
+    InitialModel
+        ``n = 4``, ``m = 2``, ``method = "exact"``; ``as_params_kwargs()`` gives the AlqParams fields and
+        :func:`fmu_model_values` the controller FMU's parameters.
+    """
+    return initial_model_from_quarter_car(params, tau0=tau0, n=4, m=2, method="exact", v_hat=v_hat)
+
+
+def fmu_model_values(theta0: tuple[float, ...], n: int, m: int) -> dict[str, float | int]:
+    """The controller FMUs' model parameters for ``θ0 = (b_m … b_0, a_{n−1} … a_0)``: ``model_n``, ``model_m`` and
+    every ``theta0_b0 … theta0_b3``, ``theta0_a0 … theta0_a3`` (0 where the model has no such coefficient), as an
+    SSV or a RecurDyn/Simulink parameter dialog takes them (docs/controller-fmu.md)."""
+    if not 1 <= n <= 4 or not 0 <= m <= n - 1 or len(theta0) != n + m + 1:
+        raise ValueError(f"fmu_model_values: need 1 <= n <= 4, 0 <= m <= n-1 and n+m+1 = {n + m + 1} entries "
+                         f"(got n={n}, m={m}, {len(theta0)} entries)")
+    out: dict[str, float | int] = {"model_n": int(n), "model_m": int(m)}
+    out.update({f"theta0_b{i}": 0.0 for i in range(4)})
+    out.update({f"theta0_a{j}": 0.0 for j in range(4)})
+    for i in range(m + 1):
+        out[f"theta0_b{m - i}"] = float(theta0[i])
+    for j in range(n):
+        out[f"theta0_a{n - 1 - j}"] = float(theta0[m + 1 + j])
+    return out
