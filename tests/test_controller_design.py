@@ -104,3 +104,48 @@ def test_lq_weight_for_crossover_is_return_difference_rule():
     w = 2 * math.pi * 3.0
     ge = _freq((th[0] * us, th[1], th[2]), w) * (1j * w + 5.0) / (1j * w)
     assert lam == pytest.approx(abs(ge) ** 2, rel=1e-12)
+
+
+@pytest.mark.parametrize("corner", ["quarter_car", "front", "mid"])
+def test_hop_model_is_the_corner_transfer_function(corner):
+    """issue 18: θ0 of the n = 4, m = 2 design model is the corner's a/τ of plant.quarter_car.transfer_function at
+    its static equilibrium (frequency response to 1e-12 over 0.1-50 Hz; the modes it must contain: body ≈ 1-2 Hz,
+    wheel hop ≈ 7 Hz, the arm-locked zero pair ≈ 2.6 Hz, ζ ≈ 0.01), and its FMU values map back to it."""
+    from trailarm.controller.design import fmu_model_values, hop_model_from_quarter_car
+    from trailarm.plant.params import QuarterCarParams
+    from trailarm.plant.quarter_car import static_equilibrium, transfer_function
+    from trailarm.plant.vehicle_params import VehicleParams, static_wheel_loads
+    from trailarm.study.project import corner_quarter_car
+
+    front, mid, _ = static_wheel_loads(VehicleParams())
+    qp = {"quarter_car": QuarterCarParams(), "front": corner_quarter_car(front), "mid": corner_quarter_car(mid)}[corner]
+    model = hop_model_from_quarter_car(qp)
+    assert (model.n, model.m) == (4, 2) and len(model.theta0) == 7
+    a_static, _ = static_equilibrium(qp, 0.0)
+    assert model.r_init == a_static
+    num, den = transfer_function(qp, a0=a_static, v_hat=0.15)
+    th = np.array(model.theta0)
+    for f in np.geomspace(0.1, 50.0, 40):
+        s = 2j * math.pi * f
+        g_model = np.polyval(th[:3], s) / np.polyval(np.r_[1.0, th[3:]], s)
+        g_plant = np.polyval(num, s) / np.polyval(den, s)
+        assert abs(g_model - g_plant) <= 1e-12 * abs(g_plant)
+    poles = np.sort(np.abs(np.roots(np.r_[1.0, th[3:]]))) / (2 * math.pi)
+    zeros = np.roots(th[:3])
+    assert 0.7 < poles[0] < 2.0 and 5.0 < poles[-1] < 9.0
+    assert 2.0 < abs(zeros[0]) / (2 * math.pi) < 3.2 and -zeros[0].real / abs(zeros[0]) < 0.05
+    vals = fmu_model_values(model.theta0, 4, 2)
+    assert vals["model_n"] == 4 and vals["model_m"] == 2 and vals["theta0_b3"] == 0.0
+    assert (vals["theta0_b2"], vals["theta0_b1"], vals["theta0_b0"]) == tuple(model.theta0[:3])
+    assert (vals["theta0_a3"], vals["theta0_a2"], vals["theta0_a1"], vals["theta0_a0"]) == tuple(model.theta0[3:])
+    AlqParams(**model.as_params_kwargs())  # a valid channel
+
+
+def test_fmu_model_values_default_and_refusal():
+    from trailarm.controller.design import fmu_model_values
+
+    v = fmu_model_values(DEFAULT_THETA0, 2, 0)
+    assert (v["theta0_b0"], v["theta0_a1"], v["theta0_a0"]) == DEFAULT_THETA0
+    assert all(v[f"theta0_{x}"] == 0.0 for x in ("b1", "b2", "b3", "a2", "a3"))
+    with pytest.raises(ValueError, match="n\\+m\\+1"):
+        fmu_model_values((1.0, 2.0), 2, 0)

@@ -193,16 +193,28 @@ def plot_loops(settings: list[ChannelSetting], out_dir: Path, v_hats=(0.05, 0.15
 
 
 def with_overrides(settings: list[ChannelSetting], overrides: dict[str, str] | None) -> list[ChannelSetting]:
-    """The settings with controller parameters replaced (``name -> value`` text, typed like the AlqParams field)."""
+    """The settings with controller parameters replaced (``name -> value`` text, typed like the AlqParams field).
+
+    ``theta0=hop`` (issue 18) selects the n = 4, m = 2 design model of each setting's own corner
+    (``controller.design.hop_model_from_quarter_car``: the exact linearised a/τ, hop mode and zero pair included).
+    """
     if not overrides:
         return settings
     from dataclasses import fields
+
+    from trailarm.controller.design import hop_model_from_quarter_car
 
     out = []
     for s in settings:
         types = {f.name: type(getattr(s.params, f.name)) for f in fields(s.params)}
         kw: dict[str, Any] = {}
         for name, text in overrides.items():
+            if name == "theta0":
+                if text != "hop":
+                    raise MarginsError(f"margins: --param theta0={text!r}: only theta0=hop (the corner's n = 4, "
+                                       "m = 2 model) can be given on the command line")
+                kw.update(theta0=hop_model_from_quarter_car(s.plant).theta0, n=4, m=2)
+                continue
             if name not in types:
                 raise MarginsError(f"margins: --param {name}: not a controller parameter (AlqParams field); "
                                    f"e.g. lq_weight, observer_pole, reference_form")
