@@ -17,7 +17,6 @@ from trailarm.controller.lq import LqGainScheduler, build, care_lqN, poly_power,
 def _theta(rng, n, m):
     """A perturbed (each entry ×U(0.7, 1.3)) normalised model of order (n, m) of the quarter car's a/τ (the
     equation-error fit of controller/design.py; for (4, 2) its exact transfer function)."""
-    from trailarm.controller.design import theta0_from_quarter_car
 
     th = np.array(_fit(n, m)) * rng.uniform(0.7, 1.3, size=n + m + 1)
     us = abs(th[-1] / th[m])

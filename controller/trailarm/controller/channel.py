@@ -252,9 +252,9 @@ class AlqChannel:
             else:  # general order: Â = [−θ̂1 | I; 0] as rows of plain floats (alq_channel.c a_hat_rows)
                 nb = self._nb
                 n = self._n
-                a_rows = [[-theta[nb + i]] + [1.0 if j == i else 0.0 for j in range(n)] for i in range(n)]
-                a_rows.append([0.0] * (n + 1))
-                lq.update(a_rows, self._b_hat)
+                a_gen = [[-theta[nb + i]] + [1.0 if j == i else 0.0 for j in range(n)] for i in range(n)]
+                a_gen.append([0.0] * (n + 1))
+                lq.update(a_gen, self._b_hat)
         # 5. reference switching (step 7)
         switched = False
         if self._switching and abs(r - self._r_prev) > self.params.ref_change_tol:
@@ -265,6 +265,10 @@ class AlqChannel:
             k0, k1, k2 = lq.k_list
             x0, x1, x2 = bank.x_hat
             u_bar = -(0.0 + k0 * x0 + k1 * x1 + k2 * x2)  # = -sum(...) of the general branch
+        elif self._n == 4:  # N = 5 unrolled (the same operations as sum())
+            k0, k1, k2, k3, k4 = lq.k_list
+            x0, x1, x2, x3, x4 = bank.x_hat
+            u_bar = -(0.0 + k0 * x0 + k1 * x1 + k2 * x2 + k3 * x3 + k4 * x4)
         else:
             u_bar = -sum(k * x for k, x in zip(lq.k_list, bank.x_hat, strict=True))
         tau_unsat = (u_bar + q1 * self._w) * us

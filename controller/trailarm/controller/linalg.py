@@ -531,8 +531,8 @@ def _sym_index(n: int) -> list[list[int]]:
 _SYM = {n: _sym_index(n) for n in range(1, NMAX + 1)}
 
 
-#: pivot threshold of :func:`lyapN` relative to max|m_ij|: a companion-form closed loop of N = 5 with poles near 64 rad/s
-#: has entries ~1e9 and legitimate pivots ~1e-9 of them (1e-14, the threshold of lyap3, refused it); a truly
+#: pivot threshold of :func:`lyapN` relative to max|m_ij|: a companion-form closed loop of N = 5 with poles near
+#: 64 rad/s has entries ~1e9 and legitimate pivots ~1e-9 of them (1e-14, the threshold of lyap3, refused it); a truly
 #: singular system (eigenvalues of M and −M shared) is excluded before by the Hurwitz tests of the callers
 LYAPN_TINY = 1e-20
 
@@ -542,9 +542,9 @@ def lyapN(m, w) -> list[list[float]] | None:
 
     The ``N(N+1)/2`` unknowns ``p_ij`` (``i ≤ j``, row-major) satisfy the equations ``(i, j)``, ``i ≤ j``:
     ``Σ_k m_ki p_kj + Σ_k p_ik m_kj = −w_ij``; Gaussian elimination with partial pivoting (a pivot ≤
-    LYAPN_TINY·max|m_ij| means singular: ``M`` and ``−M`` share an eigenvalue). For N = 3 this is the system of :func:`lyap3`, built and
-    eliminated in the same order (the pivot threshold is :data:`LYAPN_TINY`, not lyap3's 1e-14). Returns the
-    symmetric ``P`` (list of rows) or ``None``.
+    LYAPN_TINY·max|m_ij| means singular: ``M`` and ``−M`` share an eigenvalue). For N = 3 this is the system of
+    :func:`lyap3`, built and eliminated in the same order (the pivot threshold is :data:`LYAPN_TINY`, not lyap3's
+    1e-14). Returns the symmetric ``P`` (list of rows) or ``None``.
     """
     n = len(m)
     idx = _SYM[n] if n in _SYM else _sym_index(n)

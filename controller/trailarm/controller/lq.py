@@ -368,7 +368,7 @@ def safe_lqN(
     if method not in ("are", "newton"):
         raise ValueError(f"safe_lq: unknown method {method!r} (use 'are' or 'newton')")
     n = len(b)
-    k = k_prev
+    k: tuple[float, ...] | list[float] = k_prev
     if hurwitzN(closed_loopN(a, b, k), 0.0):
         n_iter = 1 if method == "newton" else max_iter
         for _ in range(n_iter):
@@ -472,7 +472,8 @@ class LqGainScheduler:
                 self.accepted = 0
                 self.rejected = 0
                 return
-        if n != 3 and not self.numpy_general:  # general order: the plain-float design of the C port (no numpy fallback: same bits, same refusal)
+        # general order: the plain-float design of the C port (no numpy fallback: same bits, same refusal)
+        if n != 3 and not self.numpy_general:
             k, p, reason = care_lqN(a.tolist(), b.tolist(), self.lam, self.gain_bound, self.margin)
             if reason != "ok":
                 raise ValueError(

@@ -155,6 +155,7 @@ class GradientEstimator:
         self._gam_y1 = tuple(float(x) for x in g1)
         self._ib = n - 1 - m  # ξ index of s^m/Λ
         self._n2 = n == 2  # unrolled filter updates
+        self._n4 = n == 4  # unrolled filter updates of the hop-mode design model (issue 18)
         self._n2m0 = n == 2 and m == 0  # unrolled regressor
         self._ss = 1.0 / lam[-1]  # steady-state ξ_n per unit input (1/ℓ_0)
         self.xi_u = [0.0] * n
@@ -201,6 +202,17 @@ class GradientEstimator:
             x0, x1 = x
             self.xi_u = [p00 * x0 + p01 * x1 + g0 * u_dev, p10 * x0 + p11 * x1 + g1 * u_dev]
             return
+        if self._n4:  # unrolled n = 4: sum(map(mul, …)) written as 0.0 + … (the same operations, same bits)
+            (p00, p01, p02, p03), (p10, p11, p12, p13), (p20, p21, p22, p23), (p30, p31, p32, p33) = self._phi
+            g0, g1, g2, g3 = self._gam_u
+            x0, x1, x2, x3 = x
+            self.xi_u = [
+                0.0 + p00 * x0 + p01 * x1 + p02 * x2 + p03 * x3 + g0 * u_dev,
+                0.0 + p10 * x0 + p11 * x1 + p12 * x2 + p13 * x3 + g1 * u_dev,
+                0.0 + p20 * x0 + p21 * x1 + p22 * x2 + p23 * x3 + g2 * u_dev,
+                0.0 + p30 * x0 + p31 * x1 + p32 * x2 + p33 * x3 + g3 * u_dev,
+            ]
+            return
         self.xi_u = [sum(map(mul, row, x)) + g * u_dev for row, g in zip(self._phi, self._gam_u, strict=True)]
 
     def propagate_y(self, y_dev: float) -> None:
@@ -213,6 +225,19 @@ class GradientEstimator:
             c0, c1 = self._gam_y1
             x0, x1 = x
             self.xi_y = [p00 * x0 + p01 * x1 + a0 * yp + c0 * y_dev, p10 * x0 + p11 * x1 + a1 * yp + c1 * y_dev]
+            self.y_prev = y_dev
+            return
+        if self._n4:
+            (p00, p01, p02, p03), (p10, p11, p12, p13), (p20, p21, p22, p23), (p30, p31, p32, p33) = self._phi
+            a0, a1, a2, a3 = self._gam_y0
+            c0, c1, c2, c3 = self._gam_y1
+            x0, x1, x2, x3 = x
+            self.xi_y = [
+                0.0 + p00 * x0 + p01 * x1 + p02 * x2 + p03 * x3 + a0 * yp + c0 * y_dev,
+                0.0 + p10 * x0 + p11 * x1 + p12 * x2 + p13 * x3 + a1 * yp + c1 * y_dev,
+                0.0 + p20 * x0 + p21 * x1 + p22 * x2 + p23 * x3 + a2 * yp + c2 * y_dev,
+                0.0 + p30 * x0 + p31 * x1 + p32 * x2 + p33 * x3 + a3 * yp + c3 * y_dev,
+            ]
             self.y_prev = y_dev
             return
         self.xi_y = [

@@ -89,6 +89,9 @@ class ObserverBank:
         if self.big_n == 3:
             self._propagate3(u_bar, y, r, b_hat, k_o)
             return
+        if self.big_n == 5:
+            self._propagate5(u_bar, y, r, b_hat, k_o)
+            return
         gam = self._gam
         drive = [b * u_bar + k * y for b, k in zip(b_hat, k_o, strict=True)]
         g = [sum(map(mul, row, drive)) for row in gam]
@@ -130,6 +133,59 @@ class ObserverBank:
             p10 * x0 + p11 * x1 + p12 * x2 + c1 - h1 * r,
             p20 * x0 + p21 * x1 + p22 * x2 + c2 - h2 * r,
         ]
+
+    def _propagate5(self, u_bar: float, y: float, r: float, b_hat: tuple[float, ...], k_o: tuple[float, ...]) -> None:
+        """:meth:`propagate` unrolled for N = 5 (the n = 4 design model): the operations of the general branch in its
+        order, ``sum(map(mul, …))`` written as ``0.0 + a0*b0 + …`` (the same bits; alq_observer.c propagate_general)."""
+        (
+            (g00, g01, g02, g03, g04),
+            (g10, g11, g12, g13, g14),
+            (g20, g21, g22, g23, g24),
+            (g30, g31, g32, g33, g34),
+            (g40, g41, g42, g43, g44),
+        ) = self._gam
+        (
+            (p00, p01, p02, p03, p04),
+            (p10, p11, p12, p13, p14),
+            (p20, p21, p22, p23, p24),
+            (p30, p31, p32, p33, p34),
+            (p40, p41, p42, p43, p44),
+        ) = self._phi
+        b0, b1, b2, b3, b4 = b_hat
+        k0, k1, k2, k3, k4 = k_o
+        d0 = b0 * u_bar + k0 * y
+        d1 = b1 * u_bar + k1 * y
+        d2 = b2 * u_bar + k2 * y
+        d3 = b3 * u_bar + k3 * y
+        d4 = b4 * u_bar + k4 * y
+        c0 = 0.0 + g00 * d0 + g01 * d1 + g02 * d2 + g03 * d3 + g04 * d4
+        c1 = 0.0 + g10 * d0 + g11 * d1 + g12 * d2 + g13 * d3 + g14 * d4
+        c2 = 0.0 + g20 * d0 + g21 * d1 + g22 * d2 + g23 * d3 + g24 * d4
+        c3 = 0.0 + g30 * d0 + g31 * d1 + g32 * d2 + g33 * d3 + g34 * d4
+        c4 = 0.0 + g40 * d0 + g41 * d1 + g42 * d2 + g43 * d3 + g44 * d4
+        h0 = 0.0 + g00 * k0 + g01 * k1 + g02 * k2 + g03 * k3 + g04 * k4
+        h1 = 0.0 + g10 * k0 + g11 * k1 + g12 * k2 + g13 * k3 + g14 * k4
+        h2 = 0.0 + g20 * k0 + g21 * k1 + g22 * k2 + g23 * k3 + g24 * k4
+        h3 = 0.0 + g30 * k0 + g31 * k1 + g32 * k2 + g33 * k3 + g34 * k4
+        h4 = 0.0 + g40 * k0 + g41 * k1 + g42 * k2 + g43 * k3 + g44 * k4
+        new = []
+        for (x0, x1, x2, x3, x4), rj in zip(self.x, self.r_grid, strict=True):
+            new.append([
+                0.0 + p00 * x0 + p01 * x1 + p02 * x2 + p03 * x3 + p04 * x4 + c0 - h0 * rj,
+                0.0 + p10 * x0 + p11 * x1 + p12 * x2 + p13 * x3 + p14 * x4 + c1 - h1 * rj,
+                0.0 + p20 * x0 + p21 * x1 + p22 * x2 + p23 * x3 + p24 * x4 + c2 - h2 * rj,
+                0.0 + p30 * x0 + p31 * x1 + p32 * x2 + p33 * x3 + p34 * x4 + c3 - h3 * rj,
+                0.0 + p40 * x0 + p41 * x1 + p42 * x2 + p43 * x3 + p44 * x4 + c4 - h4 * rj,
+            ])  # fmt: skip
+        self.x = new
+        x0, x1, x2, x3, x4 = self.x_hat
+        self.x_hat = [
+            0.0 + p00 * x0 + p01 * x1 + p02 * x2 + p03 * x3 + p04 * x4 + c0 - h0 * r,
+            0.0 + p10 * x0 + p11 * x1 + p12 * x2 + p13 * x3 + p14 * x4 + c1 - h1 * r,
+            0.0 + p20 * x0 + p21 * x1 + p22 * x2 + p23 * x3 + p24 * x4 + c2 - h2 * r,
+            0.0 + p30 * x0 + p31 * x1 + p32 * x2 + p33 * x3 + p34 * x4 + c3 - h3 * r,
+            0.0 + p40 * x0 + p41 * x1 + p42 * x2 + p43 * x3 + p44 * x4 + c4 - h4 * r,
+        ]  # fmt: skip
 
     def interpolate(self, r: float) -> list[float]:
         """``F(X_min, X_mid, X_max; r)`` of eq (2); r is clamped to ``[r_min, r_max]``, the branches agree at r_mid."""
