@@ -111,3 +111,33 @@ def test_vehicle_native_issue10_baselines_equal_the_in_process_python_loop(built
         assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b)), n
         np.testing.assert_array_equal(a, b, err_msg=n)
     assert np.max(np.abs(ref["tau_app_FL"])) > 100.0  # the controller acts
+
+
+def test_vehicle_native_hop_model_equals_the_python_controllers(built):
+    """issue 18: every channel switched to its corner's n = 4, m = 2 design model (model_n, model_m, theta0_* set
+    through the SSP parameters; anchored form, 5 kN m) in vehicle.ssp (pythonfmu face) and vehicle_native.ssp: the
+    closed loops are bit for bit the same, and the face's theta0 mapping reaches the channel (lq_gain_5 != 0)."""
+    from trailarm.controller.design import fmu_model_values, hop_model_from_quarter_car
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.recorder import Recorder
+    from trailarm.plant.vehicle_params import VehicleParams, static_wheel_loads
+    from trailarm.study.project import corner_quarter_car
+
+    front, mid, _ = static_wheel_loads(VehicleParams())
+    params = {}
+    for c in ("FL", "FR", "ML", "MR"):
+        model = hop_model_from_quarter_car(corner_quarter_car(front if c.startswith("F") else mid))
+        values = {**fmu_model_values(model.theta0, 4, 2), "reference_form": "anchored", "tau_max": 5000.0}
+        params.update({f"ctrl_{c}.{k}": v for k, v in values.items()})
+    names = NAMES + ["ctrl_FL.lq_gain_5", "ctrl_ML.theta_hat_a3"]
+    runs = {}
+    for name in ("vehicle", "vehicle_native"):
+        with Master(built[name], params=params, observers=[Recorder(names)]) as master:
+            runs[name] = master.run(1.0)
+        assert runs[name].status == "completed", runs[name].error
+    for n in names:
+        np.testing.assert_array_equal(runs["vehicle_native"][n], runs["vehicle"][n], err_msg=n)
+    assert np.all(np.asarray(runs["vehicle"]["ctrl_FL.lq_gain_5"])[1:] != 0.0)
+    a3_mid = hop_model_from_quarter_car(corner_quarter_car(mid)).theta0[3]
+    assert runs["vehicle"]["ctrl_ML.theta_hat_a3"][-1] == a3_mid  # gamma = 0 in vehicle.ssp: theta_hat = theta0
+    assert np.max(np.abs(runs["vehicle"]["ctrl_FL.tau_cmd"])) > 10.0
