@@ -224,3 +224,22 @@ def test_the_documented_stable_setting_meets_the_targets_on_the_nominal_corners(
     for s in sets:
         for r in M.analyse(s):
             assert not r["misses"], (s.name, r["v_hat"], r["misses"])
+
+
+def test_hop_model_keeps_the_servo_margins():
+    """issue 18 item 2 (controller/README.md): with the anchored form at the shipped stiffness (λ 1e-2, observer 15),
+    the n = 4 design model (`--param theta0=hop`: the corner's exact a/τ) raises the critical lag of the vehicle
+    front loop on the nominal corner at v̂ = 0.05 m/s, where n = 2 is worst, from ≈ 10 ms to ≈ 84 ms (measured;
+    worst over the strut speeds 9.9 → 57.8 ms), and the phase margin by > 5°; the CLI refuses any other theta0
+    text."""
+    front = [s for s in M.shipped_settings() if s.name == "vehicle front"]
+    base = {"reference_form": "anchored"}
+    (n2,) = M.with_overrides(front, base)
+    (n4,) = M.with_overrides(front, {**base, "theta0": "hop"})
+    assert (n4.params.n, n4.params.m, len(n4.params.theta0)) == (4, 2, 7)
+    r2 = M.analyse(n2, strut_speeds=(0.05,))[0]
+    r4 = M.analyse(n4, strut_speeds=(0.05,))[0]
+    assert r2["lag_crit_s"] < 0.015 and r4["lag_crit_s"] > 0.05, (r2["lag_crit_s"], r4["lag_crit_s"])
+    assert r4["phase_margin_deg"] > r2["phase_margin_deg"] + 5.0
+    with pytest.raises(M.MarginsError, match="theta0=hop"):
+        M.with_overrides(front, {"theta0": "1,2,3"})
