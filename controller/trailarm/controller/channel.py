@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .linalg import dot
 from .lq import LqGainScheduler, build, e_system_vectors, poly_power
 from .model import GradientEstimator, projection_bounds
 from .observer import ObserverBank, steady_state_direction
@@ -264,13 +265,13 @@ class AlqChannel:
         if self._n == 2:
             k0, k1, k2 = lq.k_list
             x0, x1, x2 = bank.x_hat
-            u_bar = -(0.0 + k0 * x0 + k1 * x1 + k2 * x2)  # = -sum(...) of the general branch
-        elif self._n == 4:  # N = 5 unrolled (the same operations as sum())
+            u_bar = -(0.0 + k0 * x0 + k1 * x1 + k2 * x2)  # = -dot(...) of the general branch
+        elif self._n == 4:  # N = 5 unrolled (the same operations as dot())
             k0, k1, k2, k3, k4 = lq.k_list
             x0, x1, x2, x3, x4 = bank.x_hat
             u_bar = -(0.0 + k0 * x0 + k1 * x1 + k2 * x2 + k3 * x3 + k4 * x4)
         else:
-            u_bar = -sum(k * x for k, x in zip(lq.k_list, bank.x_hat, strict=True))
+            u_bar = -dot(lq.k_list, bank.x_hat)
         tau_unsat = (u_bar + q1 * self._w) * us
         if self._governor and switched and r_ext is None:
             r, u_bar, tau_unsat = self._govern(r, u_bar, tau_unsat, lq.k_list)
@@ -301,7 +302,7 @@ class AlqChannel:
         w_term = self._q1 * self._w
         delta = 1e-3 if r + 1e-3 <= self.params.r_max else -1e-3
         x2 = bank.interpolate(r + delta)
-        tau2 = (-sum(ki * xi for ki, xi in zip(k, x2, strict=True)) + w_term) * us
+        tau2 = (-dot(k, x2) + w_term) * us
         slope = (tau2 - tau_r) / delta
         if not abs(slope) > 1e-9 * (abs(tau_r) + 1.0):
             return r, u_bar, tau_r
@@ -309,7 +310,7 @@ class AlqChannel:
         r_new = self._clip_ref(r + (target - tau_r) / slope)
         x_new = bank.interpolate(r_new)
         bank.x_hat = x_new
-        u_new = -sum(ki * xi for ki, xi in zip(k, x_new, strict=True))
+        u_new = -dot(k, x_new)
         return r_new, u_new, (u_new + w_term) * us
 
     def _skyhook_step(self, y: float, v_body: float, arm_rate: float) -> float:

@@ -27,7 +27,7 @@ import numpy as np
 __all__ = [
     "expm", "zoh", "foh", "lyap", "care", "kleinman_step", "care_residual", "max_real_eig",
     "lyap3", "hurwitz3", "pd3", "kleinman3",
-    "NMAX", "lyapN", "charpolyN", "routh", "hurwitzN", "pdN", "closed_loopN", "kleinmanN", "solveN", "careN",
+    "dot", "NMAX", "lyapN", "charpolyN", "routh", "hurwitzN", "pdN", "closed_loopN", "kleinmanN", "solveN", "careN",
 ]  # fmt: skip
 
 # Diagonal [q/q] Padé coefficients c_k = (2q-k)! q! / ((2q)! k! (q-k)!), q = 8.
@@ -506,6 +506,17 @@ def care3(a: Mat3 | list, b: tuple[float, float, float] | list, r: float) -> Mat
             step = kleinman3(a, b, 1.0, r, k)
             return None if step is None else step[1]
     return None
+
+
+def dot(a, b) -> float:
+    """``Σ a_i b_i`` as a sequential sum from 0.0, the order of the C port's loops (``s = 0.0; s += a[i] * b[i]``).
+
+    The channel's general-order code uses this instead of ``sum(map(mul, a, b))``: the same bits on CPython ≤ 3.11,
+    but CPython ≥ 3.12 compensates the rounding of ``sum()`` over floats, which the C port does not."""
+    acc = 0.0
+    for x, y in zip(a, b, strict=True):
+        acc += x * y
+    return acc
 
 
 # -- scalar N×N kernels for the general model order (N ≠ 3; control-spec §1.7 "Riccati", §8). Plain Python floats in

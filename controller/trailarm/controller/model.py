@@ -29,12 +29,11 @@ dominate).
 from __future__ import annotations
 
 import math
-from operator import mul
 
 import numpy as np
 
+from .linalg import dot, zoh
 from .linalg import foh as foh_discretisation
-from .linalg import zoh
 from .lq import poly_power
 
 __all__ = ["GradientEstimator", "projection_bounds"]
@@ -202,7 +201,7 @@ class GradientEstimator:
             x0, x1 = x
             self.xi_u = [p00 * x0 + p01 * x1 + g0 * u_dev, p10 * x0 + p11 * x1 + g1 * u_dev]
             return
-        if self._n4:  # unrolled n = 4: sum(map(mul, …)) written as 0.0 + … (the same operations, same bits)
+        if self._n4:  # unrolled n = 4: linalg.dot written as 0.0 + … (the same operations, same bits)
             (p00, p01, p02, p03), (p10, p11, p12, p13), (p20, p21, p22, p23), (p30, p31, p32, p33) = self._phi
             g0, g1, g2, g3 = self._gam_u
             x0, x1, x2, x3 = x
@@ -213,7 +212,7 @@ class GradientEstimator:
                 0.0 + p30 * x0 + p31 * x1 + p32 * x2 + p33 * x3 + g3 * u_dev,
             ]
             return
-        self.xi_u = [sum(map(mul, row, x)) + g * u_dev for row, g in zip(self._phi, self._gam_u, strict=True)]
+        self.xi_u = [dot(row, x) + g * u_dev for row, g in zip(self._phi, self._gam_u, strict=True)]
 
     def propagate_y(self, y_dev: float) -> None:
         """``ξ_y`` from ``t_{k−1}`` to ``t_k`` after measuring ``y_k`` (FOH or ZOH, control-spec §1.7 step 11)."""
@@ -241,7 +240,7 @@ class GradientEstimator:
             self.y_prev = y_dev
             return
         self.xi_y = [
-            sum(map(mul, row, x)) + g0 * yp + g1 * y_dev
+            dot(row, x) + g0 * yp + g1 * y_dev
             for row, g0, g1 in zip(self._phi, self._gam_y0, self._gam_y1, strict=True)
         ]
         self.y_prev = y_dev
@@ -265,9 +264,9 @@ class GradientEstimator:
             pp = f0 * f0 + f1 * f1 + f2 * f2
             pgp = g0 * f0 * f0 + g1 * f1 * f1 + g2 * f2 * f2
         else:
-            z = y_dev - sum(map(mul, self.lam, xi_y))
+            z = y_dev - dot(self.lam, xi_y)
             phi = self.xi_u[self._ib :] + [-v for v in xi_y]
-            pred = sum(map(mul, th, phi))
+            pred = dot(th, phi)
             pp = 0.0
             pgp = 0.0
             for p, g in zip(phi, gain, strict=True):

@@ -16,11 +16,9 @@ that had seen the constant reference r from t = 0 (control-spec §2.3).
 
 from __future__ import annotations
 
-from operator import mul
-
 import numpy as np
 
-from .linalg import zoh
+from .linalg import dot, zoh
 
 __all__ = ["ObserverBank", "steady_state_direction"]
 
@@ -94,15 +92,15 @@ class ObserverBank:
             return
         gam = self._gam
         drive = [b * u_bar + k * y for b, k in zip(b_hat, k_o, strict=True)]
-        g = [sum(map(mul, row, drive)) for row in gam]
-        h = [sum(map(mul, row, k_o)) for row in gam]
+        g = [dot(row, drive) for row in gam]
+        h = [dot(row, k_o) for row in gam]
         phi = self._phi
         new = []
         for xj, rj in zip(self.x, self.r_grid, strict=True):
-            new.append([sum(map(mul, row, xj)) + gi - hi * rj for row, gi, hi in zip(phi, g, h, strict=True)])
+            new.append([dot(row, xj) + gi - hi * rj for row, gi, hi in zip(phi, g, h, strict=True)])
         self.x = new
         xh = self.x_hat
-        self.x_hat = [sum(map(mul, row, xh)) + gi - hi * r for row, gi, hi in zip(phi, g, h, strict=True)]
+        self.x_hat = [dot(row, xh) + gi - hi * r for row, gi, hi in zip(phi, g, h, strict=True)]
 
     def _propagate3(self, u_bar: float, y: float, r: float, b_hat: tuple[float, ...], k_o: tuple[float, ...]) -> None:
         """:meth:`propagate` unrolled for N = 3 (the same floating-point operations in the same order)."""
@@ -136,7 +134,7 @@ class ObserverBank:
 
     def _propagate5(self, u_bar: float, y: float, r: float, b_hat: tuple[float, ...], k_o: tuple[float, ...]) -> None:
         """:meth:`propagate` unrolled for N = 5 (the n = 4 design model): the operations of the general branch in its
-        order, ``sum(map(mul, …))`` written as ``0.0 + a0*b0 + …`` (the same bits; alq_observer.c propagate_general)."""
+        order, ``linalg.dot`` written as ``0.0 + a0*b0 + …`` (the same bits; alq_observer.c propagate_general)."""
         (
             (g00, g01, g02, g03, g04),
             (g10, g11, g12, g13, g14),
