@@ -1,8 +1,14 @@
 /* One Gauss-Seidel step of the master in C (cosim/native_step.py): the same transfers, FMI calls, order and status
  * checks as stepping.gauss_seidel's per-step body, so a run gives the same bits; one ctypes crossing per step
  * instead of ~3 per component. Transfers: in[d] = out[s] (Real), in[d] = g*out[s] + b (Real, linear), in[d] = out[s]
- * (Integer/Boolean). Compiled -std=c99 -O2 -ffp-contract=off (no FMA: g*out + b rounds like Python). */
+ * (Integer/Boolean). Compiled -std=c99 -O2 -ffp-contract=off (no FMA: g*out + b rounds like Python).
+ *
+ * tl_gauss_seidel_run: a batch of such steps in one crossing, t_n = t0 + n*h computed as Python does (float(n)*h,
+ * then + t0), with the raw-snapshot rows of the every-step recorders (cosim/recorder.py Recorder._record: one copy
+ * per bus into the row, the step counter beside it) written here for every step of the batch but the last; the
+ * master runs its observers in Python at the batch's last step, so their order and what they see are unchanged. */
 #include <stddef.h>
+#include <string.h>
 
 typedef int (*ValuesFn)(void *, const void *, size_t, void *);
 typedef int (*StepFn)(void *, double, double, int);
@@ -36,7 +42,21 @@ typedef struct {
     int *ii;
     double t, h;
     int fail[2];
+    long long n; /* tl_gauss_seidel_run: the step counter (in: first step; out: steps completed) */
+    double t0;
 } Ctx;
+
+/* one recorder's raw-snapshot rows: row r is rows + r * stride; segment j copies nbytes from src to offset */
+typedef struct { size_t offset; const void *src; size_t nbytes; } Seg;
+typedef struct {
+    char *rows;
+    size_t stride;
+    long long *steps; /* step counter of each row */
+    const Seg *segs;
+    int n_segs;
+    long long decimation; /* record the steps n with n % decimation == 0 */
+    long long row;        /* in: next row to fill; out: rows filled (the caller leaves room for the batch) */
+} Rec;
 
 /* 0 when every call returned <= fmi2Warning; else the failing status, with fail[0] = slot index and fail[1] = the
  * call: 0..n_sets-1 a set block, -1 fmi2DoStep, 1000 + i get block i. */
@@ -74,6 +94,31 @@ EXPORT int tl_gauss_seidel_step(Ctx *ctx)
                 fail[1] = 1000 + j;
                 return st;
             }
+        }
+    }
+    return 0;
+}
+
+/* Steps ctx->n .. n_stop - 1 (ctx->n ends at n_stop, or at the failing step with the status of
+ * tl_gauss_seidel_step); after each step but the last, the rows of the recorders whose decimation divides the new
+ * step counter. */
+EXPORT int tl_gauss_seidel_run(Ctx *ctx, long long n_stop, Rec *recs, int n_recs)
+{
+    int st, r, j;
+    while (ctx->n < n_stop) {
+        ctx->t = ctx->t0 + (double)ctx->n * ctx->h;
+        st = tl_gauss_seidel_step(ctx);
+        if (st) return st;
+        ctx->n += 1;
+        if (ctx->n == n_stop) break;
+        for (r = 0; r < n_recs; ++r) {
+            Rec *rc = &recs[r];
+            char *row;
+            if (ctx->n % rc->decimation != 0) continue;
+            row = rc->rows + (size_t)rc->row * rc->stride;
+            for (j = 0; j < rc->n_segs; ++j) memcpy(row + rc->segs[j].offset, rc->segs[j].src, rc->segs[j].nbytes);
+            rc->steps[rc->row] = ctx->n;
+            rc->row += 1;
         }
     }
     return 0;

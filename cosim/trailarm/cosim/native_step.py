@@ -1,7 +1,11 @@
 """Optional C step for the Gauss-Seidel loop (native_step.c): with all-native FMUs the Python loop's own cost (three
 ctypes crossings per component and step, the transfers) dominates; this does the whole per-step body of
 :func:`trailarm.cosim.stepping.gauss_seidel` -- transfers, fmi2Set*, fmi2DoStep, fmi2Get*, in the same order, with the
-same values and the same status checks -- in one call. Observers and stop requests still run per step in Python.
+same values and the same status checks -- in one call. Observers and stop requests still run per step in Python,
+unless every observer says when it next needs a call (``next_step``) and every recorder records through the buses
+(:meth:`~trailarm.cosim.recorder.Recorder.raw_plan`): then :class:`Batch` runs the steps up to the next such call in
+one C call (``tl_gauss_seidel_run``), writing the recorders' rows from C, and the observers run in Python at the
+batch's last step -- same steps, same rows, same observer calls where they do something (issue 19).
 
 The library is compiled by ``trailarm build`` (:func:`compile_library`) into ``build/lib``; the master uses it when
 it is found (``$TRAILARM_STEP_LIB``, else ``build/lib`` of the source tree this package lives in) and
@@ -44,11 +48,24 @@ class _SlotPlan(ctypes.Structure):
 class _Ctx(ctypes.Structure):
     _fields_ = [("plan", ctypes.c_void_p), ("n_slots", ctypes.c_int), ("ob", ctypes.c_void_p), ("ib", ctypes.c_void_p),
                 ("oi", ctypes.c_void_p), ("ii", ctypes.c_void_p), ("t", ctypes.c_double), ("h", ctypes.c_double),
-                ("fail", ctypes.c_int * 2)]
+                ("fail", ctypes.c_int * 2), ("n", ctypes.c_longlong), ("t0", ctypes.c_double)]
+
+
+class _Seg(ctypes.Structure):
+    _fields_ = [("offset", ctypes.c_size_t), ("src", ctypes.c_void_p), ("nbytes", ctypes.c_size_t)]
+
+
+class _Rec(ctypes.Structure):
+    _fields_ = [("rows", ctypes.c_void_p), ("stride", ctypes.c_size_t), ("steps", ctypes.c_void_p),
+                ("segs", ctypes.POINTER(_Seg)), ("n_segs", ctypes.c_int), ("decimation", ctypes.c_longlong),
+                ("row", ctypes.c_longlong)]
 
 
 #: one pointer argument, GIL held (as fmi.Instance.hot: a pythonfmu FMU re-enters the interpreter at once)
 _PROTO = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p)
+_RUN_PROTO = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_longlong, ctypes.c_void_p, ctypes.c_int)
+#: most steps in one C call: a signal's stop request is seen at the next batch boundary (a few ms)
+MAX_BATCH = 4096
 
 
 def default_library() -> Path:
@@ -84,10 +101,18 @@ def _function() -> Any:
             try:
                 lib = ctypes.PyDLL(str(path))
                 address = ctypes.cast(lib.tl_gauss_seidel_step, ctypes.c_void_p).value
-                _LIB = (lib, _PROTO(address)) if address else False
+                try:  # (a library built before the batched loop has the single step only)
+                    run = ctypes.cast(lib.tl_gauss_seidel_run, ctypes.c_void_p).value
+                except AttributeError:
+                    run = None
+                _LIB = (lib, _PROTO(address), _RUN_PROTO(run) if run else None) if address else False
             except (OSError, AttributeError):
                 _LIB = False
     return _LIB[1] if _LIB else None
+
+
+def _run_function() -> Any:
+    return _LIB[2] if _LIB else None
 
 
 def _address(fn: Any) -> int:
@@ -127,6 +152,25 @@ class GaussSeidelStep:
         ob, ib, oi, ii = (ctypes.addressof(buses[k]) for k in ("out_real", "in_real", "out_int", "in_int"))
         self.ctx = _Ctx(ctypes.addressof(plans), len(slots), ob, ib, oi, ii, 0.0, 0.0)
         self.ctx_ref = ctypes.c_void_p(ctypes.addressof(self.ctx))
+        self.run = _run_function()
+
+    def batch(self, observers: list[Any]) -> Batch | None:
+        """The batched loop for ``observers`` if it applies (see the module text), else None."""
+        if self.run is None:
+            return None
+        from .recorder import Recorder
+
+        recorders, schedule = [], []
+        for obs in observers:
+            plan = obs.raw_plan() if isinstance(obs, Recorder) else None
+            if plan is not None:
+                recorders.append(obs)
+                continue
+            nxt = getattr(obs, "next_step", None)
+            if nxt is None:  # an observer that wants every step: nothing to batch
+                return None
+            schedule.append(nxt)
+        return Batch(self, recorders, schedule)
 
     def _array(self, typ: Any, rows: list[tuple]) -> Any:
         arr = (typ * max(1, len(rows)))(*[typ(*r) for r in rows])
@@ -144,6 +188,50 @@ class GaussSeidelStep:
         return self.slots[k], sets[j], False
 
 
+class Batch:
+    """Runs of steps in one C call for a :class:`GaussSeidelStep` whose observers are raw-snapshot ``recorders`` and
+    observers with a ``next_step`` (``schedule``)."""
+
+    def __init__(self, step: GaussSeidelStep, recorders: list[Any], schedule: list[Any]) -> None:
+        self.step = step
+        self.recorders = recorders
+        self.schedule = schedule
+        self.recs = (_Rec * max(1, len(recorders)))()
+        self._keep: list[Any] = []
+        for i, obs in enumerate(recorders):
+            rec = self.recs[i]
+            rows, stride, segments, steps = obs.raw_plan()
+            segs = (_Seg * max(1, len(segments)))(*[_Seg(off, src, nbytes) for off, src, nbytes in segments])
+            self._keep.append(segs)
+            rec.rows, rec.stride, rec.steps = rows, stride, steps
+            rec.segs, rec.n_segs = ctypes.cast(segs, ctypes.POINTER(_Seg)), len(segments)
+            rec.decimation = obs.decimation
+        self.recs_ref = ctypes.c_void_p(ctypes.addressof(self.recs))
+
+    def end(self, n: int, n_end: int) -> int:
+        """The last step counter of the batch from ``n``: the next observer call, or where a recorder's chunk is
+        full (its rows of the steps strictly inside the batch must fit), at most :data:`MAX_BATCH` steps."""
+        nb = min(n_end, n + MAX_BATCH)
+        for nxt in self.schedule:
+            nb = min(nb, nxt(n))
+        for obs in self.recorders:
+            d = obs.decimation
+            nb = min(nb, (n // d + 1) * d + obs.rows_free() * d)
+        return max(nb, n + 1)
+
+    def __call__(self, n: int, nb: int) -> int:
+        """Steps n .. nb - 1 (C); the recorders' rows of the steps before nb. Returns the status (0 = all
+        completed; else ``step.ctx.n`` is the failing step, ``step.failure()`` names the call)."""
+        recs = self.recs
+        for i, obs in enumerate(self.recorders):
+            recs[i].row = obs.rows_filled()
+        self.step.ctx.n = n
+        st = self.step.run(self.step.ctx_ref, nb, self.recs_ref, len(self.recorders))
+        for i, obs in enumerate(self.recorders):
+            obs.add_rows(recs[i].row - obs.rows_filled())
+        return int(st)
+
+
 def gauss_seidel_step(slots: list[Any], buses: Any) -> GaussSeidelStep | None:
     """The C step for ``slots`` if the library is available (and not switched off), else None."""
     fn = _function()
@@ -152,4 +240,4 @@ def gauss_seidel_step(slots: list[Any], buses: Any) -> GaussSeidelStep | None:
     return GaussSeidelStep(fn, slots, buses)
 
 
-__all__ = ["GaussSeidelStep", "compile_library", "default_library", "gauss_seidel_step"]
+__all__ = ["Batch", "GaussSeidelStep", "compile_library", "default_library", "gauss_seidel_step"]

@@ -29,7 +29,13 @@ from .output import OutputError, OutputFile, sidecar_path
 
 
 class Observer(Protocol):
-    """What the master calls on an observer (all three are required; see :class:`Recorder` for an example)."""
+    """What the master calls on an observer (all three are required; see :class:`Recorder` for an example).
+
+    Optional: ``next_step(n) -> int``, the next step counter after n at which ``on_step`` does anything. An observer
+    that has it promises that ``on_step`` at the steps strictly between is a no-op, so the master may run those steps
+    in one C call (cosim/native_step.py ``Batch``); it still calls ``on_step`` at the step returned (and may call it
+    at others). Without it, ``on_step`` runs after every step.
+    """
 
     def on_start(self, master: Any) -> None:
         """After initialization, before the first step (time t0, step counter n = 0)."""
@@ -367,8 +373,35 @@ class Recorder:
         if n % self.decimation == 0:
             self._record(n)
 
+    def next_step(self, n: int) -> int:
+        return (n // self.decimation + 1) * self.decimation
+
     def on_finish(self, master: Any, status: str) -> None:
         self._flush()
+
+    # -------------------------------------------------------------- rows written by the master's C loop
+    def raw_plan(self) -> tuple[int, int, list[tuple[int, int, int]], int] | None:
+        """For a master that writes this recorder's rows itself (cosim/native_step.py Batch), after ``on_start``:
+        ``(address of row 0, bytes per row, [(offset in the row, source address, bytes)], address of the int64
+        step counters)`` -- the copies :meth:`_record` makes -- or None when the recorder samples through
+        ``master.sampler`` instead. The writer fills rows ``rows_filled()`` .. (at most ``rows_free()`` of them)
+        and then calls :meth:`add_rows`."""
+        if self._raw is None:
+            return None
+        segments = [(offset, ctypes.addressof(bus), nbytes) for offset, bus, nbytes in self._segments]
+        return self._raw_base, self._raw_stride, segments, self._steps.ctypes.data
+
+    def rows_filled(self) -> int:
+        return self._rows
+
+    def rows_free(self) -> int:
+        return self.chunk - self._rows
+
+    def add_rows(self, k: int) -> None:
+        """``k`` rows were written after the filled ones (raw_plan)."""
+        if k:
+            self._rows += k
+            self._last_recorded = int(self._steps[self._rows - 1])
 
     # -------------------------------------------------------------- internals
     def _record(self, n: int) -> None:
@@ -474,6 +507,9 @@ class ProgressBar:
         self._done = n
         self._watch = False
 
+    def next_step(self, n: int) -> int:
+        return max(n + 1, self._done + self._every)
+
     def on_step(self, n: int, t: float, master: Any) -> None:
         if n - self._done < self._every:
             return
@@ -520,6 +556,9 @@ class StepHook:
     def on_start(self, master: Any) -> None:
         if self._on_start is not None:
             self._on_start(master)
+
+    def next_step(self, n: int) -> int:
+        return (n // self.every + 1) * self.every if self._on_step is not None else 1 << 62
 
     def on_step(self, n: int, t: float, master: Any) -> None:
         if self._on_step is not None and n % self.every == 0 and self._on_step(n, t, master) is False:

@@ -158,11 +158,31 @@ def gauss_seidel(master: Stepped, slots: list[Slot], buses: Mapping[str, ctypes.
 
 
 def _gauss_seidel_native(master: Stepped, native: Any, observers: list[Any], n_end: int) -> None:
-    """gauss_seidel's loop with the per-step body in C (cosim/native_step.py)."""
+    """gauss_seidel's loop with the per-step body in C (cosim/native_step.py); batches of steps in one C call when
+    the observers allow it (native_step.Batch)."""
     step, ctx, ref = native.fn, native.ctx, native.ctx_ref
     on_step = [o.on_step for o in observers]
     t0, h = master.start_time, master.step_size
-    ctx.h = h
+    ctx.h, ctx.t0 = h, t0
+    batch = native.batch(observers)
+    if batch is not None:
+        n = master.n
+        while n < n_end:
+            nb = batch.end(n, n_end)
+            st = batch(n, nb)
+            if st:
+                master.n = n = ctx.n
+                slot, name, after = native.failure()
+                if after:
+                    fail(slot, name, st, t0 + (n + 1) * h, n + 1)
+                fail(slot, name, st, t0 + n * h, n)
+            master.n = n = nb
+            t1 = t0 + n * h
+            for cb in on_step:
+                cb(n, t1, master)
+            if master.stop_requested is not None:
+                return
+        return
     for n in range(master.n, n_end):
         t = t0 + n * h
         ctx.t = t
