@@ -22,14 +22,14 @@ fmus: $(STAMP)
 
 ssp: fmus
 
-# the native controller FMU with its win64 DLL: needs MinGW-w64 (Debian: apt-get install gcc-mingw-w64-x86-64)
+# the native FMUs (controller, quarter car, vehicle) with their win64 DLLs: needs MinGW-w64 (Debian: apt-get install gcc-mingw-w64-x86-64)
 fmus-win64: $(STAMP)
 	@command -v x86_64-w64-mingw32-gcc >/dev/null || { echo "make fmus-win64: x86_64-w64-mingw32-gcc not found; install MinGW-w64 (Debian: sudo apt-get install gcc-mingw-w64-x86-64)"; exit 1; }
 	TRAILARM_REQUIRE_WIN64=1 $(BIN)/trailarm build
 
-# the win64 DLL under Wine through the MinGW-built C test host (skips with a message without Wine/MinGW)
+# the win64 DLLs under Wine through the MinGW-built C test hosts (skips with a message without Wine/MinGW)
 test-win64: fmus-win64
-	$(BIN)/python -m pytest -q -m wine tests/test_native_fmu.py tests/test_pyfmu_status.py
+	$(BIN)/python -m pytest -q -m wine tests/test_native_fmu.py tests/test_native_plant_wine.py tests/test_pyfmu_status.py
 
 test: fmus
 	$(BIN)/python -m pytest -q
