@@ -5,7 +5,10 @@ outputs (components earlier in the order have already stepped, so the value is a
 its inputs, ``fmi2DoStep(t_n, h)``, get its outputs. *Jacobi*: transfer all connections from the outputs at t_n, set
 all inputs, step all components, get all outputs: one step of delay per coupling. Time is the integer step counter
 ``master.n`` (``t_n = t0 + n*h``, never accumulated); after each step every observer's ``on_step(n, t, master)`` runs
-and a stop request (``master.stop_requested``) ends the loop at that step boundary.
+and a stop request (``master.stop_requested``) ends the loop at that step boundary. (With the C step library,
+Gauss-Seidel may run the steps between two observer calls as one batch in C, :class:`.native_step.Batch`: only when
+every observer declares with ``next_step`` that ``on_step`` does nothing in between, and with the every-step
+recorders' rows written from C, so observers and results are the same.)
 
 Both loops resolve everything once -- FMPy's raw function pointers, the value-reference blocks into the buses, the
 transfers -- into tuples of locals, and then per step only index, call and compare: no attribute look-up on an FMU
