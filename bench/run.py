@@ -87,7 +87,7 @@ KEYS: dict[str, tuple[str, str, tuple[str, float] | None]] = {
 }
 KEYS.update(NATIVE_PLANT_KEYS)  # issue 19: bench/native_plants.py
 
-FULL = {
+FULL: dict[str, Any] = {
     "repeats": 3,
     "controller_steps": 12_000, "controller_warmup": 1_000,
     "qc_stop": 8.0, "veh_stop": 8.0, "qc_libcosim_stop": 2.0, "veh_libcosim_stop": 1.0,
@@ -96,7 +96,7 @@ FULL = {
     "native_record_stop": 100.0, "native_fmu_steps": 20_000,
     "sweep_stop": 8.0,
 }
-QUICK = {
+QUICK: dict[str, Any] = {
     "repeats": 1,
     "controller_steps": 2_000, "controller_warmup": 200,
     "qc_stop": 0.5, "veh_stop": 0.3, "qc_libcosim_stop": 0.1, "veh_libcosim_stop": 0.05,

@@ -512,7 +512,8 @@ def iter_draws(spec: Spec) -> Iterator[dict[str, Any]]:
         yield {}
         return
     keys = sorted(spec.random)
-    rngs = {key: np.random.default_rng([spec.seed, *key.encode()]) for key in keys}
+    seed = int(spec.seed or 0)  # set whenever spec.random is (the parser requires it)
+    rngs = {key: np.random.default_rng([seed, *key.encode()]) for key in keys}
     done = 0
     while done < spec.samples:
         n = min(DRAW_CHUNK, spec.samples - done)

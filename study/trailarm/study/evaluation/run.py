@@ -114,8 +114,8 @@ def run_metrics(cols: Mapping[str, np.ndarray], h: float = BASE_STEP) -> dict[st
     for sig, (name, w, k) in SIGNALS.items():
         rm = ride_metrics(cols[name], fs, w, k=k)
         m[sig] = {key: float(rm[key]) for key in RIDE_KEYS}
-    power = sum(cols[f"tau_app_{c}"] * cols[f"adot_{c}"] for c in ARM_CORNERS)
-    absp = sum(np.abs(cols[f"tau_app_{c}"] * cols[f"adot_{c}"]) for c in ARM_CORNERS)
+    power: np.ndarray = sum((cols[f"tau_app_{c}"] * cols[f"adot_{c}"] for c in ARM_CORNERS), np.zeros(1))
+    absp: np.ndarray = sum((np.abs(cols[f"tau_app_{c}"] * cols[f"adot_{c}"]) for c in ARM_CORNERS), np.zeros(1))
     m["actuator"] = {"rms_power": float(np.sqrt(np.mean(power ** 2))), "energy": float(np.sum(absp[1:]) * h),
                      "max_abs_tau": float(max(np.max(np.abs(cols[f"tau_app_{c}"])) for c in ARM_CORNERS))}
     m["suspension"] = {
