@@ -29,12 +29,11 @@ dominate).
 from __future__ import annotations
 
 import math
-from operator import mul
 
 import numpy as np
 
+from .linalg import dot, zoh
 from .linalg import foh as foh_discretisation
-from .linalg import zoh
 from .lq import poly_power
 
 __all__ = ["GradientEstimator", "projection_bounds"]
@@ -155,6 +154,7 @@ class GradientEstimator:
         self._gam_y1 = tuple(float(x) for x in g1)
         self._ib = n - 1 - m  # ξ index of s^m/Λ
         self._n2 = n == 2  # unrolled filter updates
+        self._n4 = n == 4  # unrolled filter updates of the hop-mode design model (issue 18)
         self._n2m0 = n == 2 and m == 0  # unrolled regressor
         self._ss = 1.0 / lam[-1]  # steady-state ξ_n per unit input (1/ℓ_0)
         self.xi_u = [0.0] * n
@@ -201,7 +201,18 @@ class GradientEstimator:
             x0, x1 = x
             self.xi_u = [p00 * x0 + p01 * x1 + g0 * u_dev, p10 * x0 + p11 * x1 + g1 * u_dev]
             return
-        self.xi_u = [sum(map(mul, row, x)) + g * u_dev for row, g in zip(self._phi, self._gam_u, strict=True)]
+        if self._n4:  # unrolled n = 4: linalg.dot written as 0.0 + … (the same operations, same bits)
+            (p00, p01, p02, p03), (p10, p11, p12, p13), (p20, p21, p22, p23), (p30, p31, p32, p33) = self._phi
+            g0, g1, g2, g3 = self._gam_u
+            x0, x1, x2, x3 = x
+            self.xi_u = [
+                0.0 + p00 * x0 + p01 * x1 + p02 * x2 + p03 * x3 + g0 * u_dev,
+                0.0 + p10 * x0 + p11 * x1 + p12 * x2 + p13 * x3 + g1 * u_dev,
+                0.0 + p20 * x0 + p21 * x1 + p22 * x2 + p23 * x3 + g2 * u_dev,
+                0.0 + p30 * x0 + p31 * x1 + p32 * x2 + p33 * x3 + g3 * u_dev,
+            ]
+            return
+        self.xi_u = [dot(row, x) + g * u_dev for row, g in zip(self._phi, self._gam_u, strict=True)]
 
     def propagate_y(self, y_dev: float) -> None:
         """``ξ_y`` from ``t_{k−1}`` to ``t_k`` after measuring ``y_k`` (FOH or ZOH, control-spec §1.7 step 11)."""
@@ -215,8 +226,21 @@ class GradientEstimator:
             self.xi_y = [p00 * x0 + p01 * x1 + a0 * yp + c0 * y_dev, p10 * x0 + p11 * x1 + a1 * yp + c1 * y_dev]
             self.y_prev = y_dev
             return
+        if self._n4:
+            (p00, p01, p02, p03), (p10, p11, p12, p13), (p20, p21, p22, p23), (p30, p31, p32, p33) = self._phi
+            a0, a1, a2, a3 = self._gam_y0
+            c0, c1, c2, c3 = self._gam_y1
+            x0, x1, x2, x3 = x
+            self.xi_y = [
+                0.0 + p00 * x0 + p01 * x1 + p02 * x2 + p03 * x3 + a0 * yp + c0 * y_dev,
+                0.0 + p10 * x0 + p11 * x1 + p12 * x2 + p13 * x3 + a1 * yp + c1 * y_dev,
+                0.0 + p20 * x0 + p21 * x1 + p22 * x2 + p23 * x3 + a2 * yp + c2 * y_dev,
+                0.0 + p30 * x0 + p31 * x1 + p32 * x2 + p33 * x3 + a3 * yp + c3 * y_dev,
+            ]
+            self.y_prev = y_dev
+            return
         self.xi_y = [
-            sum(map(mul, row, x)) + g0 * yp + g1 * y_dev
+            dot(row, x) + g0 * yp + g1 * y_dev
             for row, g0, g1 in zip(self._phi, self._gam_y0, self._gam_y1, strict=True)
         ]
         self.y_prev = y_dev
@@ -240,9 +264,9 @@ class GradientEstimator:
             pp = f0 * f0 + f1 * f1 + f2 * f2
             pgp = g0 * f0 * f0 + g1 * f1 * f1 + g2 * f2 * f2
         else:
-            z = y_dev - sum(map(mul, self.lam, xi_y))
+            z = y_dev - dot(self.lam, xi_y)
             phi = self.xi_u[self._ib :] + [-v for v in xi_y]
-            pred = sum(map(mul, th, phi))
+            pred = dot(th, phi)
             pp = 0.0
             pgp = 0.0
             for p, g in zip(phi, gain, strict=True):
