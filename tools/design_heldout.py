@@ -34,7 +34,7 @@ def main(name: str) -> int:
     out: dict = {"set": str(HELDOUT_SET.relative_to(REPO)), "candidate": name, "ctrl": ctrl, "groups": {}}
     for gname, group in (("actuator group", act_group), ("representative", rep)):
         for a in acts:
-            rows = []
+            rows: list[dict[str, float] | None] = []
             for s in group:
                 b = table[f"{s.name}/{a}"].get("lq_fixed")
                 if b is None or "error" in b:
