@@ -18,10 +18,10 @@ import math
 import numpy as np
 import pytest
 
-from tests.native_support import NativeController, replay
+from tests.native_support import OUTPUTS, NativeController, replay
 
-TRIPS = 10  # column of supervisor_trips in the replay outputs (tests.native_support.OUTPUTS)
-ACTIVE = 9
+TRIPS = OUTPUTS.index("supervisor_trips")  # columns of the replay outputs
+ACTIVE = OUTPUTS.index("supervisor_active")
 
 
 def _assert_bitwise(values, y, acc, tau, label, vel=None, rate=None):

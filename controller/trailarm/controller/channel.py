@@ -26,11 +26,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .linalg import dot
 from .lq import LqGainScheduler, build, e_system_vectors, poly_power
 from .model import GradientEstimator, projection_bounds
 from .observer import ObserverBank, steady_state_direction
 from .params import AlqParams
 from .reference import AnchoredReference, ReferenceCalculator
+from .ride import RidePath
 from .supervisor import Supervisor
 
 __all__ = ["AlqChannel", "AlqChannelState"]
@@ -104,6 +106,10 @@ class AlqChannel:
         self._tau_lim = 0.0 if p.mode == "passive" else p.tau_max
         self._switching = p.mode == "alq"
         self._skyhook = p.mode == "skyhook"
+        self._ride_only = p.mode == "ride"
+        self._ride = (RidePath(p.ride_gain, p.ride_cutoff, p.velocity_cutoff, p.hf_cutoff, p.dt, p.arm_length,
+                               p.ride_cancel, p.strut_lever, p.strut_c1, p.strut_c2_bump, p.strut_c2_reb)
+                      if p.ride_active else None)
         self._anchored = p.reference_form == "anchored"
         self._aref = (AnchoredReference(p.r_min, p.r_max, p.r_init, p.velocity_gain, p.velocity_cutoff,
                                         p.anchor_cutoff, p.dt, hf_cutoff=p.hf_cutoff) if self._anchored else None)
@@ -154,6 +160,8 @@ class AlqChannel:
         self._ref.reset(0.0)
         if self._aref is not None:
             self._aref.reset(y0)
+        if self._ride is not None:
+            self._ride.reset(y0)
         if self._sup is not None:
             self._sup.reset()
         self._u_base = p.tau0
@@ -222,6 +230,12 @@ class AlqChannel:
         r_ext = None if reference is None else _check_finite("reference", reference)
         if self._skyhook:
             return self._skyhook_step(y, body_velocity, arm_rate)
+        u_app = u_prev  # the whole applied torque (the supervisor and the rate window act on the whole command)
+        ride = self._ride
+        if ride is not None:
+            if self._ride_only:
+                return self._ride_step(y, acc)
+            u_prev -= ride.torque  # the servo's read-back: the applied torque less the ride torque commanded
 
         q1 = self._q1
         us = self._u_scale
@@ -258,9 +272,12 @@ class AlqChannel:
                 nb = self._nb
                 a_rows = ((-theta[nb], 1.0, 0.0), (-theta[nb + 1], 0.0, 1.0), (0.0, 0.0, 0.0))
                 lq.update(a_rows, self._b_hat)
-            else:
-                a_hat, b_hat, _ = build(theta, self._n, self._m, q1, self._a_star)
-                lq.update(a_hat, b_hat)
+            else:  # general order: Â = [−θ̂1 | I; 0] as rows of plain floats (alq_channel.c a_hat_rows)
+                nb = self._nb
+                n = self._n
+                a_gen = [[-theta[nb + i]] + [1.0 if j == i else 0.0 for j in range(n)] for i in range(n)]
+                a_gen.append([0.0] * (n + 1))
+                lq.update(a_gen, self._b_hat)
         # 5. reference switching (step 7)
         switched = False
         if self._switching and abs(r - self._r_prev) > self.params.ref_change_tol:
@@ -270,19 +287,25 @@ class AlqChannel:
         if self._n == 2:
             k0, k1, k2 = lq.k_list
             x0, x1, x2 = bank.x_hat
-            u_bar = -(0.0 + k0 * x0 + k1 * x1 + k2 * x2)  # = -sum(...) of the general branch
+            u_bar = -(0.0 + k0 * x0 + k1 * x1 + k2 * x2)  # = -dot(...) of the general branch
+        elif self._n == 4:  # N = 5 unrolled (the same operations as dot())
+            k0, k1, k2, k3, k4 = lq.k_list
+            x0, x1, x2, x3, x4 = bank.x_hat
+            u_bar = -(0.0 + k0 * x0 + k1 * x1 + k2 * x2 + k3 * x3 + k4 * x4)
         else:
-            u_bar = -sum(k * x for k, x in zip(lq.k_list, bank.x_hat, strict=True))
+            u_bar = -dot(lq.k_list, bank.x_hat)
         tau_unsat = (u_bar + q1 * self._w) * us
         self._u_base = u_prev
         if self._governor and switched and r_ext is None:
             r, u_bar, tau_unsat = self._govern(r, u_bar, tau_unsat, lq.k_list)
+        if ride is not None:
+            tau_unsat += ride.update(y, acc)
         req = tau_unsat
         if self._sup is not None:  # issue 18 item 4: fail-soft supervisor (controller/supervisor.py)
-            req = self._sup.step(tau_unsat, self._tau_prev, u_prev, (y - self._y_prev) / self._dt)
+            req = self._sup.step(tau_unsat, self._tau_prev, u_app, (y - self._y_prev) / self._dt)
         if self._rate:  # issue 18 item 3: the command stays within reach of the applied torque
-            lo = u_prev - self._rate_d
-            hi = u_prev + self._rate_d
+            lo = u_app - self._rate_d
+            hi = u_app + self._rate_d
             req = lo if req < lo else (hi if req > hi else req)
         lim = self._tau_lim
         tau = lim if req > lim else (-lim if req < -lim else req)
@@ -318,7 +341,7 @@ class AlqChannel:
         w_term = self._q1 * self._w
         delta = 1e-3 if r + 1e-3 <= self.params.r_max else -1e-3
         x2 = bank.interpolate(r + delta)
-        tau2 = (-sum(ki * xi for ki, xi in zip(k, x2, strict=True)) + w_term) * us
+        tau2 = (-dot(k, x2) + w_term) * us
         slope = (tau2 - tau_r) / delta
         if not abs(slope) > 1e-9 * (abs(tau_r) + 1.0):
             return r, u_bar, tau_r
@@ -326,7 +349,7 @@ class AlqChannel:
         r_new = self._clip_ref(r + (target - tau_r) / slope)
         x_new = bank.interpolate(r_new)
         bank.x_hat = x_new
-        u_new = -sum(ki * xi for ki, xi in zip(k, x_new, strict=True))
+        u_new = -dot(k, x_new)
         return r_new, u_new, (u_new + w_term) * us
 
     def _skyhook_step(self, y: float, v_body: float, arm_rate: float) -> float:
@@ -340,6 +363,18 @@ class AlqChannel:
             ldot = lever * w
             c2 = p.strut_c2_reb if ldot > 0.0 else p.strut_c2_bump
             tau += (p.strut_c1 + c2 * abs(ldot)) * ldot * lever
+        lim = self._tau_lim
+        self.tau_unsat = tau
+        tau = lim if tau > lim else (-lim if tau < -lim else tau)
+        self.step_index += 1
+        self._y_prev = y
+        self._tau_prev = tau
+        self.tau_cmd = tau
+        return tau
+
+    def _ride_step(self, y: float, acc: float) -> float:
+        """Mode ``"ride"``: the band-limited ride path alone (controller/ride.py), clipped to ±tau_max."""
+        tau = self._ride.update(y, acc) if self._ride is not None else 0.0
         lim = self._tau_lim
         self.tau_unsat = tau
         tau = lim if tau > lim else (-lim if tau < -lim else tau)
@@ -440,6 +475,8 @@ class AlqChannel:
             "step_index": self.step_index,
             "aref": None if self._aref is None else (list(self._aref.stages), self._aref.started,
                                                      self._aref.velocity),
+            "ride": None if self._ride is None else (list(self._ride.stages), self._ride.started,
+                                                     self._ride.velocity, self._ride.torque),
             "u_base": self._u_base,
             "sup": None if self._sup is None else self._sup.get_state(),
         }
@@ -472,6 +509,12 @@ class AlqChannel:
             self._aref.stages = [float(x) for x in stages]
             self._aref.started = bool(started)
             self._aref.velocity = float(vel)
+        if self._ride is not None and d.get("ride") is not None:
+            stages, started, vel, torque = d["ride"]
+            self._ride.stages = [float(x) for x in stages]
+            self._ride.started = bool(started)
+            self._ride.velocity = float(vel)
+            self._ride.torque = float(torque)
         self._u_base = float(d.get("u_base", self.params.tau0))
         if self._sup is not None and d.get("sup") is not None:
             self._sup.set_state(d["sup"])

@@ -16,7 +16,7 @@ from .supervisor import check_supervisor_params
 
 __all__ = ["AlqParams", "DEFAULT_THETA0", "MODES", "GAIN_UPDATES", "REFERENCE_FORMS"]
 
-MODES = ("alq", "ordinary_alq", "passive", "skyhook")
+MODES = ("alq", "ordinary_alq", "passive", "skyhook", "ride")
 REFERENCE_FORMS = ("eq4", "anchored")
 GAIN_UPDATES = ("are", "newton")
 
@@ -121,6 +121,17 @@ class AlqParams:
         Strut-damping cancellation of the skyhook mode: lever ``dl/da`` [m/rad] at the design angle and the strut's
         bleed [N s/m] and orifice [N s²/m²] coefficients; the passive damping torque ``(c1 + c2|l̇|) l̇ · l'`` with
         ``l̇ = l' ȧ`` is added back (0 = no cancellation).
+    ride_gain : float
+        Band-limited ride path (:class:`controller.ride.RidePath`, issue 18): sky-hook rate c [N s/m] on the channel's
+        own body-velocity estimate (the anchored form's ``s/(s + w_v)^2`` of the acceleration, ``velocity_cutoff``).
+        0 (default) with ``ride_cancel = 0``: no ride path (bit for bit the channel without it). In the ALQ modes the
+        ride torque is added to the servo's command (the servo's read-back excludes it); ``mode = "ride"``: the ride
+        path alone (no servo).
+    ride_cutoff : float
+        Corner of the ride path's 2nd-order roll-off (two first-order sections) and of its arm-rate filter [Hz].
+    ride_cancel : float
+        Fraction in [0, 1] of the strut's passive damping torque (``strut_lever``, ``strut_c1``, ``strut_c2_*``) that
+        the ride path adds back, through the same roll-off (cancellation below the ride band only).
     tau_rate_max : float
         Torque-rate limit known to the law [N m/s] (``inf`` = off, issue 18 item 3): the command stays within
         ``±tau_rate_max·dt`` of the torque applied over the last interval (the measured one, else the last command),
@@ -187,6 +198,14 @@ class AlqParams:
     strut_c1: float = 0.0
     strut_c2_bump: float = 0.0
     strut_c2_reb: float = 0.0
+    ride_gain: float = 0.0
+    ride_cutoff: float = 2.0
+    ride_cancel: float = 0.0
+
+    @property
+    def ride_active(self) -> bool:
+        """The ride path runs (``mode = "ride"``, or a non-zero ``ride_gain`` / ``ride_cancel``)."""
+        return self.mode == "ride" or self.ride_gain != 0.0 or self.ride_cancel != 0.0
     # issue 18 items 3-4: constraint handling and the fail-soft supervisor (controller/supervisor.py)
     tau_rate_max: float = math.inf
     supervisor: bool = False
@@ -214,6 +233,12 @@ class AlqParams:
             nonnegative("AlqParams", name, getattr(self, name))
         positive("AlqParams", "arm_length", self.arm_length, "m")
         finite("AlqParams", "strut_lever", self.strut_lever)
+        nonnegative("AlqParams", "ride_gain", self.ride_gain)
+        positive("AlqParams", "ride_cutoff", self.ride_cutoff, "Hz")
+        nonnegative("AlqParams", "ride_cancel", self.ride_cancel)
+        if self.ride_cancel > 1.0:
+            raise ParameterError(f"AlqParams.ride_cancel must be in [0, 1] (a fraction of the strut's passive damping; "
+                                 f"got {self.ride_cancel})")
         if self.mode not in MODES:
             raise ParameterError(f"AlqParams.mode must be one of {MODES} (got {self.mode!r})")
         if self.gain_update not in GAIN_UPDATES:

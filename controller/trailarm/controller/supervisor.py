@@ -24,7 +24,8 @@ State machine, with hysteresis: *engaged* → a trip (any detector above its thr
 ``supervisor_dissipative``, ``τ`` when it opposes the arm rate (``τ·ȧ < 0``) else 0. After ``supervisor_hold``
 seconds, and once every detector is below ``supervisor_release`` × its threshold, it re-engages: ``g`` rises back
 to 1 in ``supervisor_fade``. Every further trip multiplies the hold by ``supervisor_backoff`` (a channel that keeps
-tripping stays off longer: ``hold · backoff^(trips − 1)``). The channel clips the blended request (torque and rate limits) as it clips its own.
+tripping stays off longer: ``hold · backoff^(trips − 1)``). The channel clips the blended request (torque and
+rate limits) as it clips its own.
 
 Everything is plain float arithmetic in a fixed order, ported operation for operation to ``native/alq_supervisor.c``.
 """

@@ -5,7 +5,10 @@ outputs (components earlier in the order have already stepped, so the value is a
 its inputs, ``fmi2DoStep(t_n, h)``, get its outputs. *Jacobi*: transfer all connections from the outputs at t_n, set
 all inputs, step all components, get all outputs: one step of delay per coupling. Time is the integer step counter
 ``master.n`` (``t_n = t0 + n*h``, never accumulated); after each step every observer's ``on_step(n, t, master)`` runs
-and a stop request (``master.stop_requested``) ends the loop at that step boundary.
+and a stop request (``master.stop_requested``) ends the loop at that step boundary. (With the C step library,
+Gauss-Seidel may run the steps between two observer calls as one batch in C, :class:`.native_step.Batch`: only when
+every observer declares with ``next_step`` that ``on_step`` does nothing in between, and with the every-step
+recorders' rows written from C, so observers and results are the same.)
 
 Both loops resolve everything once -- FMPy's raw function pointers, the value-reference blocks into the buses, the
 transfers -- into tuples of locals, and then per step only index, call and compare: no attribute look-up on an FMU
@@ -158,11 +161,31 @@ def gauss_seidel(master: Stepped, slots: list[Slot], buses: Mapping[str, ctypes.
 
 
 def _gauss_seidel_native(master: Stepped, native: Any, observers: list[Any], n_end: int) -> None:
-    """gauss_seidel's loop with the per-step body in C (cosim/native_step.py)."""
+    """gauss_seidel's loop with the per-step body in C (cosim/native_step.py); batches of steps in one C call when
+    the observers allow it (native_step.Batch)."""
     step, ctx, ref = native.fn, native.ctx, native.ctx_ref
     on_step = [o.on_step for o in observers]
     t0, h = master.start_time, master.step_size
-    ctx.h = h
+    ctx.h, ctx.t0 = h, t0
+    batch = native.batch(observers)
+    if batch is not None:
+        n = master.n
+        while n < n_end:
+            nb = batch.end(n, n_end)
+            st = batch(n, nb)
+            if st:
+                master.n = n = ctx.n
+                slot, name, after = native.failure()
+                if after:
+                    fail(slot, name, st, t0 + (n + 1) * h, n + 1)
+                fail(slot, name, st, t0 + n * h, n)
+            master.n = n = nb
+            t1 = t0 + n * h
+            for cb in on_step:
+                cb(n, t1, master)
+            if master.stop_requested is not None:
+                return
+        return
     for n in range(master.n, n_end):
         t = t0 + n * h
         ctx.t = t

@@ -62,21 +62,35 @@
     X(53, lq_gain_2, Real, output)                                                                                   \
     X(54, lq_gain_3, Real, output)                                                                                   \
     X(55, estimation_error, Real, output)                                                                            \
-    X(56, tau_rate_max, Real, parameter)                                                                             \
-    X(57, supervisor_power, Real, parameter)                                                                         \
-    X(58, supervisor_tracking, Real, parameter)                                                                      \
-    X(59, supervisor_duty, Real, parameter)                                                                          \
-    X(60, supervisor_window, Real, parameter)                                                                        \
-    X(61, supervisor_release, Real, parameter)                                                                       \
-    X(62, supervisor_fade, Real, parameter)                                                                          \
-    X(63, supervisor_hold, Real, parameter)                                                                          \
-    X(64, supervisor_backoff, Real, parameter)                                                                       \
-    X(65, supervisor, Boolean, parameter)                                                                            \
-    X(66, supervisor_dissipative, Boolean, parameter)                                                                \
-    X(67, supervisor_active, Real, output)                                                                           \
-    X(68, supervisor_trips, Real, output)
+    X(56, model_n, Integer, parameter)                                                                               \
+    X(57, model_m, Integer, parameter)                                                                               \
+    X(58, theta0_b1, Real, parameter)                                                                                \
+    X(59, theta0_b2, Real, parameter)                                                                                \
+    X(60, theta0_b3, Real, parameter)                                                                                \
+    X(61, theta0_a2, Real, parameter)                                                                                \
+    X(62, theta0_a3, Real, parameter)                                                                                \
+    X(63, theta_hat_b1, Real, output)                                                                                \
+    X(64, theta_hat_b2, Real, output)                                                                                \
+    X(65, theta_hat_b3, Real, output)                                                                                \
+    X(66, theta_hat_a2, Real, output)                                                                                \
+    X(67, theta_hat_a3, Real, output)                                                                                \
+    X(68, lq_gain_4, Real, output)                                                                                   \
+    X(69, lq_gain_5, Real, output)                                                                                   \
+    X(70, tau_rate_max, Real, parameter)                                                                             \
+    X(71, supervisor_power, Real, parameter)                                                                         \
+    X(72, supervisor_tracking, Real, parameter)                                                                      \
+    X(73, supervisor_duty, Real, parameter)                                                                          \
+    X(74, supervisor_window, Real, parameter)                                                                        \
+    X(75, supervisor_release, Real, parameter)                                                                       \
+    X(76, supervisor_fade, Real, parameter)                                                                          \
+    X(77, supervisor_hold, Real, parameter)                                                                          \
+    X(78, supervisor_backoff, Real, parameter)                                                                       \
+    X(79, supervisor, Boolean, parameter)                                                                            \
+    X(80, supervisor_dissipative, Boolean, parameter)                                                                \
+    X(81, supervisor_active, Real, output)                                                                           \
+    X(82, supervisor_trips, Real, output)
 
-#define ALQ_FMU_NVARS 69
+#define ALQ_FMU_NVARS 83
 
 #define ALQ_VR_ENUM(vr, name, type, causality) VR_##name = vr,
 enum { ALQ_FMU_VARIABLES(ALQ_VR_ENUM) VR_COUNT_ };
@@ -89,7 +103,9 @@ enum { ALQ_FMU_VARIABLES(ALQ_VR_ENUM) VR_COUNT_ };
     R(anchor_cutoff, real, 0.0, HUGE_VAL)                                                                            \
     R(torque_scale, real, 0.0, HUGE_VAL)                                                                             \
     R(tau_max, real, 0.0, HUGE_VAL)                                                                                  \
-    R(gain_update_steps, integer, 1, 2147483647)
+    R(gain_update_steps, integer, 1, 2147483647)                                                                     \
+    R(model_n, integer, 1, 4)                                                                                        \
+    R(model_m, integer, 0, 3)
 
 /* "no limit" stand-in of fmus/layer.py (UNLIMITED): tau_max values >= this mean an ideal actuator */
 #define ALQ_FMU_UNLIMITED 1e30
