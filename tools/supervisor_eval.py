@@ -99,7 +99,8 @@ def trips(args) -> dict[str, Any]:
     scenarios = list(sset.scenarios)
     sup = {"supervisor": True, "supervisor_tracking": args.tracking, "supervisor_power": args.power,
            "supervisor_duty": args.duty, "supervisor_window": args.window, "supervisor_fade": args.fade,
-           "supervisor_hold": args.hold, "supervisor_backoff": args.backoff}
+           "supervisor_hold": args.hold, "supervisor_backoff": args.backoff,
+           "supervisor_dissipative": args.dissipative}
     if args.rate:
         sup["tau_rate_max"] = args.rate
     passive = run_jobs(jobs_for(scenarios, ("passive",), sset.actuators))
@@ -146,6 +147,7 @@ def main(argv=None) -> int:
     ap.add_argument("--fade", type=float, default=None, help="supervisor_fade [s]")
     ap.add_argument("--hold", type=float, default=None, help="supervisor_hold [s]")
     ap.add_argument("--backoff", type=float, default=None, help="supervisor_backoff")
+    ap.add_argument("--dissipative", action="store_true", help="dissipative-only fallback")
     ap.add_argument("--settings", default=",".join(SETTINGS), help="comma-separated settings")
     ap.add_argument("--skip-off", action="store_true", help="run the supervisor-on rows only")
     ap.add_argument("--tag", default="", help="suffix of the output file")
