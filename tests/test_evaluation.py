@@ -59,7 +59,7 @@ def test_heldout_covers_the_issue_list(sets):
     assert max(s.realism.get("acc_bias", 0.0) for s in sc) == 0.5
     assert min(s.realism.get("acc_bias", 0.0) for s in sc) == -0.5
     assert any(s.coupling == "jacobi" for s in sc)
-    assert set(h.actuators) == {"limited_5kNm", "ideal"}
+    assert set(h.actuators) == {"limited_5kNm", "ideal", "nominal_real"}
     assert 5 <= len(h.representative) <= 20
 
 

@@ -164,11 +164,12 @@ REPRESENTATIVE = [
 ]
 
 
-def write(path: Path, name: str, description: str, scenarios: list[dict], representative=None) -> None:
+def write(path: Path, name: str, description: str, scenarios: list[dict], representative=None,
+          actuators=("limited_5kNm", "ideal")) -> None:
     lines = [f"# {name} scenario set (issue 10) -- the definition; docs/evaluation.md. Written by "
              "tools/make_eval_sets.py.", "",
              f'name = "{name}"', f'description = "{description}"',
-             'actuators = ["limited_5kNm", "ideal"]',
+             'actuators = [' + ", ".join(f'"{a}"' for a in actuators) + ']',
              'road_mode = "space"  # bump/ramp/sine: the fixed spatial profiles of eqs. 11-13 (as the report)']
     if representative:
         lines.append("# the representative subset that `trailarm report` runs (10-minute budget)")
@@ -184,8 +185,9 @@ def write(path: Path, name: str, description: str, scenarios: list[dict], repres
 def main() -> None:
     write(SETS / "tuning.toml", "tuning", "the only scenarios any tuning may use (controller, skyhook gain, passive "
           "damping)", tuning())
+    # the held-out set also runs the nominal real actuator (issue 18: 5 kN.m, lag 15 ms, 200 kN.m/s, 1 ms delay)
     write(SETS / "heldout.toml", "heldout", "scenarios kept out of every tuning run; evidence only", heldout(),
-          REPRESENTATIVE)
+          REPRESENTATIVE, actuators=("limited_5kNm", "ideal", "nominal_real"))
 
 
 if __name__ == "__main__":

@@ -64,6 +64,8 @@ def spec_text(sset: ev.ScenarioSet, scenarios, system: str, baselines=None) -> s
         f"# Generated from {sset.path.relative_to(REPO)} by tools/make_heldout_spec.py -- do not edit; regenerate.",
         f"# {len(scenarios)} scenarios x {len(baseline_cases(sset.actuators, baselines))} baseline/actuator cases "
         f"= {len(scenarios) * len(baseline_cases(sset.actuators, baselines))} runs.",
+        "# An actuator's realism parameters (study.cases.ACTUATOR_REALISM, e.g. nominal_real) win over a scenario's of",
+        "# the same name: such runs repeat the scenario's road with that actuator (the evaluation leaves them out).",
         f'description = "held-out set {sset.name}: every scenario with every baseline (evidence only, never tuning)"',
         f'system = "{system}"',
         "stop_time = 6.0  # each scenario case sets its own",

@@ -41,6 +41,12 @@ time, ``InitializeSolverInitialConditions``, ``SolveSteps``, copy the state to t
 initial state is the engine's own static equilibrium (Exudyn's static solver, system-wide numerical Jacobian),
 not the design state of :mod:`.vehicle`.
 
+Actuator (issue 18): the realism parameters ``actuator_lag``, ``actuator_rate_max`` and ``actuator_delay`` of
+:class:`.realism.Realism` act between the saturated command and the applied torque exactly as in
+:class:`.vehicle.Vehicle` -- the same :class:`.realism.Actuator` object, stepped once per communication step, its
+step-mean torque held over the step.  The other realism parameters (sensors, plant variations) are not modelled
+here and are refused.
+
 ``exudyn`` is imported lazily (constructing a model needs it; importing this module does not).
 """
 
@@ -56,6 +62,7 @@ import numpy as np
 from ..errors import TrailarmError
 from ..validate import nonnegative, positive
 from .elements import StrutVolumeError, saturate, stop_torque, strut_force, tyre_force
+from .realism import Actuator, Realism
 from .roads import FlatRoad, axle_delays
 from .vehicle import ARM_CORNERS, CORNERS
 from .vehicle import OUTPUT_UNITS as _VEHICLE_UNITS
@@ -76,7 +83,7 @@ OUTPUT_NAMES: tuple[str, ...] = tuple(
     + [f"p_{c}" for c in ARM_CORNERS] + [f"stroke_{c}" for c in ARM_CORNERS] + [f"tau_app_{c}" for c in ARM_CORNERS]
     + [f"power_{c}" for c in ARM_CORNERS] + [f"road_{c}" for c in CORNERS] + ["driver_z", "crew_z"]
     # the controllers' inputs of vehicle.ssp (issue 10): true hull velocity above each active wheel (skyhook), and
-    # the measured signals, which equal the true ones here (this model has no sensor or actuator realism)
+    # the measured signals, which equal the true ones here (this model has no sensor realism)
     + [f"vel_body_{c}" for c in ARM_CORNERS] + [f"a_meas_{c}" for c in ARM_CORNERS]
     + ["acc_meas_driver", "acc_meas_hull_mid"]
 )
@@ -167,6 +174,9 @@ class ExudynVehicle:
     static_guess_dz : float, optional
         Start Exudyn's static solver from the design configuration moved vertically by this much [m] (|dz| < 0.1;
         cross-validation: the engine must find the equilibrium itself).
+    realism : Realism, optional
+        Actuator realism (``actuator_lag``, ``actuator_rate_max``, ``actuator_delay``; the module docstring); the
+        sensor and plant-variation fields must keep their defaults.  Default: the ideal actuator.
 
     Attributes
     ----------
@@ -188,7 +198,19 @@ class ExudynVehicle:
 
     def __init__(self, params: VehicleParams | None = None, road: Any = None, speed: float | None = None,
                  rear: RearGeometry | None = None, h: float = 1e-3, spectral_radius: float = 0.9,
-                 static_guess_dz: float = 0.0) -> None:
+                 static_guess_dz: float = 0.0, realism: Realism | None = None) -> None:
+        if realism is None:
+            realism = Realism()
+        if not isinstance(realism, Realism):
+            raise ValueError(f"ExudynVehicle.realism must be a plant.realism.Realism (got {realism!r})")
+        if not (realism.ideal_sensors and realism.nominal_plant and realism.acc_noise_rms == 0.0):
+            extra = sorted(k for k, v in realism.as_dict().items()
+                           if not k.startswith("actuator_") and k not in ("sensor_seed", "payload_x")
+                           and v != getattr(Realism(), k))
+            raise ValueError(f"ExudynVehicle models the actuator realism only (actuator_lag, actuator_rate_max, "
+                             f"actuator_delay); remove {extra} or use plant.vehicle.Vehicle")
+        self.realism = realism
+        self._actuator = None if realism.ideal_actuator else Actuator(4, realism)
         if params is None:
             params = VehicleParams()
         if not isinstance(params, VehicleParams):
@@ -583,6 +605,8 @@ class ExudynVehicle:
         mbs = self.mbs
         self._tau = [0.0, 0.0, 0.0, 0.0]
         self._tau_app = [0.0, 0.0, 0.0, 0.0]
+        if self._actuator is not None:
+            self._actuator.reset()
         cfg = exu.ConfigurationType
         mbs.systemData.SetSystemState(systemStateList=self._static_state, configuration=cfg.Initial)
         mbs.systemData.SetODE2Coordinates_tt(coordinates=np.zeros(len(self._static_state[0])),
@@ -654,7 +678,11 @@ class ExudynVehicle:
         if len(tau_cmd) != 4:
             raise ValueError(f"tau_cmd must hold 4 torques (FL, FR, ML, MR) [N m] (got {len(tau_cmd)})")
         tau = [saturate(float(v), self.params.tau_max) for v in tau_cmd]
-        self._tau = [float(v) for v in tau_cmd]
+        if self._actuator is not None:  # delay -> rate-limited lag, the step-mean torque (plant.realism.Actuator)
+            tau = self._actuator.apply(tau, dt)
+            self._tau = list(tau)  # within +-tau_max: the force elements' saturation leaves it unchanged
+        else:
+            self._tau = [float(v) for v in tau_cmd]
         self._tau_app = tau
         self._advance_engine(t, dt)
         self.t = t + dt
@@ -732,12 +760,12 @@ class ExudynVehicle:
         acc = np.array(sd.GetODE2Coordinates_tt(configuration=cfg), dtype=float).copy()
         cache = tuple(None if c is None else tuple(tuple(x) for x in c) for c in self._cache)
         return (engine, acc, self.t, tuple(self._tau), tuple(getattr(self, "_tau_app", (0.0,) * 4)),
-                dict(self._outputs), cache)
+                dict(self._outputs), cache, None if self._actuator is None else self._actuator.get_state())
 
     def set_state(self, state: tuple) -> None:
         """Restore a snapshot of :meth:`get_state` (of a model with the same parameters and road)."""
         try:
-            engine, acc, t, tau, tau_app, outputs, cache = state
+            engine, acc, t, tau, tau_app, outputs, cache, act = state
         except (TypeError, ValueError):
             raise ValueError("ExudynVehicle.set_state: expected a snapshot of ExudynVehicle.get_state()") from None
         if len(engine) != len(self._static_state) or len(engine[0]) != len(self._static_state[0]):
@@ -757,6 +785,8 @@ class ExudynVehicle:
         self._outputs = dict(outputs)
         self._cache[:] = [None if c is None else tuple(list(x) if isinstance(x, tuple) and len(x) == 3 else x
                                                        for x in c) for c in cache]
+        if self._actuator is not None and act is not None:
+            self._actuator.set_state(act)
 
     # ------------------------------------------------------------------------------------------------ outputs
     def _hull_pose(self) -> tuple[float, float, float, float, float]:

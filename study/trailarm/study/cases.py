@@ -1,5 +1,13 @@
 """The paper's road cases (control-spec §5.1, §6), the actuator variants and the report's ride signals.
 
+Actuators (:data:`ACTUATORS`: name -> torque limit ``tau_max`` [N m]; :data:`ACTUATOR_REALISM`: name -> the Vehicle
+actuator realism parameters of ``plant/realism.py`` it sets besides the limit):
+
+* ``ideal``: no limit, no dynamics (the paper's simulations);
+* ``limited_5kNm``: ``tau_max = 5 kN.m``, no dynamics;
+* ``nominal_real``: the nominal real actuator of issue 18: 5 kN.m, first-order lag 15 ms, torque-rate limit
+  200 kN.m/s, transport delay 1 ms (one 1 ms step) -- a hydraulic or electromechanical actuator of this size.
+
 Shared by the report (:mod:`trailarm.study.report`) and its plots (:mod:`trailarm.study.plots`).
 """
 
@@ -37,7 +45,15 @@ CASES: dict[str, Case] = {
     "sine_70": Case("sine_70", "sine", V70, 12.0, "sinusoid (eq. 13), h = 0.04 m, 70 km/h", (48.57, 73.97), None,
                     "Figs. 24-26"),
 }
-ACTUATORS: dict[str, float] = {"ideal": UNLIMITED, "limited_5kNm": 5000.0}
+ACTUATORS: dict[str, float] = {"ideal": UNLIMITED, "limited_5kNm": 5000.0, "nominal_real": 5000.0}
+#: actuator -> the plant's actuator realism parameters (plant.realism.Realism names, SI) it sets; {} = none
+ACTUATOR_REALISM: dict[str, dict[str, float]] = {
+    "ideal": {},
+    "limited_5kNm": {},
+    "nominal_real": {"actuator_lag": 0.015, "actuator_rate_max": 200.0e3, "actuator_delay": 0.001},
+}
+#: the actuators of the report before issue 18 (the paper's two: ideal and 5 kN.m)
+PAPER_ACTUATORS: tuple[str, ...] = ("ideal", "limited_5kNm")
 #: report signal -> (vehicle output, ISO 2631-1 weighting, multiplying factor k)
 SIGNALS: dict[str, tuple[str, str, float]] = {
     "heave": ("acc_heave", "Wk", 1.0),
@@ -48,7 +64,8 @@ SIGNALS: dict[str, tuple[str, str, float]] = {
 
 
 def run_parameters(case: Case, actuator: str, mode: str) -> dict[str, object]:
-    """Master parameter overrides of one run (component.variable -> value)."""
+    """Master parameter overrides of one run (component.variable -> value); the actuator's realism parameters
+    (:data:`ACTUATOR_REALISM`) go to the vehicle."""
     tau = ACTUATORS[actuator]
     params: dict[str, object] = {
         "vehicle.road_kind": case.road_kind,
@@ -57,6 +74,8 @@ def run_parameters(case: Case, actuator: str, mode: str) -> dict[str, object]:
         "vehicle.road_h": 0.04,
         "vehicle.tau_max": tau,
     }
+    for k, v in ACTUATOR_REALISM[actuator].items():
+        params[f"vehicle.{k}"] = v
     for c in CORNERS:
         params[f"ctrl_{c}.mode"] = mode
         params[f"ctrl_{c}.tau_max"] = tau

@@ -25,7 +25,17 @@ from pathlib import Path
 
 import numpy as np
 
-from trailarm.study.cases import ACTUATORS, CASES, CORNERS, SIGNALS, V25, V70, Case, run_parameters  # noqa: F401
+from trailarm.study.cases import (  # noqa: F401
+    ACTUATOR_REALISM,
+    ACTUATORS,
+    CASES,
+    CORNERS,
+    SIGNALS,
+    V25,
+    V70,
+    Case,
+    run_parameters,
+)
 from trailarm.study.errors import MissingInputError, RunFailedError, UsageError
 from trailarm.study.paths import BUILD, REPO
 from trailarm.study.systems import preferred
@@ -35,6 +45,15 @@ VEHICLE_SSP = preferred(BUILD / "ssp" / "vehicle.ssp")  # vehicle_all_native.ssp
 
 METRICS = ("weighted_rms", "peak_weighted", "peak", "vdv", "mtvv")
 MODES = ("passive", "alq")
+#: the stability probe of each actuator column (issue 18): the report's ALQ on a 5 mm bump at 25 km/h (a small,
+#: transient input), 8 s; the loop settles when the torque RMS over the last TAIL_S is at most PROBE_SETTLED of the
+#: peak torque (stable loops: <= 2 %; a limit cycle bounded only by the actuator's limits: 60-80 %)
+PROBE = Case("probe_bump_h005_v25", "bump", V25, 8.0, "stability probe: bump h = 0.005 m, 25 km/h",
+             (math.nan, math.nan))
+PROBE_H = 0.005
+PROBE_SETTLED = 0.10
+#: end window of a run for the torque that remains [s]
+TAIL_S = 2.0
 
 #: recorded vehicle outputs (column name in the run CSV = the vehicle output name)
 VEHICLE_COLUMNS = (
@@ -82,6 +101,13 @@ def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int 
     jobs = [{"run_id": f"{c}-{a}-{m}", "ssp_path": str(VEHICLE_SSP), "ssp_sha": sha, "stop_time": CASES[c].stop_time,
              "params": {**run_parameters(CASES[c], a, m), **(params or {})}, "metrics": [], "record": names,
              "timeout": None} for c, a, m in keys]
+    # the stability probe of every actuator column (same system, same parameters, a 5 mm bump): does the loop settle?
+    keys += [(PROBE.name, a, "alq") for a in actuators]
+    jobs += [{"run_id": f"{PROBE.name}-{a}-alq", "ssp_path": str(VEHICLE_SSP), "ssp_sha": sha,
+              "stop_time": PROBE.stop_time,
+              "params": {**run_parameters(PROBE, a, "alq"), "vehicle.road_h": PROBE_H, **(params or {})},
+              "metrics": [], "record": [f"vehicle.tau_app_{c}" for c in CORNERS], "timeout": None}
+             for a in actuators]
     workers = workers or min(len(jobs), os.cpu_count() or 1, 2)
     results: list[dict | None] = [None] * len(jobs)
     bar = None
@@ -94,7 +120,7 @@ def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int 
         c, a, m = keys[i]
         if result.get("status") != "completed":
             raise RunFailedError(f"run {c}/{a}/{m} {result.get('status')}: {result.get('error')}")
-        results[i] = _case_result(c, a, m, out_dir, result)
+        results[i] = _probe_result(a, result) if c == PROBE.name else _case_result(c, a, m, out_dir, result)
         if bar is not None:
             bar.update(1)
 
@@ -105,6 +131,23 @@ def run_all(cases: list[str], actuators: list[str], out_dir: Path, workers: int 
         if bar is not None:
             bar.close()
     return [r for r in results if r is not None]  # on_result fills every slot or raises
+
+
+def _tail_rms(columns: dict, step_size: float) -> float:
+    """RMS of the applied torque over the last :data:`TAIL_S` of a run, largest arm [N m]."""
+    n = max(1, int(round(TAIL_S / step_size)))
+    return float(max(np.sqrt(np.mean(np.asarray(columns[f"tau_app_{c}"])[-n:] ** 2)) for c in CORNERS))
+
+
+def _probe_result(actuator: str, result: dict) -> dict:
+    """The stability probe's verdict from its engine result (module constants :data:`PROBE`)."""
+    data = result["series"]["data"]
+    cols = {f"tau_app_{c}": np.asarray(data[f"vehicle.tau_app_{c}"], dtype=float) for c in CORNERS}
+    tail = _tail_rms(cols, float(result["step_size"]))
+    peak = float(max(np.max(np.abs(v)) for v in cols.values()))
+    return {"case": PROBE.name, "actuator": actuator, "mode": "alq", "probe": {
+        "settles": bool(tail <= PROBE_SETTLED * peak), "tail_tau_rms": tail, "max_abs_tau": peak,
+        "road": {"kind": PROBE.road_kind, "h": PROBE_H, "speed": PROBE.speed}, "stop_time": PROBE.stop_time}}
 
 
 def _case_result(case_name: str, actuator: str, mode: str, out_dir: Path, result: dict) -> dict:
@@ -128,6 +171,7 @@ def _case_result(case_name: str, actuator: str, mode: str, out_dir: Path, result
         "arm_min": float(min(np.min(columns[f"a_{c}"]) for c in CORNERS)),
         "arm_max": float(max(np.max(columns[f"a_{c}"]) for c in CORNERS)),
         "min_tyre_load": float(min(np.min(columns[f"tyre_{c}"]) for c in ("FL", "FR", "ML", "MR", "RL", "RR"))),
+        "tail_tau_rms": _tail_rms(columns, float(result["step_size"])),
         "wall_time_s": float(result["wall_time"]),
         "real_time_factor": float(result.get("real_time_factor") or math.nan),
         "step_size": float(result["step_size"]),
@@ -142,11 +186,15 @@ def assemble(results: list[dict]) -> dict:
     """The ride_report.json structure (issue #5): cases -> actuator -> signal -> metric -> passive/active/%."""
     from trailarm.study.ride import reduction_pct
 
-    by_key = {(r["case"], r["actuator"], r["mode"]): r for r in results}
+    probes = [r for r in results if "probe" in r]
+    by_key = {(r["case"], r["actuator"], r["mode"]): r for r in results if "probe" not in r}
+    acts = list(dict.fromkeys([a for _, a, _ in by_key] + [r["actuator"] for r in probes]))
     report: dict = {"revision": revision(), "cases": {}, "runs": {}, "summary": {}, "paper": {},
                     "settings": {"road_mode": "space", "road_h_m": 0.04, "rms_window": "whole run",
                                  "weightings": {s: {"weighting": w, "k": k} for s, (_, w, k) in SIGNALS.items()},
-                                 "ssp": _relative(str(VEHICLE_SSP))}}
+                                 "ssp": _relative(str(VEHICLE_SSP))},
+                    "actuators": {a: {"tau_max": ACTUATORS[a], **ACTUATOR_REALISM[a]} for a in acts},
+                    "stability": {r["actuator"]: r["probe"] for r in probes}}
     for (case, actuator, mode), r in by_key.items():
         if mode != "passive" or (case, actuator, "alq") not in by_key:
             continue
@@ -166,11 +214,43 @@ def assemble(results: list[dict]) -> dict:
     return report
 
 
+def actuator_text(actuator: str) -> str:
+    """``nominal real (5 kN.m, lag 15 ms, rate 200 kN.m/s, delay 1 ms)``: the name and what it sets."""
+    tau = ACTUATORS[actuator]
+    parts = [] if tau >= 1e29 else [f"{tau / 1e3:g} kN.m"]
+    r = ACTUATOR_REALISM[actuator]
+    if "actuator_lag" in r:
+        parts.append(f"lag {r['actuator_lag'] * 1e3:g} ms")
+    if "actuator_rate_max" in r:
+        parts.append(f"rate {r['actuator_rate_max'] / 1e3:g} kN.m/s")
+    if "actuator_delay" in r:
+        parts.append(f"delay {r['actuator_delay'] * 1e3:g} ms")
+    name = actuator.replace("_", " ")
+    return f"{name} ({', '.join(parts)})" if r else name
+
+
+def loop_text(report: dict, actuator: str) -> str:
+    """The stability probe's verdict of an actuator column, one line ('' without a probe)."""
+    p = report.get("stability", {}).get(actuator)
+    if p is None:
+        return ""
+    if p["settles"]:
+        return (f"loop: settles (probe: 5 mm bump, 25 km/h: torque RMS of the last {TAIL_S:g} s = "
+                f"{p['tail_tau_rms']:.0f} N.m, {100 * p['tail_tau_rms'] / max(p['max_abs_tau'], 1e-300):.0f} % of "
+                f"its peak)")
+    return (f"!! loop UNSTABLE with this actuator: the torque does not settle after a 5 mm bump (limit cycle, "
+            f"torque RMS of the last {TAIL_S:g} s = {p['tail_tau_rms']:.0f} N.m = "
+            f"{100 * p['tail_tau_rms'] / max(p['max_abs_tau'], 1e-300):.0f} % of its peak; bounded only by the "
+            f"actuator's limits)")
+
+
 def format_table(report: dict, case: str, actuator: str) -> str:
     """The paper-style table of one case (Figs. 12/18/22/25): weighted RMS and peaks, passive vs ALQ."""
     block = report["cases"][case][actuator]
     c = CASES[case]
-    lines = [f"{c.title} -- actuator: {actuator.replace('_', ' ')}  ([JL] {c.figure})"]
+    lines = [f"{c.title} -- actuator: {actuator_text(actuator)}  ([JL] {c.figure})"]
+    if loop_text(report, actuator).startswith("!!"):
+        lines.append(loop_text(report, actuator))
     head = f"{'signal':8s} {'metric':14s} {'passive':>10s} {'ALQ':>10s} {'reduction':>10s}"
     lines += [head, "-" * len(head)]
     units = {"heave": "m/s2", "pitch": "m/s2*", "driver": "m/s2", "crew": "m/s2"}
@@ -189,8 +269,32 @@ def format_table(report: dict, case: str, actuator: str) -> str:
     lines.append(f"ALQ: max |tau| {s['max_abs_tau_app'] / 1e3:.2f} kN.m, "
                  f"arm angle {s['arm_min']:.3f}..{s['arm_max']:.3f} rad, "
                  f"min tyre load {s['min_tyre_load'] / 1e3:.1f} kN, {s['real_time_factor']:.1f}x real time")
+    if "tail_tau_rms" in s:
+        lines.append(f"ALQ torque RMS over the last {TAIL_S:g} s: {s['tail_tau_rms']:.0f} N.m")
     lines.append(f"{units['pitch']}: pitch is We-weighted rad/s2 times k = 0.40 m/rad; RMS window = whole run "
                  f"({c.stop_time:g} s)")
+    return "\n".join(lines)
+
+
+def format_actuators(report: dict, signals: tuple[str, ...] = ("heave", "pitch", "driver", "crew")) -> str:
+    """Every case, every actuator column side by side: the passive weighted RMS, the ALQ's and its reduction, and
+    the stability probe's verdict of each column."""
+    acts = list(report.get("actuators") or {a for by in report["cases"].values() for a in by})
+    head = f"{'case':8s} {'signal':7s} {'passive':>8s}" + "".join(f" {a.replace('_', ' '):>21s}" for a in acts)
+    lines = ["weighted RMS [m/s2; pitch: We-weighted rad/s2 x 0.40 m/rad], ALQ / reduction vs passive, per actuator",
+             head, "-" * len(head)]
+    for case, by_act in report["cases"].items():
+        for sig in signals:
+            ref = next(iter(by_act.values()))[sig]["weighted_rms"]["passive"]
+            cells = []
+            for a in acts:
+                v = by_act.get(a, {}).get(sig, {}).get("weighted_rms")
+                cells.append(f" {'-':>21s}" if v is None else f" {v['active']:9.4f} / {v['reduction_pct']:7.1f} %")
+            lines.append(f"{case:8s} {sig:7s} {ref:8.4f}" + "".join(cells))
+    for a in acts:
+        text = loop_text(report, a)
+        if text:
+            lines.append(f"{actuator_text(a)}: {text.removeprefix('!! ')}")
     return "\n".join(lines)
 
 
@@ -247,6 +351,8 @@ def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] |
         for actuator in actuators:
             print(format_table(rep, case, actuator))
             print()
+    print(format_actuators(rep))
+    print()
     if heldout:
         # issue 10: held-out evaluation (representative subset) with the baselines; study/evaluation.py
         from trailarm.study.evaluation import report_hook

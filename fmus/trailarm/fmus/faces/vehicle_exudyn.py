@@ -7,6 +7,10 @@ with torque actuators, hydropneumatic struts as force elements between their mou
 radial point contacts that lift off, arm end stops, the paper's roads with axle delays.  Exudyn's generalized-alpha
 integrator advances the engine over each 1 ms communication step with the torques held; outputs at the step's end.
 
+Actuator realism (issue 18): ``actuator_lag``, ``actuator_rate_max``, ``actuator_delay`` -- the parameters of
+``Vehicle.fmu`` with the same names, units, defaults, ranges and meaning, applied by the same
+``plant.realism.Actuator``; the sensor and plant-variation parameters of ``Vehicle.fmu`` are not modelled here.
+
 ``exudyn`` is imported from the host Python's site-packages (``pip install exudyn``); without it the FMU refuses to
 initialise with a message saying so.  FMU state get/set/serialize: supported (the engine restarts every step from its
 initial configuration, which the state holds).  An engine failure (Newton divergence, strut bottoming out) ends the
@@ -17,14 +21,17 @@ from __future__ import annotations
 
 from pythonfmu import DefaultExperiment
 
+from ...constants import UNLIMITED
 from ...errors import ParameterError
 from ...plant.exudyn_vehicle import OUTPUT_UNITS, ExudynVehicle, RearGeometry
+from ...plant.realism import REALISM_DESCRIPTIONS, REALISM_UNITS, Realism
 from ...plant.roads import V_REF, make_road
 from ...plant.vehicle_params import VehicleParams
 from ..envelope import add_envelope_parameters
 from ..exit_guard import PythonThread
 from ..exit_guard import install as install_exit_guard
-from .plant_vars import VEHICLE_ROAD_KINDS, add_road_parameters, make_road_from
+from ..layer import fmi_limit
+from .plant_vars import VEHICLE_ROAD_KINDS, add_realism_parameters, add_road_parameters, make_road_from, read_realism
 from .six_wheel import SixWheelFace
 
 HULL = {
@@ -55,6 +62,9 @@ REAR_GEOMETRY = {
     "rear_spring_height": ("spring_height", "m", "rear coil-over length at rest (vertical)"),
 }
 
+#: the realism parameters of Vehicle.fmu that this plant models: the actuator's (plant.realism.Actuator)
+ACTUATOR_REALISM = ("actuator_lag", "actuator_rate_max", "actuator_delay")
+
 PER_CORNER = {
     "a": "arm angle {c} (absolute, + = rebound / wheel down), from the engine's pivot and wheel-centre positions",
     "adot": "arm angular rate {c} (arm relative to hull about the joint axis)",
@@ -63,7 +73,8 @@ PER_CORNER = {
     "contact": "tyre contact flag {c} (1 = in contact)",
     "p": "strut gas pressure {c}",
     "stroke": "strut stroke {c} (static length minus length)",
-    "tau_app": "applied (saturated) actuator torque {c}",
+    "tau_app": "applied actuator torque {c}: the saturated command after the actuator's delay, rate limit and lag "
+               "(mean over the step)",
     "power": "actuator power tau_app * adot {c}",
     "road": "road height under wheel {c}",
     "vel_body": "hull vertical velocity above the wheel centre {c} (the engine's hull point velocity; skyhook input)",
@@ -114,6 +125,7 @@ class VehicleExudyn(SixWheelFace):
                       "numerical damping)", start=0.9)
         add_road_parameters(self, "bump", VEHICLE_ROAD_KINDS, V_REF)
         add_envelope_parameters(self)
+        add_realism_parameters(self, REALISM_UNITS, REALISM_DESCRIPTIONS, ACTUATOR_REALISM, UNLIMITED)
         self.add_inputs_and_outputs(OUTPUT_UNITS)
         self.model = None
 
@@ -136,5 +148,7 @@ class VehicleExudyn(SixWheelFace):
         road = make_road_from(self, make_road, VEHICLE_ROAD_KINDS)
         rear = RearGeometry(**{fname: float(getattr(self, name)) for name, (fname, _, _) in REAR_GEOMETRY.items()})
         params = self.vehicle_params()
+        realism = read_realism(self, Realism, ACTUATOR_REALISM, fmi_limit)
         self.start(ExudynVehicle(params, road=road, speed=float(self.road_speed), rear=rear,
-                                 h=self.fixed_step / n_sub, spectral_radius=float(self.spectral_radius)), params)
+                                 h=self.fixed_step / n_sub, spectral_radius=float(self.spectral_radius),
+                                 realism=realism), params)

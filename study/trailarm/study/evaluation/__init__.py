@@ -23,6 +23,7 @@ from trailarm.study.evaluation.baselines import (
     PASSIVE_DAMPING,
     SKYHOOK_C,
     ZERO_TORQUE,
+    actuator_applies,
     base_channel_values,
     baseline_parameters,
     baseline_setup,
@@ -32,6 +33,7 @@ from trailarm.study.evaluation.baselines import (
 from trailarm.study.evaluation.run import (
     RECORD,
     RIDE_KEYS,
+    SUPERVISOR_TRIPS,
     VEHICLE_SSP,
     Job,
     engine_request,
@@ -58,21 +60,31 @@ from trailarm.study.evaluation.scenarios import (
     scenario_parameters,
 )
 from trailarm.study.evaluation.studies import (
+    PROBE,
     adaptation_study,
     coupling_study,
     coupling_study_quarter_car,
     evaluate,
     offset_study,
     report_hook,
+    stability_probe,
 )
-from trailarm.study.evaluation.summary import assemble_heldout, format_summary, plot_heldout, summarise
+from trailarm.study.evaluation.summary import (
+    NOT_APPLICABLE,
+    assemble_heldout,
+    format_scenarios,
+    format_summary,
+    plot_heldout,
+    summarise,
+)
 
 __all__ = [
-    "ANCHORED", "BASELINES", "COUPLINGS", "HELDOUT_SET", "PASSIVE_DAMPING", "RECORD", "RIDE_KEYS", "ROAD_KINDS",
-    "SETS_DIR", "SKYHOOK_C", "TUNING_SET", "VEHICLE_SSP", "ZERO_TORQUE", "Job", "Scenario", "ScenarioSet",
-    "ScenarioSetError", "adaptation_study", "assemble_heldout", "base_channel_values", "baseline_parameters",
-    "baseline_setup", "coupling_study", "coupling_study_quarter_car", "engine_request", "engine_result", "evaluate",
-    "format_summary", "jobs_for", "load_set", "make_road", "offset_study", "plot_heldout", "quarter_car_case",
-    "report_hook", "run_jobs", "run_jobs_engine", "run_metrics", "run_one", "scenario_parameters", "simulate",
-    "skyhook_cancellation", "ssp_parameters", "summarise",
+    "ANCHORED", "BASELINES", "COUPLINGS", "HELDOUT_SET", "NOT_APPLICABLE", "PASSIVE_DAMPING", "PROBE", "RECORD",
+    "RIDE_KEYS", "ROAD_KINDS", "SETS_DIR", "SKYHOOK_C", "SUPERVISOR_TRIPS", "TUNING_SET", "VEHICLE_SSP",
+    "ZERO_TORQUE", "Job", "Scenario", "ScenarioSet", "ScenarioSetError", "actuator_applies", "adaptation_study",
+    "assemble_heldout", "base_channel_values", "baseline_parameters", "baseline_setup", "coupling_study",
+    "coupling_study_quarter_car", "engine_request", "engine_result", "evaluate", "format_scenarios", "format_summary",
+    "jobs_for", "load_set", "make_road", "offset_study", "plot_heldout", "quarter_car_case", "report_hook",
+    "run_jobs", "run_jobs_engine", "run_metrics", "run_one", "scenario_parameters", "simulate",
+    "skyhook_cancellation", "ssp_parameters", "stability_probe", "summarise",
 ]

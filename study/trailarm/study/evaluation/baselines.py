@@ -19,7 +19,7 @@ from functools import lru_cache
 from typing import Any
 
 from trailarm.constants import ARM_CORNERS
-from trailarm.study.cases import ACTUATORS
+from trailarm.study.cases import ACTUATOR_REALISM, ACTUATORS
 from trailarm.study.evaluation.scenarios import Scenario, scenario_parameters
 
 #: best ``damping_scale`` of the passive vehicle on the tuning set (tools/tune_eval.py passive; docs/evaluation.md)
@@ -80,12 +80,22 @@ def baseline_setup(baseline: str, overrides: Mapping[str, Any] | None = None
     return ctrl, plant
 
 
+def actuator_applies(scenario: Scenario, actuator: str) -> bool:
+    """Whether (scenario, actuator) is a run of its own: not when the actuator sets an actuator realism parameter
+    that the scenario varies too (the actuator's value wins, :func:`baseline_parameters`, so the run would repeat
+    the scenario's road with the plain actuator: the held-out lag/rate/delay scenarios under ``nominal_real``)."""
+    return not (set(ACTUATOR_REALISM[actuator]) & set(scenario.realism))
+
+
 def baseline_parameters(baseline: str, actuator: str) -> dict[str, Any]:
-    """The overrides of a (baseline, actuator) alone: torque limits, the baseline's plant and controller settings
-    (a baseline's plant setting wins over a scenario's realism value of the same name)."""
+    """The overrides of a (baseline, actuator) alone: torque limits, the actuator's realism parameters
+    (``study.cases.ACTUATOR_REALISM``), the baseline's plant and controller settings (a baseline's plant setting and
+    an actuator's realism parameter win over a scenario's realism value of the same name)."""
     ctrl, plant = baseline_setup(baseline)
     tau = ACTUATORS[actuator]
     params: dict[str, Any] = {"vehicle.tau_max": tau}
+    for k, v in ACTUATOR_REALISM[actuator].items():
+        params[f"vehicle.{k}"] = v
     for k, v in plant.items():
         params[f"vehicle.{k}"] = v
     for c in ARM_CORNERS:

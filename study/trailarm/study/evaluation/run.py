@@ -7,7 +7,9 @@ every torque command one more step (exactly what a Jacobi master does); the engi
 master's ``jacobi`` algorithm (tests/test_evaluation_engine.py: same metrics, bit for bit).
 
 Metrics per run: the ride signals of the report (heave/pitch/driver/crew, ISO 2631 weighted RMS and peaks), the
-actuators (RMS of the total power sum_c tau_c adot_c [W], energy drawn int sum_c |tau_c adot_c| dt [J], max |tau|),
+actuators (RMS of the total power sum_c tau_c adot_c [W], energy drawn int sum_c |tau_c adot_c| dt [J], max |tau|,
+the RMS of the applied torque over the last :data:`TAIL_S` of the run, largest arm: a loop that does not settle
+after a transient road shows here),
 the suspension working space used (largest range of the active corners' deflection [m]) and the minimum tyre load
 [N].
 """
@@ -27,11 +29,12 @@ from typing import Any
 import numpy as np
 
 from trailarm.constants import ARM_CORNERS, BASE_STEP, UNLIMITED, V_PAPER_LOW
-from trailarm.study.cases import ACTUATORS, SIGNALS
+from trailarm.study.cases import ACTUATOR_REALISM, ACTUATORS, SIGNALS
 from trailarm.study.errors import MissingInputError, UsageError
 from trailarm.study.evaluation.baselines import (
     BASELINES,
     ZERO_TORQUE,
+    actuator_applies,
     base_channel_values,
     baseline_setup,
     ssp_parameters,
@@ -46,6 +49,11 @@ TYRES = ("FL", "FR", "ML", "MR", "RL", "RR")
 RECORD = ("acc_heave", "acc_pitch", "acc_driver", "acc_crew") + tuple(f"tau_app_{c}" for c in ARM_CORNERS) + \
     tuple(f"adot_{c}" for c in ARM_CORNERS) + tuple(f"defl_{c}" for c in ARM_CORNERS) + \
     tuple(f"tyre_{c}" for c in TYRES) + ("heave",)
+#: window at the end of a run for ``tail_tau_rms`` (RMS of the applied torque, largest arm) [s]
+TAIL_S = 2.0
+#: the controller output counting a channel's supervisor trips (issue 18 item 4): recorded when the controller has
+#: it (:func:`controller_outputs`), summed over the four channels at the end of a run (``metrics["supervisor"]``)
+SUPERVISOR_TRIPS = "supervisor_trips"
 #: a job: (scenario, baseline, actuator, controller overrides, plant overrides)
 Job = tuple[Scenario, str, str, Mapping[str, Any] | None, Mapping[str, Any] | None]
 
@@ -65,14 +73,18 @@ def simulate(scenario: Scenario, baseline: str, actuator: str, ctrl_overrides: M
     ctrl, plant = baseline_setup(baseline, ctrl_overrides)
     tau_fmi = ACTUATORS[actuator]
     tau_max = math.inf if tau_fmi >= UNLIMITED else float(tau_fmi)
-    realism = Realism(**{**scenario.realism, **plant, **(plant_overrides or {})})
+    realism = Realism(**{**scenario.realism, **ACTUATOR_REALISM[actuator], **plant, **(plant_overrides or {})})
     base = base_channel_values()
     values = {c: {**base[c], **ctrl, "tau_max": tau_fmi} for c in ARM_CORNERS}
     loop = vehicle_loop(make_road(scenario), VehicleParams(tau_max=tau_max), values, speed=scenario.speed,
                         realism=realism)
     n_steps = n_steps_of(stop_time or scenario.stop_time, h)
     offset = None if acc_step is None else (n_steps_of(acc_step[0], h), acc_step[1])
-    out = loop.run(n_steps, h, RECORD, jacobi=scenario.coupling == "jacobi", acc_offset=offset)
+    trips = [f"ctrl_{c}.{SUPERVISOR_TRIPS}" for c in ARM_CORNERS if hasattr(loop.channels[c][0], SUPERVISOR_TRIPS)]
+    out = loop.run(n_steps, h, RECORD + tuple(trips), jacobi=scenario.coupling == "jacobi", acc_offset=offset)
+    for name in trips:  # ctrl_<c>.supervisor_trips -> supervisor_trips_<c>, as engine_result names them
+        c, var = name[5:].split(".", 1)
+        out[f"{var}_{c}"] = out.pop(name)
     out["time"] = np.arange(n_steps + 1) * h
     return out
 
@@ -116,13 +128,19 @@ def run_metrics(cols: Mapping[str, np.ndarray], h: float = BASE_STEP) -> dict[st
         m[sig] = {key: float(rm[key]) for key in RIDE_KEYS}
     power = sum(cols[f"tau_app_{c}"] * cols[f"adot_{c}"] for c in ARM_CORNERS)
     absp = sum(np.abs(cols[f"tau_app_{c}"] * cols[f"adot_{c}"]) for c in ARM_CORNERS)
+    tail = max(1, int(round(TAIL_S / h)))
     m["actuator"] = {"rms_power": float(np.sqrt(np.mean(power ** 2))), "energy": float(np.sum(absp[1:]) * h),
-                     "max_abs_tau": float(max(np.max(np.abs(cols[f"tau_app_{c}"])) for c in ARM_CORNERS))}
+                     "max_abs_tau": float(max(np.max(np.abs(cols[f"tau_app_{c}"])) for c in ARM_CORNERS)),
+                     "tail_tau_rms": float(max(np.sqrt(np.mean(cols[f"tau_app_{c}"][-tail:] ** 2))
+                                               for c in ARM_CORNERS))}
     m["suspension"] = {
         "working_space": float(max(np.ptp(cols[f"defl_{c}"]) for c in ARM_CORNERS)),
         "min_tyre_load": float(min(np.min(cols[f"tyre_{c}"]) for c in TYRES)),
         "heave_final": float(cols["heave"][-1]),
     }
+    trips = [cols[f"{SUPERVISOR_TRIPS}_{c}"] for c in ARM_CORNERS if f"{SUPERVISOR_TRIPS}_{c}" in cols]
+    if trips:  # only when the controller reports its supervisor (not before issue 18 item 4)
+        m["supervisor"] = {"trips": float(sum(float(t[-1]) for t in trips))}
     return m
 
 
@@ -149,12 +167,14 @@ def run_job(job: Job) -> dict[str, Any]:
 def jobs_for(scenarios: Iterable[Scenario], baselines: Sequence[str] = BASELINES,
              actuators: Sequence[str] = tuple(ACTUATORS), ctrl_overrides: Mapping[str, Any] | None = None,
              plant_overrides: Mapping[str, Any] | None = None) -> list[Job]:
-    """(scenario, baseline, actuator, ...) jobs; the zero-torque baselines run once (the actuator does not matter)."""
+    """(scenario, baseline, actuator, ...) jobs; the zero-torque baselines run once (the actuator does not matter);
+    no job where the actuator does not apply to the scenario (:func:`~.baselines.actuator_applies`)."""
     out: list[Job] = []
     for s in scenarios:
         for b in baselines:
             for a in ((actuators[0],) if b in ZERO_TORQUE else actuators):
-                out.append((s, b, a, ctrl_overrides, plant_overrides))
+                if b in ZERO_TORQUE or actuator_applies(s, a):
+                    out.append((s, b, a, ctrl_overrides, plant_overrides))
     return out
 
 
@@ -184,14 +204,37 @@ def run_jobs(jobs: Sequence[Job], workers: int | None = None, progress: bool = F
     return results
 
 
-def engine_request(scenario: Scenario, baseline: str, actuator: str, ssp: Path, ssp_sha: str) -> dict[str, Any]:
+def controller_outputs(ssp: Path) -> set[str]:
+    """Output names of the FMUs packed in ``ssp`` other than the plant's (read from their modelDescription.xml; the
+    four channels share one controller FMU): tells whether the controller reports :data:`SUPERVISOR_TRIPS`."""
+    import io
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    names: set[str] = set()
+    with zipfile.ZipFile(ssp) as z:
+        for member in z.namelist():
+            if not member.endswith(".fmu") or Path(member).stem.startswith("Vehicle"):
+                continue
+            with zipfile.ZipFile(io.BytesIO(z.read(member))) as fmu:
+                root = ET.fromstring(fmu.read("modelDescription.xml"))
+            names |= {v.get("name", "") for v in root.iter("ScalarVariable") if v.get("causality") == "output"}
+    return names
+
+
+def engine_request(scenario: Scenario, baseline: str, actuator: str, ssp: Path, ssp_sha: str,
+                   trips: bool = False) -> dict[str, Any]:
     """The sweep-runner request (study/sweep_runner.py) of one (scenario, baseline, actuator) on ``ssp``: the
-    :func:`ssp_parameters`, the scenario's stop time, the :data:`RECORD` columns as ``vehicle.<name>``, and the
-    Jacobi coupling algorithm for ``coupling = "jacobi"`` scenarios (else the SSD's, Gauss-Seidel)."""
+    :func:`ssp_parameters`, the scenario's stop time, the :data:`RECORD` columns as ``vehicle.<name>`` (and
+    ``ctrl_<c>.supervisor_trips`` when ``trips``), and the Jacobi coupling algorithm for ``coupling = "jacobi"``
+    scenarios (else the SSD's, Gauss-Seidel)."""
+    record = [f"vehicle.{n}" for n in RECORD]
+    if trips:
+        record += [f"ctrl_{c}.{SUPERVISOR_TRIPS}" for c in ARM_CORNERS]
     req: dict[str, Any] = {
         "run_id": f"{scenario.name}-{baseline}-{actuator}", "ssp_path": str(ssp), "ssp_sha": ssp_sha,
         "params": ssp_parameters(scenario, baseline, actuator), "stop_time": scenario.stop_time, "metrics": [],
-        "record": [f"vehicle.{n}" for n in RECORD], "timeout": None}
+        "record": record, "timeout": None}
     if scenario.coupling == "jacobi":
         req["algorithm"] = "jacobi"
     return req
@@ -209,6 +252,9 @@ def engine_result(scenario: Scenario, baseline: str, actuator: str, result: Mapp
         try:
             data = result["series"]["data"]
             cols = {n: np.asarray(data[f"vehicle.{n}"], dtype=np.float64) for n in RECORD}
+            for c in ARM_CORNERS:
+                if f"ctrl_{c}.{SUPERVISOR_TRIPS}" in data:
+                    cols[f"{SUPERVISOR_TRIPS}_{c}"] = np.asarray(data[f"ctrl_{c}.{SUPERVISOR_TRIPS}"], dtype=np.float64)
             metrics = run_metrics(cols, h=float(result["step_size"]))
         except (KeyError, TypeError, ArithmeticError, ValueError) as exc:
             metrics, err = None, f"metrics: {type(exc).__name__}: {exc}"
@@ -233,7 +279,8 @@ def run_jobs_engine(jobs: Sequence[Job], workers: int | None = None, progress: b
             raise UsageError("run_jobs_engine: controller/plant overrides are an in-process tuning feature; "
                              "use run_jobs for them")
     sha = file_sha256(ssp)
-    requests = [engine_request(s, b, a, ssp, sha) for s, b, a, *_ in jobs]
+    trips = SUPERVISOR_TRIPS in controller_outputs(ssp)
+    requests = [engine_request(s, b, a, ssp, sha, trips) for s, b, a, *_ in jobs]
     results: list[dict[str, Any] | None] = [None] * len(jobs)
     bar = progress_bar(len(jobs), progress)
 

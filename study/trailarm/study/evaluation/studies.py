@@ -14,12 +14,51 @@ from typing import Any
 import numpy as np
 
 from trailarm.constants import ARM_CORNERS, BASE_STEP
-from trailarm.study.cases import ACTUATORS, SIGNALS
-from trailarm.study.evaluation.baselines import BASELINES
+from trailarm.study.cases import ACTUATOR_REALISM, PAPER_ACTUATORS, SIGNALS
+from trailarm.study.evaluation.baselines import BASELINES, ZERO_TORQUE
 from trailarm.study.evaluation.run import Job, jobs_for, quarter_car_case, run_jobs, run_jobs_engine, simulate
 from trailarm.study.evaluation.scenarios import HELDOUT_SET, TUNING_SET, Scenario, load_set
-from trailarm.study.evaluation.summary import assemble_heldout, format_summary, plot_heldout, summarise
+from trailarm.study.evaluation.summary import (
+    assemble_heldout,
+    format_scenarios,
+    format_summary,
+    plot_heldout,
+    summarise,
+)
 from trailarm.study.paths import REPO
+
+#: the stability probe (not a set scenario: it measures no ride, only whether the loop settles): a 5 mm bump at
+#: 25 km/h on the nominal plant, 8 s; the loop "settles" when the torque RMS over the last TAIL_S (2 s) is below
+#: PROBE_SETTLED of the peak torque (a stable loop: <= 2 %; a limit cycle bounded by the actuator's limits: 60-80 %)
+PROBE = Scenario("probe_bump_h005_v25", "probe", {"kind": "bump", "h": 0.005, "speed_kmh": 25.0}, 8.0)
+PROBE_SETTLED = 0.10
+
+
+def probe_jobs(baselines: Sequence[str], actuators: Sequence[str]) -> list[Job]:
+    """The :data:`PROBE` jobs of every (torque-applying baseline, actuator): there is no loop without torque."""
+    return [(PROBE, b, a, None, None) for a in actuators for b in baselines if b not in ZERO_TORQUE]
+
+
+def probe_verdicts(results: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
+    """``{actuator: {baseline: {settles, tail_tau_rms, max_abs_tau, error}}}`` of the probe runs' results."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for r in results:
+        entry: dict[str, Any] = {"settles": None, "tail_tau_rms": None, "max_abs_tau": None, "error": r["error"]}
+        if r["metrics"] is not None:
+            act = r["metrics"]["actuator"]
+            entry.update(tail_tau_rms=act["tail_tau_rms"], max_abs_tau=act["max_abs_tau"],
+                         settles=bool(act["tail_tau_rms"] <= PROBE_SETTLED * act["max_abs_tau"]))
+        out.setdefault(r["actuator"], {})[r["baseline"]] = entry
+    return out
+
+
+def stability_probe(baselines: Sequence[str], actuators: Sequence[str], workers: int | None = None,
+                    inprocess: bool = False, engine: Any = None) -> dict[str, dict[str, dict[str, Any]]]:
+    """Does each (baseline, actuator) loop settle? :data:`PROBE` run through the same machinery as the evaluation
+    (SSP runs through the sweep engine, or the in-process loop); :func:`probe_verdicts`."""
+    jobs = probe_jobs(baselines, actuators)
+    results = run_jobs(jobs, workers=workers) if inprocess else run_jobs_engine(jobs, workers=workers, engine=engine)
+    return probe_verdicts(results)
 
 
 def evaluate(set_path: Path = HELDOUT_SET, names: Sequence[str] | None = None, representative: bool = True,
@@ -40,16 +79,19 @@ def evaluate(set_path: Path = HELDOUT_SET, names: Sequence[str] | None = None, r
         scenarios = list(sset.scenarios)
     t0 = _time.perf_counter()
     jobs = jobs_for(scenarios, baselines, acts)
+    probes = probe_jobs(baselines, acts)  # run with the scenarios: one engine, one pass
     if inprocess:
-        results = run_jobs(jobs, workers=workers, progress=progress)
+        everything = run_jobs(jobs + probes, workers=workers, progress=progress)
     else:
-        results = run_jobs_engine(jobs, workers=workers, progress=progress, engine=engine)
+        everything = run_jobs_engine(jobs + probes, workers=workers, progress=progress, engine=engine)
+    results, stability = everything[:len(jobs)], probe_verdicts(everything[len(jobs):])
     heldout = assemble_heldout(results, scenarios, acts, baselines)
     return {"set": sset.name, "file": str(sset.path.relative_to(REPO)) if sset.path.is_relative_to(REPO)
             else str(sset.path), "scenarios": [s.name for s in scenarios],
             "subset": "representative" if (representative and not names and sset.representative) else
             ("named" if names else "full"), "heldout": heldout,
-            "summary": summarise(heldout, acts, baselines), "actuators": list(acts),
+            "summary": summarise(heldout, acts, baselines, stability), "actuators": list(acts),
+            "stability": stability,
             "failures": [{k: r[k] for k in ("scenario", "baseline", "actuator", "error")} for r in results
                          if r["error"]],
             "runner": "in-process reference loop" if inprocess else "sweep engine (Dask), build/ssp/vehicle.ssp",
@@ -62,11 +104,16 @@ def report_hook(rep: dict[str, Any], out_dir: Path, plots: bool = True, workers:
     rep["sets"] = {"tuning": str(TUNING_SET.relative_to(REPO)), "heldout": str(HELDOUT_SET.relative_to(REPO))}
     rep["heldout"] = block["heldout"]
     rep["heldout_summary"] = block["summary"]
+    rep["heldout_stability"] = block["stability"]
     rep["heldout_meta"] = {k: block[k] for k in ("set", "file", "scenarios", "subset", "failures", "runner",
                                                   "wall_time_s")}
     print(format_summary(block["summary"], f"held-out set ({block['subset']} subset, {len(block['scenarios'])} "
                                            f"scenarios of {block['file']})"))
     print()
+    for a in block["actuators"]:
+        if ACTUATOR_REALISM[a]:  # the actuators with dynamics: where a loop can lose its stability
+            print(format_scenarios(block["heldout"], a, block["scenarios"], block["stability"]))
+            print()
     if plots:
         written = plot_heldout(block["heldout"], block["actuators"], Path(out_dir) / "plots")
         print(f"wrote {len(written)} held-out plots in {Path(out_dir) / 'plots'}")
@@ -101,7 +148,7 @@ def offset_study(baselines: Sequence[str] = ("alq", "alq_anchored"), offsets: Se
 
 
 def coupling_study(baselines: Sequence[str] = ("skyhook", "lq_fixed", "alq", "alq_anchored"),
-                   actuators: Sequence[str] = tuple(ACTUATORS),
+                   actuators: Sequence[str] = PAPER_ACTUATORS,
                    roads: Sequence[tuple[str, dict[str, Any]]] | None = None) -> dict[str, Any]:
     """Jacobi target (issue 10): the change of the weighted-RMS reductions (points) when every torque reaches the
     plant one step later (a Jacobi master), on the vehicle (held-out roads) and on the quarter car."""
