@@ -143,3 +143,60 @@ def test_heldout_block_shape_summary_and_plots(sets, tmp_path):
     assert e["actuator_max_abs_tau"]["max"] <= 5000.0 + 1e-9
     written = plot_heldout(block, acts, tmp_path)
     assert len(written) >= 8 and all(p.stat().st_size > 1000 for p in written)
+
+
+def test_nominal_real_actuator_is_applied_and_left_out_where_the_scenario_sets_the_actuator(sets):
+    from trailarm.study.evaluation import NOT_APPLICABLE, actuator_applies, assemble_heldout, jobs_for
+
+    _, heldout = sets
+    lag = heldout.get("lag_030_bump_h040_v50")
+    bump = heldout.get("bump_h040_v50")
+    p = ssp_parameters(bump, "alq_anchored", "nominal_real")
+    assert (p["vehicle.tau_max"], p["vehicle.actuator_lag"], p["vehicle.actuator_rate_max"],
+            p["vehicle.actuator_delay"]) == (5000.0, 0.015, 200e3, 0.001)
+    assert p["ctrl_FL.tau_max"] == 5000.0
+    assert "vehicle.actuator_lag" not in ssp_parameters(bump, "alq_anchored", "limited_5kNm")
+    assert actuator_applies(lag, "limited_5kNm") and not actuator_applies(lag, "nominal_real")
+    jobs = jobs_for([lag, bump], BASELINES, ("limited_5kNm", "nominal_real"))
+    names = {(j[0].name, j[1], j[2]) for j in jobs}
+    assert ("lag_030_bump_h040_v50", "lq_fixed", "nominal_real") not in names
+    assert ("bump_h040_v50", "lq_fixed", "nominal_real") in names
+    assert ("lag_030_bump_h040_v50", "passive", "limited_5kNm") in names  # the passive reference still runs
+    block = assemble_heldout([], [lag], ("limited_5kNm", "nominal_real"))
+    assert NOT_APPLICABLE in block["lag_030_bump_h040_v50/nominal_real"]
+    # in-process: the plant gets the actuator (1 ms delay: nothing applied in the first step; then the lag)
+    cols = simulate(bump, "lq_fixed", "nominal_real", stop_time=0.3)
+    ideal = simulate(bump, "lq_fixed", "limited_5kNm", stop_time=0.3)
+    assert np.max(np.abs(cols["tau_app_FL"])) <= 5000.0
+    assert not np.array_equal(cols["tau_app_FL"], ideal["tau_app_FL"])
+
+
+def test_supervisor_trips_are_summed_and_shown_when_the_controller_reports_them(sets):
+    from trailarm.study.evaluation import assemble_heldout, format_scenarios, format_summary, run_metrics, summarise
+    from trailarm.study.evaluation.studies import probe_verdicts
+
+    _, heldout = sets
+    s = heldout.get("bump_h040_v50")
+    cols = simulate(s, "alq_anchored", "limited_5kNm", stop_time=1.5)
+    plain = run_metrics(cols)
+    assert "supervisor" not in plain  # today's controller has no supervisor: no column, nothing made up
+    n = len(cols["time"])
+    trips = {**cols, **{f"supervisor_trips_{c}": np.r_[np.zeros(n - 10), np.full(10, k)]
+                        for k, c in enumerate(("FL", "FR", "ML", "MR"))}}
+    m = run_metrics(trips)
+    assert m["supervisor"] == {"trips": 6.0}  # the final counts of the four channels: 0 + 1 + 2 + 3
+    ref = run_metrics({**cols, **{f"supervisor_trips_{c}": np.zeros(n) for c in ("FL", "FR", "ML", "MR")}})
+    results = [{"scenario": s.name, "baseline": "passive", "actuator": "limited_5kNm", "metrics": ref, "error": None},
+               {"scenario": s.name, "baseline": "alq_anchored", "actuator": "limited_5kNm", "metrics": m,
+                "error": None}]
+    block = assemble_heldout(results, [s], ("limited_5kNm",), ("passive", "alq_anchored"))
+    probe = probe_verdicts([{"baseline": "alq_anchored", "actuator": "limited_5kNm", "error": None,
+                             "metrics": {"actuator": {"tail_tau_rms": 900.0, "max_abs_tau": 1000.0}}}])
+    summary = summarise(block, ("limited_5kNm",), ("passive", "alq_anchored"), probe)
+    e = summary["limited_5kNm"]["alq_anchored"]
+    assert e["supervisor_trips"] == {"total": 6.0, "scenarios_tripped": 1} and e["loop_settles"] is False
+    text = format_summary(summary, "t")
+    assert "trips" in text and "LIMIT CYCLE" in text and "6/1" in text
+    rows = format_scenarios(block, "limited_5kNm", [s.name], probe, baselines=("alq_anchored",))
+    assert "LIMIT CYCLE" in rows and rows.splitlines()[3].split()[-1] == "6"
+    assert "trips" not in format_summary(summarise(block, ("limited_5kNm",), ("passive",)), "t")

@@ -33,7 +33,11 @@ def test_engine_metrics_equal_the_in_process_reference_bitwise():
     assert scenarios[0].coupling == "jacobi" and scenarios[1].realism and scenarios[2].realism
     # too short for the 1 s MTVV window: the metrics fail on both paths, and the failure is an entry, not a loss
     short = replace(sset.get("bump_h040_v50"), name="too_short", stop_time=0.5)
-    jobs = jobs_for(scenarios, BASELINES, ("limited_5kNm",)) + jobs_for([short], ("passive",), ("limited_5kNm",))
+    # + the nominal real actuator (issue 18; not on the lag scenario, which sets the actuator itself)
+    jobs = jobs_for(scenarios, BASELINES, ("limited_5kNm", "nominal_real")) + \
+        jobs_for([short], ("passive",), ("limited_5kNm",))
+    assert ("lag_030_bump_h040_v50", "alq_anchored", "nominal_real") not in {(j[0].name, j[1], j[2]) for j in jobs}
+    assert ("jacobi_bump_h040_v50", "alq_anchored", "nominal_real") in {(j[0].name, j[1], j[2]) for j in jobs}
     got = run_jobs_engine(jobs, workers=2, ssp=ssp)  # the pythonfmu system: bit for bit with the in-process loop
     assert len(got) == len(jobs)
     for job, g in zip(jobs, got, strict=True):
@@ -108,7 +112,8 @@ def test_heldout_sweep_spec_runs_the_evaluation_jobs(tmp_path):
     assert [x for x in committed if not x.startswith("system =")] == \
         [x for x in fresh if not x.startswith("system =")], "studies/heldout.toml is stale: run the tool"
     full = load_spec(REPO / "studies" / "heldout.toml")
-    assert len(full.cases["scenario"]) == len(load_set(HELDOUT_SET).scenarios) and len(full.cases["baseline"]) == 10
+    # 2 zero-torque baselines + 4 controllers x 3 actuators (ideal, 5 kN.m, nominal real)
+    assert len(full.cases["scenario"]) == len(load_set(HELDOUT_SET).scenarios) and len(full.cases["baseline"]) == 14
     out = tmp_path / "sweep"
     doc = run_sweep(spec, out, workers=2, progress=False, log=lambda m: None)
     assert doc["counts"] == {"completed": 4}

@@ -14,7 +14,8 @@ import pytest
 from tests.isolated import BUILD_SSP, REPO
 
 CASES = ("bump_25", "ramp_25", "sine_25", "sine_70")
-ACTUATORS = ("ideal", "limited_5kNm")
+ACTUATORS = ("ideal", "limited_5kNm")  # the paper's two columns
+ALL_ACTUATORS = ACTUATORS + ("nominal_real",)  # + the nominal real actuator (issue 18)
 SIGNALS = ("heave", "pitch", "driver", "crew")
 METRICS = ("weighted_rms", "peak_weighted", "peak", "vdv", "mtvv")
 
@@ -36,8 +37,8 @@ def test_json_has_the_documented_shape(report):
     assert rep["revision"] is None or len(rep["revision"]) >= 7
     assert set(rep["cases"]) == set(CASES)
     for case in CASES:
-        assert set(rep["cases"][case]) == set(ACTUATORS)
-        for actuator in ACTUATORS:
+        assert set(rep["cases"][case]) == set(ALL_ACTUATORS)
+        for actuator in ALL_ACTUATORS:
             block = rep["cases"][case][actuator]
             assert set(block) == set(SIGNALS)
             for sig in SIGNALS:
@@ -70,6 +71,7 @@ def test_plots_are_written(report):
     for case in CASES:
         for kind in ("time", "arm_reference", "deflection", "bars"):
             assert f"{case}_ideal_{kind}.png" in pngs
+            assert f"{case}_nominal_real_{kind}.png" in pngs
     assert "reductions.png" in pngs
 
 
@@ -91,3 +93,31 @@ def test_alq_beats_passive_in_every_case_with_the_ideal_actuator(report):
             red = rep["cases"][case]["ideal"][sig]["weighted_rms"]["reduction_pct"]
             assert red > 0.0, f"{case} {sig}: ALQ weighted RMS reduction {red:.1f} %"
     assert "[JL]" in stdout  # the paper's reductions are printed beside ours
+
+
+def test_nominal_real_actuator_column_is_bounded_and_its_stability_verdict_holds(report):
+    """The third column (5 kN.m, lag 15 ms, 200 kN.m/s, 1 ms delay): the plant is given the actuator (the applied
+    torque is not the command), the torque stays within 5 kN.m whatever the loop does, and the stability probe's
+    verdict (5 mm bump) agrees with what the loop does after the paper's bump and ramp (independent runs)."""
+    _, rep, stdout = report
+    assert rep["actuators"]["nominal_real"] == {"tau_max": 5000.0, "actuator_lag": 0.015,
+                                                "actuator_rate_max": 200000.0, "actuator_delay": 0.001}
+    probe = rep["stability"]
+    assert probe["ideal"]["settles"] and probe["limited_5kNm"]["settles"]  # stable with an ideal actuator
+    settles = probe["nominal_real"]["settles"]
+    for case in CASES:
+        s = rep["summary"][case]["nominal_real"]["alq"]
+        assert s["max_abs_tau_app"] <= 5000.0 + 1e-9
+        assert np.isfinite([rep["cases"][case]["nominal_real"][sig]["weighted_rms"]["active"]
+                            for sig in SIGNALS]).all()
+    for case in ("bump_25", "ramp_25"):  # transient roads: a stable loop's torque dies out, a limit cycle's not
+        s = rep["summary"][case]["nominal_real"]["alq"]
+        assert (s["tail_tau_rms"] < 0.1 * s["max_abs_tau_app"]) == settles, (case, s["tail_tau_rms"])
+    def applied_is_saturated_command(actuator):
+        csv = rep["runs"]["bump_25"][actuator]["alq"]
+        data = np.genfromtxt(REPO / csv if not csv.startswith("/") else csv, delimiter=",", names=True)
+        return np.array_equal(data["tau_app_FL"], np.clip(data["tau_cmd_FL"], -5000.0, 5000.0))
+
+    # without dynamics the plant applies the saturated command; the nominal real actuator's dynamics act
+    assert applied_is_saturated_command("limited_5kNm") and not applied_is_saturated_command("nominal_real")
+    assert ("loop UNSTABLE" in stdout) == (not settles)  # the table says it

@@ -129,13 +129,16 @@ def plot_reductions(report: dict, path: Path, written: list[Path]) -> None:
     width = 0.18
     signals = ("heave", "pitch", "driver", "crew")
     colors = ("tab:blue", "tab:green", "tab:red", "tab:purple")
-    for j, actuator in enumerate(("ideal", "limited_5kNm")):
+    actuators = list(report.get("actuators") or ("ideal", "limited_5kNm"))  # every actuator column of the report
+    markers = ("o", "x", "^", "s", "v")
+    for j, actuator in enumerate(actuators):
+        unstable = report.get("stability", {}).get(actuator, {}).get("settles") is False
         for i, sig in enumerate(signals):
             vals = [report["cases"][c].get(actuator, {}).get(sig, {}).get("weighted_rms", {}).get("reduction_pct",
                                                                                                np.nan) for c in cases]
-            xs = np.arange(len(cases)) + (i - 1.5) * width + (j - 0.5) * 0.04
-            ax.scatter(xs, vals, color=colors[i], marker="o" if j == 0 else "x",
-                       label=f"{sig} ({actuator.replace('_', ' ')})")
+            xs = np.arange(len(cases)) + (i - 1.5) * width + (j - (len(actuators) - 1) / 2) * 0.04
+            ax.scatter(xs, vals, color=colors[i], marker=markers[j % len(markers)],
+                       label=f"{sig} ({actuator.replace('_', ' ')}{', loop unstable' if unstable else ''})")
     for k, c in enumerate(cases):
         lo, hi = report["paper"][c]["rms_reduction_pct"]
         ax.fill_between([k - 0.45, k + 0.45], lo, hi, color="0.85", zorder=0)
@@ -159,6 +162,8 @@ def plot_report(report: dict, out_dir: Path) -> list[Path]:
         for actuator, runs in by_act.items():
             passive, active = _load(runs["passive"]), _load(runs["alq"])
             title = f"{CASES[case].title}, {actuator.replace('_', ' ')} actuator"
+            if report.get("stability", {}).get(actuator, {}).get("settles") is False:
+                title += " -- loop UNSTABLE with this actuator (limit cycle, bounded by its limits)"
             stem = f"{case}_{actuator}"
             plot_time_histories(passive, active, title, out_dir / f"{stem}_time.png", written)
             plot_arm_reference(passive, active, title, out_dir / f"{stem}_arm_reference.png", written)

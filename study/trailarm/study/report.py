@@ -30,6 +30,7 @@ from trailarm.study.cases import (  # noqa: F401
     ACTUATORS,
     CASES,
     CORNERS,
+    PAPER_ACTUATORS,
     SIGNALS,
     V25,
     V70,
@@ -54,6 +55,9 @@ PROBE_H = 0.005
 PROBE_SETTLED = 0.10
 #: end window of a run for the torque that remains [s]
 TAIL_S = 2.0
+#: the actuators of the report's swap (the Exudyn plant costs ~1 s of CPU per simulated second; the nominal real
+#: actuator on the Exudyn plant: ``python -m trailarm.study.swap --actuator nominal_real``, docs/plants.md)
+SWAP_ACTUATORS = PAPER_ACTUATORS
 
 #: recorded vehicle outputs (column name in the run CSV = the vehicle output name)
 VEHICLE_COLUMNS = (
@@ -364,12 +368,14 @@ def report(out_dir: Path, cases: list[str] | None = None, actuators: list[str] |
         from trailarm.study.swap import swap_report
 
         print("the swap: weighted-RMS reduction of ALQ over passive, our plant / the Exudyn plant")
-        print(swap_report(out_dir / "swap.json", cases, actuators, workers=workers))
+        swap_acts = [a for a in actuators if a in SWAP_ACTUATORS] or actuators
+        print(swap_report(out_dir / "swap.json", cases, swap_acts, workers=workers))
         print()
         rep["swap"] = "swap.json" if (out_dir / "swap.json").is_file() else None
         rep["wall_time_s"] = _time.perf_counter() - t0
     path = write_report(rep, out_dir)
-    print(f"wrote {_relative(str(path))} and {len(results)} run CSVs in {_relative(str(out_dir / 'runs'))}")
+    n_csv = sum(1 for r in results if "csv" in r)
+    print(f"wrote {_relative(str(path))} and {n_csv} run CSVs in {_relative(str(out_dir / 'runs'))}")
     if plots:
         from trailarm.study.plots import plot_report
 

@@ -7,14 +7,16 @@ run parameters (:func:`trailarm.study.cases.run_parameters`: roads in space mode
 (ISO 2631-1 weighted RMS over the whole run).
 
 Scenario sets: the paper's four road cases (``study.cases.CASES``) -- the cases the controller was *tuned* on (on our
-plant) -- and the road scenarios of the evaluation's representative held-out subset (:func:`held_out_cases`:
-``studies/sets/heldout.toml``; the scenarios with plant, sensor or actuator realism and the Jacobi one are left out,
-VehicleExudyn has no realism parameters), labelled "held-out" in the table. More cases: ``extra_cases={name:
-SwapCase(...)}`` for :func:`swap_results`.
+plant) -- and the scenarios of the evaluation's representative held-out subset that the Exudyn plant can run
+(:func:`held_out_cases`: ``studies/sets/heldout.toml``; road scenarios and, since issue 18, the actuator scenarios --
+VehicleExudyn has the actuator realism parameters of Vehicle, the same ``plant.realism.Actuator``; the scenarios with
+plant or sensor realism and the Jacobi one are left out), labelled "held-out" in the table; and the held-out
+actuator group (:func:`actuator_cases`: every lag, rate-limit and delay scenario of the set, "held-out (actuator)"),
+which ``--actuator-scenarios`` runs. More cases: ``extra_cases={name: SwapCase(...)}`` for :func:`swap_results`.
 
 Entry points: :func:`swap_report` (run, write ``out/swap.json``, return the markdown tables -- what ``trailarm
 report`` can call), :func:`swap_results` (run and collect), :func:`format_swap_table`,
-``python -m trailarm.study.swap [--case ...] [--out out/swap.json]``.
+``python -m trailarm.study.swap [--case ...] [--actuator-scenarios] [--out out/swap.json]``.
 """
 
 from __future__ import annotations
@@ -30,12 +32,15 @@ from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
 
-from trailarm.study.cases import ACTUATORS, CASES, CORNERS, SIGNALS, Case
-from trailarm.study.errors import MissingInputError, RunFailedError
+from trailarm.study.cases import ACTUATOR_REALISM, ACTUATORS, CASES, CORNERS, PAPER_ACTUATORS, SIGNALS, Case
+from trailarm.study.errors import MissingInputError
 from trailarm.study.paths import BUILD, OUT
 
 __all__ = ["SwapCase", "PLANTS", "swap_results", "swap_report", "format_swap_table", "format_passive_alq_table",
-           "held_out_cases", "run_one", "tabulate", "main"]
+           "held_out_cases", "actuator_cases", "run_one", "tabulate", "main"]
+
+#: the realism parameters VehicleExudyn has (the actuator's; fmus/faces/vehicle_exudyn.py ACTUATOR_REALISM)
+EXUDYN_REALISM = frozenset({"actuator_lag", "actuator_rate_max", "actuator_delay"})
 
 #: plant label -> packed SSP (the swap changes the plant FMU only)
 PLANTS: dict[str, Path] = {"ours": BUILD / "ssp" / "vehicle.ssp", "exudyn": BUILD / "ssp" / "vehicle_exudyn.ssp"}
@@ -51,11 +56,12 @@ class SwapCase:
     scenario_set: str = "held-out"
 
 
-def held_out_cases(representative: bool = True) -> dict[str, SwapCase]:
+def held_out_cases(representative: bool = True, only_actuator: bool = False,
+                   label: str = "held-out") -> dict[str, SwapCase]:
     """The evaluation's held-out scenarios (``studies/sets/heldout.toml``; its representative subset by default) that
-    the Exudyn plant can run: road scenarios under Gauss-Seidel coupling. Scenarios with plant, sensor or actuator
-    realism are left out (VehicleExudyn has no realism parameters), as is the Jacobi one (the swap runs the SSD's
-    algorithm)."""
+    the Exudyn plant can run: road and actuator scenarios (realism parameters of :data:`EXUDYN_REALISM` only) under
+    Gauss-Seidel coupling. Scenarios with plant or sensor realism are left out (VehicleExudyn does not model them),
+    as is the Jacobi one (the swap runs the SSD's algorithm). ``only_actuator``: the actuator scenarios alone."""
     import math
 
     from trailarm.study.evaluation import HELDOUT_SET, load_set, scenario_parameters
@@ -65,11 +71,19 @@ def held_out_cases(representative: bool = True) -> dict[str, SwapCase]:
     out = {}
     for name in names:
         s = held.get(name)
-        if s.realism or s.coupling != "gauss-seidel":
+        if not set(s.realism) <= EXUDYN_REALISM or s.coupling != "gauss-seidel":
+            continue
+        if only_actuator and not s.realism:
             continue
         case = Case(name, s.road["kind"], s.speed, s.stop_time, f"held-out {name}", (math.nan, math.nan))
-        out[name] = SwapCase(case, scenario_parameters(s), scenario_set="held-out")
+        out[name] = SwapCase(case, scenario_parameters(s), scenario_set=label)
     return out
+
+
+def actuator_cases() -> dict[str, SwapCase]:
+    """Every actuator scenario of the held-out set (lag 5/15/30 ms, rate 50/200 kN.m/s, delay 1/5 ms on the 50 km/h
+    bump and the class D road), labelled "held-out (actuator)"."""
+    return held_out_cases(representative=False, only_actuator=True, label="held-out (actuator)")
 
 
 def run_one(plant: str, swap_case: SwapCase, actuator: str, mode: str) -> dict:
@@ -87,6 +101,8 @@ def run_one(plant: str, swap_case: SwapCase, actuator: str, mode: str) -> dict:
     case = swap_case.case
     params = run_parameters(case, actuator, mode)
     params.update(swap_case.params)
+    # the actuator's own realism parameters win over a scenario's (as in study.evaluation.baseline_parameters)
+    params.update({f"vehicle.{k}": v for k, v in ACTUATOR_REALISM[actuator].items()})
     names = [f"vehicle.{out}" for out, _, _ in SIGNALS.values()]
     names += [f"vehicle.tau_app_{c}" for c in CORNERS] + [f"vehicle.a_{c}" for c in CORNERS]
     names += [f"vehicle.tyre_{c}" for c in ("FL", "FR", "ML", "MR", "RL", "RR")]
@@ -95,8 +111,9 @@ def run_one(plant: str, swap_case: SwapCase, actuator: str, mode: str) -> dict:
     with Master(str(ssp), params=params, observers=[rec]) as master:
         res = master.run(case.stop_time)
     wall = _time.perf_counter() - t0
-    if res.status != "completed":
-        raise RunFailedError(f"swap run {plant}/{case.name}/{actuator}/{mode} stopped: {res.error}")
+    if res.status != "completed":  # a diverging loop or a failing engine is a result, not a lost swap
+        return {"plant": plant, "case": case.name, "actuator": actuator, "mode": mode, "set": swap_case.scenario_set,
+                "error": f"swap run {plant}/{case.name}/{actuator}/{mode} stopped: {res.error}", "wall_s": wall}
     fs = 1.0 / float(res.meta["step_size"])
     metrics = {sig: ride_metrics(res[f"vehicle.{out}"], fs, w, k=k) for sig, (out, w, k) in SIGNALS.items()}
     return {
@@ -107,6 +124,9 @@ def run_one(plant: str, swap_case: SwapCase, actuator: str, mode: str) -> dict:
         "arm_range": [float(min(np.min(res[f"vehicle.a_{c}"]) for c in CORNERS)),
                       float(max(np.max(res[f"vehicle.a_{c}"]) for c in CORNERS))],
         "min_tyre_load": float(min(np.min(res[f"vehicle.tyre_{c}"]) for c in ("FL", "FR", "ML", "MR", "RL", "RR"))),
+        # the applied torque left over the last 2 s (largest arm): a loop that does not settle shows here
+        "tail_tau_rms": float(max(np.sqrt(np.mean(np.asarray(res[f"vehicle.tau_app_{c}"])[-2000:] ** 2))
+                                  for c in CORNERS)),
         "wall_s": wall, "real_time_factor": float(res.meta.get("real_time_factor", float("nan"))),
     }
 
@@ -129,9 +149,9 @@ def swap_results(cases: list[str] | None = None, actuators: list[str] | None = N
     Parameters
     ----------
     cases : list of str, optional
-        Paper cases (keys of ``study.cases.CASES``); default all four.
+        Paper cases (keys of ``study.cases.CASES``); default (None) all four, ``[]`` none.
     actuators : list of str, optional
-        Keys of ``study.cases.ACTUATORS`` (``ideal``, ``limited_5kNm``); default both.
+        Keys of ``study.cases.ACTUATORS`` (``ideal``, ``limited_5kNm``, ``nominal_real``); default the first two.
     plants : tuple of str
         Keys of :data:`PLANTS`.
     extra_cases : mapping, optional
@@ -144,12 +164,15 @@ def swap_results(cases: list[str] | None = None, actuators: list[str] | None = N
     dict
         ``{"runs": [...], "table": {set: {case: {actuator: {plant: {signal: {passive, alq, reduction_pct}}}}}}}``.
     """
-    chosen: dict[str, SwapCase] = {n: SwapCase(CASES[n], scenario_set="paper (tuning)") for n in (cases or CASES)}
+    chosen: dict[str, SwapCase] = {n: SwapCase(CASES[n], scenario_set="paper (tuning)")
+                                   for n in (CASES if cases is None else cases)}
     if include_held_out:
         chosen.update(held_out_cases())
     chosen.update(extra_cases or {})
-    acts = actuators or list(ACTUATORS)
-    jobs = [(p, sc, a, m) for sc in chosen.values() for a in acts for m in MODES for p in plants]
+    acts = actuators or list(PAPER_ACTUATORS)
+    # no run where the actuator sets what the scenario varies (study.evaluation.actuator_applies)
+    jobs = [(p, sc, a, m) for sc in chosen.values() for a in acts for m in MODES for p in plants
+            if not any(f"vehicle.{k}" in sc.params for k in ACTUATOR_REALISM[a])]
     workers = workers or min(len(jobs), os.cpu_count() or 1, 2)
     runs = []
     bar = None
@@ -178,11 +201,15 @@ def tabulate(runs: list[dict]) -> dict:
             continue
         a = by[(sset, case, act, plant, "alq")]
         block = table.setdefault(sset, {}).setdefault(case, {}).setdefault(act, {}).setdefault(plant, {})
+        if "error" in r or "error" in a:
+            block["error"] = r.get("error") or a.get("error")
+            continue
         for sig in r["rms"]:
             block[sig] = {"passive": r["rms"][sig], "alq": a["rms"][sig],
                           "reduction_pct": reduction_pct(r["rms"][sig], a["rms"][sig])}
         block["max_abs_tau_app"] = a["max_abs_tau_app"]
         block["arm_range_alq"] = a["arm_range"]
+        block["tail_tau_rms_alq"] = a.get("tail_tau_rms")
     return table
 
 
@@ -197,7 +224,8 @@ def format_swap_table(results: dict, signals: tuple[str, ...] = ("heave", "pitch
                 for s in signals:
                     for p in ("ours", "exudyn"):
                         v = plants.get(p, {}).get(s)
-                        cells.append("–" if v is None else f"{v['reduction_pct']:.1f} %")
+                        cells.append(("failed" if "error" in plants.get(p, {}) else "–") if v is None
+                                     else f"{v['reduction_pct']:.1f} %")
                 lines.append(f"| {sset} | {case} | {act.replace('_', ' ')} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -219,10 +247,12 @@ def format_passive_alq_table(results: dict, signals: tuple[str, ...] = ("heave",
 
 
 def swap_report(out: Path = OUT / "swap.json", cases: list[str] | None = None, actuators: list[str] | None = None,
-                workers: int | None = None, progress: bool = False) -> str:
+                workers: int | None = None, progress: bool = False, actuator_scenarios: bool = False) -> str:
     """Run the swap, write the JSON ``out`` atomically and return the markdown tables (for ``trailarm report``).
 
-    Skips cleanly (returns a one-line note) when ``exudyn`` is not installed or ``vehicle_exudyn.ssp`` is missing.
+    ``actuator_scenarios``: run the held-out actuator group (:func:`actuator_cases`) instead of the representative
+    held-out subset. Skips cleanly (returns a one-line note) when ``exudyn`` is not installed or
+    ``vehicle_exudyn.ssp`` is missing.
     """
     try:
         import exudyn  # noqa: F401
@@ -230,7 +260,11 @@ def swap_report(out: Path = OUT / "swap.json", cases: list[str] | None = None, a
         return "(swap skipped: exudyn is not installed -- pip install 'trailarm[exudyn]')"
     if not PLANTS["exudyn"].is_file():
         return f"(swap skipped: {PLANTS['exudyn']} is missing -- run trailarm build)"
-    res = swap_results(cases, actuators, workers=workers, progress=progress)
+    if actuator_scenarios:
+        res = swap_results(cases, actuators, extra_cases=actuator_cases(), include_held_out=False, workers=workers,
+                           progress=progress)
+    else:
+        res = swap_results(cases, actuators, workers=workers, progress=progress)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".json.partial")
@@ -242,11 +276,18 @@ def swap_report(out: Path = OUT / "swap.json", cases: list[str] | None = None, a
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description="the swap: the controller tuned on our plant, on the Exudyn plant")
     p.add_argument("--case", action="append", choices=sorted(CASES), help="paper case (repeatable; default all)")
-    p.add_argument("--actuator", action="append", choices=sorted(ACTUATORS), help="actuator (default both)")
+    p.add_argument("--actuator", action="append", choices=sorted(ACTUATORS),
+                   help="actuator (repeatable; default ideal and limited_5kNm)")
+    p.add_argument("--actuator-scenarios", action="store_true",
+                   help="run the held-out actuator group (lag, rate limit, delay: 14 scenarios) instead of the "
+                   "representative held-out subset; with --no-paper, only them")
+    p.add_argument("--no-paper", action="store_true", help="leave the paper cases out")
     p.add_argument("--out", type=Path, default=OUT / "swap.json", help="JSON result (default out/swap.json)")
     p.add_argument("--workers", type=int, default=None)
     args = p.parse_args(argv)
-    print(swap_report(args.out, args.case, args.actuator, workers=args.workers, progress=True))
+    cases = [] if args.no_paper else args.case
+    print(swap_report(args.out, cases, args.actuator, workers=args.workers, progress=True,
+                      actuator_scenarios=args.actuator_scenarios))
     return 0
 
 
