@@ -20,6 +20,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from trailarm.study import evaluation as ev  # noqa: E402
+from trailarm.study.cases import ACTUATORS  # noqa: E402
 
 
 def _clean(x):
@@ -36,7 +37,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("study", choices=("heldout", "offset", "coupling", "adaptation"))
     ap.add_argument("--out", default=str(REPO / "out" / "evaluation"))
-    ap.add_argument("--actuator", action="append", choices=("limited_5kNm", "ideal"),
+    ap.add_argument("--actuator", action="append", choices=tuple(ACTUATORS),
                     help="heldout: restrict to these actuators (default: the set's)")
     ap.add_argument("--fresh", action="store_true", help="heldout: rerun groups already saved")
     args = ap.parse_args(argv)
@@ -61,8 +62,9 @@ def main(argv=None) -> int:
             merged["failures"] += block["failures"]
             merged["wall_time_s"] += block["wall_time_s"]
             merged["actuators"] = block["actuators"]
+            merged["stability"] = block.get("stability")  # the probe: the same for every group
             print(f"group {g}: {len(block['scenarios'])} scenarios done", flush=True)
-        merged["summary"] = ev.summarise(merged["heldout"], merged["actuators"])
+        merged["summary"] = ev.summarise(merged["heldout"], merged["actuators"], stability=merged["stability"])
         merged["set"], merged["file"], merged["subset"] = sset.name, str(sset.path.relative_to(REPO)), "full"
         print(ev.format_summary(merged["summary"], f"held-out set (full, {len(merged['scenarios'])} scenarios)"))
         ev.plot_heldout(merged["heldout"], merged["actuators"], out_dir / "plots")

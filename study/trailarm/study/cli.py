@@ -239,10 +239,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=str(OUT))
     p.set_defaults(func=cmd_demo)
 
-    p = sub.add_parser("report", help="all paper road cases, passive vs ALQ, ideal and 5 kN.m actuators")
+    p = sub.add_parser("report", help="all paper road cases, passive vs ALQ, ideal, 5 kN.m and nominal real "
+                       "(5 kN.m, lag 15 ms, 200 kN.m/s, 1 ms delay) actuators")
     p.add_argument("--out", default=str(OUT))
     p.add_argument("--case", nargs="*", default=None, help="subset of cases (bump_25 ramp_25 sine_25 sine_70)")
-    p.add_argument("--actuator", nargs="*", default=None, help="subset of actuators (ideal limited_5kNm)")
+    p.add_argument("--actuator", nargs="*", default=None,
+                   help="subset of actuators (ideal limited_5kNm nominal_real)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--param", action="append", default=[], metavar="COMP.NAME=VALUE",
                    help="override a parameter in every run (repeatable), e.g. --param vehicle.road_h=0.05")

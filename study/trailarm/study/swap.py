@@ -35,6 +35,7 @@ from pathlib import Path
 from trailarm.study.cases import ACTUATOR_REALISM, ACTUATORS, CASES, CORNERS, PAPER_ACTUATORS, SIGNALS, Case
 from trailarm.study.errors import MissingInputError
 from trailarm.study.paths import BUILD, OUT
+from trailarm.study.systems import preferred
 
 __all__ = ["SwapCase", "PLANTS", "swap_results", "swap_report", "format_swap_table", "format_passive_alq_table",
            "held_out_cases", "actuator_cases", "run_one", "tabulate", "main"]
@@ -42,8 +43,11 @@ __all__ = ["SwapCase", "PLANTS", "swap_results", "swap_report", "format_swap_tab
 #: the realism parameters VehicleExudyn has (the actuator's; fmus/faces/vehicle_exudyn.py ACTUATOR_REALISM)
 EXUDYN_REALISM = frozenset({"actuator_lag", "actuator_rate_max", "actuator_delay"})
 
-#: plant label -> packed SSP (the swap changes the plant FMU only)
-PLANTS: dict[str, Path] = {"ours": BUILD / "ssp" / "vehicle.ssp", "exudyn": BUILD / "ssp" / "vehicle_exudyn.ssp"}
+#: plant label -> packed SSP (the swap changes the plant FMU only); ours: the all-native twin of vehicle.ssp when it
+#: is built (study/systems.py: the same system, bit for bit on deterministic roads, within 1e-12 on ISO 8608 roads;
+#: TRAILARM_PYTHON_FMUS=1: vehicle.ssp), as the report's own columns
+PLANTS: dict[str, Path] = {"ours": preferred(BUILD / "ssp" / "vehicle.ssp"),
+                           "exudyn": BUILD / "ssp" / "vehicle_exudyn.ssp"}
 MODES = ("passive", "alq")
 
 
