@@ -150,3 +150,44 @@ def test_the_fmu_applies_the_actuator_as_the_in_process_model(tmp_path):
     for name in names:
         np.testing.assert_array_equal(res[name], np.array(ref[name]), err_msg=name)
     assert res["tau_app_FL"][1] == 0.0 and 0.0 < res["tau_app_FL"][16] < 5000.0  # delay, then the lag
+
+
+def test_the_swap_takes_the_actuator_scenarios_and_keeps_failed_runs():
+    from trailarm.study.swap import actuator_cases, held_out_cases, tabulate
+
+    rep = held_out_cases()
+    assert "lag_030_bump_h040_v50" in rep and rep["lag_030_bump_h040_v50"].params["vehicle.actuator_lag"] == 0.03
+    assert not any(n.startswith(("bias_", "payload_", "damping_", "jacobi_")) for n in rep)  # not modelled there
+    act = actuator_cases()
+    assert len(act) == 14 and {k for sc in act.values() for k in sc.params if "actuator_" in k} == {
+        "vehicle.actuator_lag", "vehicle.actuator_rate_max", "vehicle.actuator_delay"}
+    runs = [{"plant": "exudyn", "case": "c", "actuator": "ideal", "mode": m, "set": "s", "error": "diverged"}
+            for m in ("passive", "alq")]
+    assert tabulate(runs) == {"s": {"c": {"ideal": {"exudyn": {"error": "diverged"}}}}}
+
+
+def test_a_lag_scenario_through_both_swap_systems():
+    """The swap's SSP runs (our master, the four AlqController channels) of a held-out lag scenario: the lag reaches
+    the Exudyn plant through its FMU parameter, and both plants give the same ALQ response within a few %."""
+    from tests.isolated import run_isolated
+    from trailarm.study.swap import PLANTS
+
+    if not all(p.is_file() for p in PLANTS.values()):
+        pytest.skip("the swap systems are not built: make fmus")
+    got = run_isolated("""
+        import json
+        from dataclasses import replace
+        from trailarm.study.swap import SwapCase, held_out_cases, run_one
+        sc = held_out_cases()["lag_030_bump_h040_v50"]
+        short = SwapCase(replace(sc.case, stop_time=1.2), sc.params, sc.scenario_set)
+        no_lag = SwapCase(short.case, {k: v for k, v in sc.params.items() if k != "vehicle.actuator_lag"})
+        print(json.dumps({"ex": run_one("exudyn", short, "limited_5kNm", "alq"),
+                          "ours": run_one("ours", short, "limited_5kNm", "alq"),
+                          "ex_ideal": run_one("exudyn", no_lag, "limited_5kNm", "alq")}))
+    """, timeout=600)
+    ex, ours, ex_ideal = got["ex"], got["ours"], got["ex_ideal"]
+    assert "error" not in ex and "error" not in ours and "error" not in ex_ideal
+    assert ex["max_abs_tau_app"] != ex_ideal["max_abs_tau_app"]  # the 30 ms lag changes the loop
+    assert ex["max_abs_tau_app"] == pytest.approx(ours["max_abs_tau_app"], rel=0.05)
+    for sig in ("heave", "driver"):
+        assert ex["rms"][sig] == pytest.approx(ours["rms"][sig], rel=0.05), sig

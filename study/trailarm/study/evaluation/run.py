@@ -127,7 +127,7 @@ def run_metrics(cols: Mapping[str, np.ndarray], h: float = BASE_STEP) -> dict[st
         rm = ride_metrics(cols[name], fs, w, k=k)
         m[sig] = {key: float(rm[key]) for key in RIDE_KEYS}
     power = sum(cols[f"tau_app_{c}"] * cols[f"adot_{c}"] for c in ARM_CORNERS)
-    absp = sum(np.abs(cols[f"tau_app_{c}"] * cols[f"adot_{c}"]) for c in ARM_CORNERS)
+    absp = np.asarray(sum(np.abs(cols[f"tau_app_{c}"] * cols[f"adot_{c}"]) for c in ARM_CORNERS))
     tail = max(1, int(round(TAIL_S / h)))
     m["actuator"] = {"rms_power": float(np.sqrt(np.mean(power ** 2))), "energy": float(np.sum(absp[1:]) * h),
                      "max_abs_tau": float(max(np.max(np.abs(cols[f"tau_app_{c}"])) for c in ARM_CORNERS)),
