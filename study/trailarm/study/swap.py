@@ -33,7 +33,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from trailarm.study.cases import ACTUATOR_REALISM, ACTUATORS, CASES, CORNERS, PAPER_ACTUATORS, SIGNALS, Case
-from trailarm.study.errors import MissingInputError
+from trailarm.study.errors import MissingInputError, UsageError
 from trailarm.study.paths import BUILD, OUT
 from trailarm.study.systems import preferred
 
@@ -251,12 +251,13 @@ def format_passive_alq_table(results: dict, signals: tuple[str, ...] = ("heave",
 
 
 def swap_report(out: Path = OUT / "swap.json", cases: list[str] | None = None, actuators: list[str] | None = None,
-                workers: int | None = None, progress: bool = False, actuator_scenarios: bool = False) -> str:
+                workers: int | None = None, progress: bool = False, actuator_scenarios: bool = False,
+                scenarios: list[str] | None = None) -> str:
     """Run the swap, write the JSON ``out`` atomically and return the markdown tables (for ``trailarm report``).
 
-    ``actuator_scenarios``: run the held-out actuator group (:func:`actuator_cases`) instead of the representative
-    held-out subset. Skips cleanly (returns a one-line note) when ``exudyn`` is not installed or
-    ``vehicle_exudyn.ssp`` is missing.
+    ``actuator_scenarios``: run the held-out actuator group (:func:`actuator_cases`; ``scenarios``: only those
+    names) instead of the representative held-out subset. Skips cleanly (returns a one-line note) when ``exudyn``
+    is not installed or ``vehicle_exudyn.ssp`` is missing.
     """
     try:
         import exudyn  # noqa: F401
@@ -265,7 +266,13 @@ def swap_report(out: Path = OUT / "swap.json", cases: list[str] | None = None, a
     if not PLANTS["exudyn"].is_file():
         return f"(swap skipped: {PLANTS['exudyn']} is missing -- run trailarm build)"
     if actuator_scenarios:
-        res = swap_results(cases, actuators, extra_cases=actuator_cases(), include_held_out=False, workers=workers,
+        extra = actuator_cases()
+        if scenarios:
+            unknown = sorted(set(scenarios) - set(extra))
+            if unknown:
+                raise UsageError(f"unknown actuator scenario(s) {unknown}; known: {', '.join(extra)}")
+            extra = {n: extra[n] for n in scenarios}
+        res = swap_results(cases, actuators, extra_cases=extra, include_held_out=False, workers=workers,
                            progress=progress)
     else:
         res = swap_results(cases, actuators, workers=workers, progress=progress)
@@ -286,12 +293,14 @@ def main(argv: list[str] | None = None) -> int:
                    help="run the held-out actuator group (lag, rate limit, delay: 14 scenarios) instead of the "
                    "representative held-out subset; with --no-paper, only them")
     p.add_argument("--no-paper", action="store_true", help="leave the paper cases out")
+    p.add_argument("--scenario", action="append", default=None, metavar="NAME",
+                   help="with --actuator-scenarios: only these held-out scenarios (repeatable)")
     p.add_argument("--out", type=Path, default=OUT / "swap.json", help="JSON result (default out/swap.json)")
     p.add_argument("--workers", type=int, default=None)
     args = p.parse_args(argv)
     cases = [] if args.no_paper else args.case
     print(swap_report(args.out, cases, args.actuator, workers=args.workers, progress=True,
-                      actuator_scenarios=args.actuator_scenarios))
+                      actuator_scenarios=args.actuator_scenarios, scenarios=args.scenario))
     return 0
 
 
