@@ -25,7 +25,9 @@ def report(tmp_path_factory):
     if not (BUILD_SSP / "vehicle.ssp").is_file():
         subprocess.run([sys.executable, "-m", "trailarm", "build"], check=True, cwd=REPO)
     out = tmp_path_factory.mktemp("report")
-    proc = subprocess.run([sys.executable, "-m", "trailarm", "report", "--out", str(out), "--no-heldout"],
+    # the paper cases only: the held-out evaluation and the swap have their own tests (test_evaluation*.py,
+    # test_exudyn_*.py); the swap alone is ~10 min of Exudyn runs on a loaded 2-core machine
+    proc = subprocess.run([sys.executable, "-m", "trailarm", "report", "--out", str(out), "--no-heldout", "--no-swap"],
                           capture_output=True,
                           text=True, cwd=REPO, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
