@@ -131,14 +131,20 @@ def plot_reductions(report: dict, path: Path, written: list[Path]) -> None:
     colors = ("tab:blue", "tab:green", "tab:red", "tab:purple")
     actuators = list(report.get("actuators") or ("ideal", "limited_5kNm"))  # every actuator column of the report
     markers = ("o", "x", "^", "s", "v")
+    floor = -150.0  # reductions below this (an unstable loop: -2000 %) are drawn on the floor, value written
     for j, actuator in enumerate(actuators):
         unstable = report.get("stability", {}).get(actuator, {}).get("settles") is False
         for i, sig in enumerate(signals):
-            vals = [report["cases"][c].get(actuator, {}).get(sig, {}).get("weighted_rms", {}).get("reduction_pct",
-                                                                                               np.nan) for c in cases]
+            vals = np.array([report["cases"][c].get(actuator, {}).get(sig, {}).get("weighted_rms", {})
+                             .get("reduction_pct", np.nan) for c in cases], dtype=float)
             xs = np.arange(len(cases)) + (i - 1.5) * width + (j - (len(actuators) - 1) / 2) * 0.04
-            ax.scatter(xs, vals, color=colors[i], marker=markers[j % len(markers)],
+            ax.scatter(xs, np.maximum(vals, floor), color=colors[i], marker=markers[j % len(markers)],
                        label=f"{sig} ({actuator.replace('_', ' ')}{', loop unstable' if unstable else ''})")
+            for x, v in zip(xs, vals, strict=True):
+                if v < floor:
+                    ax.annotate(f"{v:.0f}", (x, floor), textcoords="offset points", xytext=(0, 6), ha="center",
+                                fontsize=6, rotation=90, color=colors[i])
+    ax.set_ylim(bottom=floor - 10.0)
     for k, c in enumerate(cases):
         lo, hi = report["paper"][c]["rms_reduction_pct"]
         ax.fill_between([k - 0.45, k + 0.45], lo, hi, color="0.85", zorder=0)
@@ -163,7 +169,7 @@ def plot_report(report: dict, out_dir: Path) -> list[Path]:
             passive, active = _load(runs["passive"]), _load(runs["alq"])
             title = f"{CASES[case].title}, {actuator.replace('_', ' ')} actuator"
             if report.get("stability", {}).get(actuator, {}).get("settles") is False:
-                title += " -- loop UNSTABLE with this actuator (limit cycle, bounded by its limits)"
+                title += " -- loop UNSTABLE (limit cycle)"
             stem = f"{case}_{actuator}"
             plot_time_histories(passive, active, title, out_dir / f"{stem}_time.png", written)
             plot_arm_reference(passive, active, title, out_dir / f"{stem}_arm_reference.png", written)
