@@ -45,6 +45,11 @@ int alq_channel_init(AlqChannel *c, const AlqParams *p, char *msg, size_t len)
     c->tau_lim = p->mode == ALQ_MODE_PASSIVE ? 0.0 : p->tau_max;
     c->switching = p->mode == ALQ_MODE_ALQ;
     c->skyhook = p->mode == ALQ_MODE_SKYHOOK;
+    c->ride_only = p->mode == ALQ_MODE_RIDE;
+    c->ride_on = alq_params_ride_active(p);
+    if (c->ride_on)
+        alq_ride_init(&c->ride, p->ride_gain, p->ride_cutoff, p->velocity_cutoff, p->hf_cutoff, p->dt, p->arm_length,
+                      p->ride_cancel, p->strut_lever, p->strut_c1, p->strut_c2_bump, p->strut_c2_reb);
     c->anchored = p->reference_form == ALQ_REF_ANCHORED;
     if (c->anchored)
         alq_anchored_init(&c->aref, p->r_min, p->r_max, p->r_init, p->velocity_gain, p->velocity_cutoff,
@@ -112,6 +117,7 @@ int alq_channel_reset(AlqChannel *c, double arm_angle, double reference, char *m
     alq_observer_reset(&c->bank, v, y0, r0);
     alq_reference_reset(&c->ref, 0.0);
     if (c->anchored) alq_anchored_reset(&c->aref, y0);
+    if (c->ride_on) alq_ride_reset(&c->ride, y0);
     if (c->sup_on) alq_supervisor_reset(&c->sup);
     c->u_base = p->tau0;
     c->w = (p->tau0 / c->u_scale) / p->q1;
@@ -194,11 +200,25 @@ static int skyhook_step(AlqChannel *c, double y, double v_body, double arm_rate,
     return ALQ_OK;
 }
 
+/* _ride_step of channel.py: mode ride, the band-limited ride path alone, clipped to +-tau_max. */
+static int ride_step(AlqChannel *c, double y, double acc)
+{
+    double tau = c->ride_on ? alq_ride_update(&c->ride, y, acc) : 0.0;
+    const double lim = c->tau_lim;
+    c->tau_unsat = tau;
+    tau = tau > lim ? lim : (tau < -lim ? -lim : tau);
+    c->step_index += 1;
+    c->y_prev = y;
+    c->tau_prev = tau;
+    c->tau_cmd = tau;
+    return ALQ_OK;
+}
+
 int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, double tau_applied, double reference,
                      double body_velocity, double arm_rate, char *msg, size_t len)
 {
     const double y = arm_angle, acc = acc_vertical, q1 = c->q1, us = c->u_scale;
-    double u_prev = c->tau_prev, u_bar_prev, y_dev, r, eps, u_bar, tau_unsat, lim, tau, s, req;
+    double u_prev = c->tau_prev, u_app, u_bar_prev, y_dev, r, eps, u_bar, tau_unsat, lim, tau, s, req;
     int switched, i;
     const double *theta;
     if (!isfinite(y)) {
@@ -219,6 +239,11 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
     }
     if (tau_applied == tau_applied) u_prev = tau_applied;
     if (c->skyhook) return skyhook_step(c, y, body_velocity, arm_rate, msg, len);
+    u_app = u_prev; /* the whole applied torque (the supervisor and the rate window act on the whole command) */
+    if (c->ride_on) {
+        if (c->ride_only) return ride_step(c, y, acc);
+        u_prev -= c->ride.torque; /* the servo's read-back: the applied torque less the ride torque commanded */
+    }
     /* 1. finish [t_{k-1}, t_k) with the applied torque (steps 10-11 of the previous sample) */
     u_bar_prev = u_prev / us - q1 * c->w;
     alq_observer_propagate(&c->bank, u_bar_prev, c->y_prev, c->r_prev, c->b_hat, c->k_o);
@@ -254,11 +279,12 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
     tau_unsat = (u_bar + q1 * c->w) * us;
     c->u_base = u_prev;
     if (c->governor && switched && reference != reference) govern(c, &r, &u_bar, &tau_unsat);
+    if (c->ride_on) tau_unsat += alq_ride_update(&c->ride, y, acc);
     req = tau_unsat;
     if (c->sup_on) /* issue 18 item 4: fail-soft supervisor (alq_supervisor.c) */
-        req = alq_supervisor_step(&c->sup, tau_unsat, c->tau_prev, u_prev, (y - c->y_prev) / c->dt);
+        req = alq_supervisor_step(&c->sup, tau_unsat, c->tau_prev, u_app, (y - c->y_prev) / c->dt);
     if (c->rate) { /* issue 18 item 3: the command stays within reach of the applied torque */
-        const double lo = u_prev - c->rate_d, hi = u_prev + c->rate_d;
+        const double lo = u_app - c->rate_d, hi = u_app + c->rate_d;
         req = req < lo ? lo : (req > hi ? hi : req);
     }
     lim = c->tau_lim;

@@ -11,6 +11,7 @@
 #include "alq_observer.h"
 #include "alq_params.h"
 #include "alq_reference.h"
+#include "alq_ride.h"
 #include "alq_supervisor.h"
 
 #include <stddef.h>
@@ -36,6 +37,9 @@ typedef struct AlqChannel {
     int rate, sup_on;
     double rate_d, u_base;
     AlqSupervisor sup; /* used if sup_on */
+    /* issue 18: the band-limited ride path (alq_ride.c): alone in mode ride, else added to the servo's command */
+    int ride_on, ride_only;
+    AlqRide ride; /* used if ride_on */
 } AlqChannel;
 
 enum { ALQ_OK = 0, ALQ_ERR_PARAMS = -1, ALQ_ERR_INPUT = -2 };

@@ -63,6 +63,14 @@ void alq_params_default(AlqParams *p)
     p->supervisor_hold = 2.0;
     p->supervisor_backoff = 2.0;
     p->supervisor_dissipative = 0;
+    p->ride_gain = 0.0;
+    p->ride_cutoff = 2.0;
+    p->ride_cancel = 0.0;
+}
+
+int alq_params_ride_active(const AlqParams *p)
+{
+    return p->mode == ALQ_MODE_RIDE || p->ride_gain != 0.0 || p->ride_cancel != 0.0;
 }
 
 double alq_params_torque_scale(const AlqParams *p)
@@ -107,8 +115,14 @@ int alq_params_check(const AlqParams *p, char *msg, size_t len)
     NONNEGATIVE("strut_c2_reb", p->strut_c2_reb, "");
     POSITIVE("arm_length", p->arm_length, " m");
     FINITE("strut_lever", p->strut_lever);
-    if (p->mode < ALQ_MODE_ALQ || p->mode > ALQ_MODE_SKYHOOK)
-        FAIL("AlqParams.mode must be one of ('alq', 'ordinary_alq', 'passive', 'skyhook')");
+    NONNEGATIVE("ride_gain", p->ride_gain, "");
+    POSITIVE("ride_cutoff", p->ride_cutoff, " Hz");
+    NONNEGATIVE("ride_cancel", p->ride_cancel, "");
+    if (p->ride_cancel > 1.0)
+        FAIL("AlqParams.ride_cancel must be in [0, 1] (a fraction of the strut's passive damping; got %.17g)",
+             p->ride_cancel);
+    if (p->mode < ALQ_MODE_ALQ || p->mode > ALQ_MODE_RIDE)
+        FAIL("AlqParams.mode must be one of ('alq', 'ordinary_alq', 'passive', 'skyhook', 'ride')");
     if (p->gain_update != ALQ_GAIN_ARE && p->gain_update != ALQ_GAIN_NEWTON)
         FAIL("AlqParams.gain_update must be one of ('are', 'newton')");
     if (p->n < 1) FAIL("AlqParams.n must be >= 1 (got %d)", p->n);

@@ -13,7 +13,7 @@
 #define ALQ_NMAX (ALQ_N_MAX + 1)        /* largest error-system order N = n + 1 (linalg.NMAX) */
 #define ALQ_THETA_MAX (2 * ALQ_N_MAX)   /* largest m + 1 + n */
 
-enum { ALQ_MODE_ALQ = 0, ALQ_MODE_ORDINARY = 1, ALQ_MODE_PASSIVE = 2, ALQ_MODE_SKYHOOK = 3 };
+enum { ALQ_MODE_ALQ = 0, ALQ_MODE_ORDINARY = 1, ALQ_MODE_PASSIVE = 2, ALQ_MODE_SKYHOOK = 3, ALQ_MODE_RIDE = 4 };
 enum { ALQ_REF_EQ4 = 0, ALQ_REF_ANCHORED = 1 };
 enum { ALQ_GAIN_ARE = 0, ALQ_GAIN_NEWTON = 1 };
 
@@ -70,6 +70,10 @@ typedef struct AlqParams {
     double supervisor_hold;     /* minimum time at the fallback after the first trip [s] */
     double supervisor_backoff;  /* factor (>= 1) on the hold for every further trip */
     int supervisor_dissipative; /* fallback keeps the torque that opposes the arm rate */
+    /* issue 18: the band-limited ride path (controller/ride.py, alq_ride.c) */
+    double ride_gain;   /* sky-hook rate c on the channel's own body-velocity estimate [N s/m] (0 = off) */
+    double ride_cutoff; /* corner of the ride path's 2nd-order roll-off and of its arm-rate filter [Hz] */
+    double ride_cancel; /* fraction in [0, 1] of the strut's passive damping torque added back (0 = none) */
 } AlqParams;
 
 /* The defaults of AlqParams() (theta0 = DEFAULT_THETA0). */
@@ -77,6 +81,9 @@ void alq_params_default(AlqParams *p);
 
 /* Validate like AlqParams.__post_init__: 0 if valid, else -1 with a message naming the field and the limit. */
 int alq_params_check(const AlqParams *p, char *msg, size_t len);
+
+/* The ride path runs (mode ride, or a non-zero ride_gain / ride_cancel): AlqParams.ride_active. */
+int alq_params_ride_active(const AlqParams *p);
 
 /* torque_scale, or |a0/b0| of theta0 (b0 = theta0[m], a0 = theta0[m + n]). */
 double alq_params_torque_scale(const AlqParams *p);

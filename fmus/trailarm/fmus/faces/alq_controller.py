@@ -83,6 +83,16 @@ SUPERVISOR = {
     "supervisor_hold": ("s", "supervisor: minimum time at the fallback after the first trip"),
     "supervisor_backoff": ("1", "supervisor: factor (>= 1) on the hold time for every further trip"),
 }
+#: issue 18: the band-limited ride path (controller/ride.py): Real parameters (unit, description, declared max),
+#: registered after every older variable (their value references stay); min 0
+RIDE = {
+    "ride_gain": ("N.s/m", "ride path: sky-hook rate c on the channel's own body-velocity estimate s/(s+w_v)^2 of "
+                  "acc_vertical (w_v from velocity_cutoff); added to the ALQ command (the servo's read-back excludes "
+                  "it), alone in mode ride; 0 with ride_cancel = 0 = no ride path", None),
+    "ride_cutoff": ("Hz", "ride path: corner of its 2nd-order torque roll-off and of its arm-rate filter", None),
+    "ride_cancel": ("1", "ride path: fraction (0..1) of the strut's passive damping torque (strut_lever, strut_c1, "
+                    "strut_c2_bump, strut_c2_reb) added back below ride_cutoff", 1.0),
+}
 #: the general model (issue 18): (b_m s^m + .. + b_0)/(s^n + a_(n-1) s^(n-1) + .. + a_0), n = model_n <= N_MAX,
 #: m = model_m <= n - 1. Units: b_i [rad/(N.m.s^(n-i))], a_j [1/s^(n-j)] (for n = 2 those of MODEL); the entries a
 #: model does not use must be 0. Registered after the outputs of the n = 2 interface (its value references stay).
@@ -103,7 +113,7 @@ A_NAMES = ("a0", "a1", "a2", "a3")
 def theta_names(n: int, m: int) -> tuple[str, ...]:
     """FMU names of the entries of theta = (b_m .. b_0, a_(n-1) .. a_0) for model orders n, m (AlqParams order)."""
     return tuple(B_NAMES[i] for i in range(m, -1, -1)) + tuple(A_NAMES[j] for j in range(n - 1, -1, -1))
-MODES = ("alq", "ordinary_alq", "passive", "skyhook")
+MODES = ("alq", "ordinary_alq", "passive", "skyhook", "ride")
 GAIN_UPDATES = ("are", "newton")
 
 
@@ -142,7 +152,8 @@ class AlqController(TrailarmSlave):
         defaults = AlqParams()
         self.add_string("mode", "alq (amended, reference switching) | ordinary_alq (single observer, paper Fig. 5) | "
                         "passive (zero torque) | skyhook (ideal body-velocity skyhook with strut-damping "
-                        "cancellation; baseline)",
+                        "cancellation; baseline) | ride (the band-limited ride path alone: sky-hook on the "
+                        "channel's own body-velocity estimate, ride_gain / ride_cutoff / ride_cancel)",
                         start=defaults.mode)
         self.add_string("reference_form", "eq4 (the paper's eq. 4) | anchored (anchored to the arm angle at low "
                         "frequency, band-limited velocity increment, saturation-aware governor; controller/README)",
@@ -213,6 +224,9 @@ class AlqController(TrailarmSlave):
                       "the fallback), else 0", depends_on=[])
         self.add_real("supervisor_trips", "output", "1", "number of supervisor trips since initialization",
                       depends_on=[])
+        # issue 18: the band-limited ride path (controller/ride.py), after every older variable
+        for name, (unit, text, hi) in RIDE.items():
+            self.add_real(name, "parameter", unit, text, start=float(getattr(defaults, name)), min=0.0, max=hi)
         self.channel = None
 
     def _params(self) -> AlqParams:
@@ -223,6 +237,8 @@ class AlqController(TrailarmSlave):
         values["anchor_cutoff"] = fmi_limit(self.anchor_cutoff)
         for name in SUPERVISOR:
             values[name] = fmi_limit(getattr(self, name))
+        for name in RIDE:
+            values[name] = float(getattr(self, name))
         return AlqParams(mode=str(self.mode), gain_update=str(self.gain_update), theta0=theta0, tau_max=tau_max,
                          reference_form=str(self.reference_form), n=n, m=m,
                          gain_update_steps=int(self.gain_update_steps), foh=bool(self.foh),

@@ -121,6 +121,9 @@ static void set_defaults(Data *d)
     d->real[VR_supervisor_backoff] = p.supervisor_backoff;
     d->integer[VR_supervisor] = p.supervisor;
     d->integer[VR_supervisor_dissipative] = p.supervisor_dissipative;
+    d->real[VR_ride_gain] = p.ride_gain; /* issue 18: the band-limited ride path */
+    d->real[VR_ride_cutoff] = p.ride_cutoff;
+    d->real[VR_ride_cancel] = p.ride_cancel;
     d->real[VR_arm_angle] = p.r_init;
     d->real[VR_acc_vertical] = 0.0;
     d->real[VR_tau_applied] = 0.0;
@@ -181,9 +184,10 @@ static int read_params(const Data *d, AlqParams *p, char *msg, size_t len)
     else if (strcmp(mode, "ordinary_alq") == 0) p->mode = ALQ_MODE_ORDINARY;
     else if (strcmp(mode, "passive") == 0) p->mode = ALQ_MODE_PASSIVE;
     else if (strcmp(mode, "skyhook") == 0) p->mode = ALQ_MODE_SKYHOOK;
+    else if (strcmp(mode, "ride") == 0) p->mode = ALQ_MODE_RIDE;
     else {
-        snprintf(msg, len, "AlqParams.mode must be one of ('alq', 'ordinary_alq', 'passive', 'skyhook') (got '%s')",
-                 mode);
+        snprintf(msg, len, "AlqParams.mode must be one of ('alq', 'ordinary_alq', 'passive', 'skyhook', 'ride') "
+                 "(got '%s')", mode);
         return -1;
     }
     if (strcmp(gain, "are") == 0) p->gain_update = ALQ_GAIN_ARE;
@@ -242,6 +246,9 @@ static int read_params(const Data *d, AlqParams *p, char *msg, size_t len)
 #undef ALQ_FMU_LIMIT
     p->supervisor = d->integer[VR_supervisor] != 0;
     p->supervisor_dissipative = d->integer[VR_supervisor_dissipative] != 0;
+    p->ride_gain = d->real[VR_ride_gain];
+    p->ride_cutoff = d->real[VR_ride_cutoff];
+    p->ride_cancel = d->real[VR_ride_cancel];
     p->dt = ALQ_FMU_DT;
     return 0;
 }

@@ -88,9 +88,12 @@
     X(79, supervisor, Boolean, parameter)                                                                            \
     X(80, supervisor_dissipative, Boolean, parameter)                                                                \
     X(81, supervisor_active, Real, output)                                                                           \
-    X(82, supervisor_trips, Real, output)
+    X(82, supervisor_trips, Real, output)                                                                            \
+    X(83, ride_gain, Real, parameter)                                                                                \
+    X(84, ride_cutoff, Real, parameter)                                                                              \
+    X(85, ride_cancel, Real, parameter)
 
-#define ALQ_FMU_NVARS 83
+#define ALQ_FMU_NVARS 86
 
 #define ALQ_VR_ENUM(vr, name, type, causality) VR_##name = vr,
 enum { ALQ_FMU_VARIABLES(ALQ_VR_ENUM) VR_COUNT_ };
@@ -105,7 +108,10 @@ enum { ALQ_FMU_VARIABLES(ALQ_VR_ENUM) VR_COUNT_ };
     R(tau_max, real, 0.0, HUGE_VAL)                                                                                  \
     R(gain_update_steps, integer, 1, 2147483647)                                                                     \
     R(model_n, integer, 1, 4)                                                                                        \
-    R(model_m, integer, 0, 3)
+    R(model_m, integer, 0, 3)                                                                                        \
+    R(ride_gain, real, 0.0, HUGE_VAL)                                                                                \
+    R(ride_cutoff, real, 0.0, HUGE_VAL)                                                                              \
+    R(ride_cancel, real, 0.0, 1.0)
 
 /* "no limit" stand-in of fmus/layer.py (UNLIMITED): tau_max values >= this mean an ideal actuator */
 #define ALQ_FMU_UNLIMITED 1e30
