@@ -118,6 +118,8 @@ class AlqChannel:
         self._rate_d = p.tau_rate_max * p.dt
         self._u_base = p.tau0
         self._sup = Supervisor(p) if p.supervisor and p.mode != "passive" else None
+        # verify, then engage: the ride path is the supervisor's fallback (not added; the servo reads back all)
+        self._verify = self._sup is not None and math.isfinite(p.supervisor_verify)
         self._governor = self._anchored and self._switching and (math.isfinite(p.tau_max) or self._rate)
         # static compliance b0/a0 of θ0 [rad/(N m)], used by the anchored form only (AlqParams refuses a0 = 0 there)
         self._compliance = th0_si[p.m] / th0_si[-1] if th0_si[-1] != 0.0 else 0.0
@@ -235,7 +237,8 @@ class AlqChannel:
         if ride is not None:
             if self._ride_only:
                 return self._ride_step(y, acc)
-            u_prev -= ride.torque  # the servo's read-back: the applied torque less the ride torque commanded
+            if not self._verify:
+                u_prev -= ride.torque  # the servo's read-back: the applied torque less the ride torque commanded
 
         q1 = self._q1
         us = self._u_scale
@@ -298,11 +301,15 @@ class AlqChannel:
         self._u_base = u_prev
         if self._governor and switched and r_ext is None:
             r, u_bar, tau_unsat = self._govern(r, u_bar, tau_unsat, lq.k_list)
+        fallback = 0.0
         if ride is not None:
-            tau_unsat += ride.update(y, acc)
+            if self._verify:
+                fallback = ride.update(y, acc)
+            else:
+                tau_unsat += ride.update(y, acc)
         req = tau_unsat
         if self._sup is not None:  # issue 18 item 4: fail-soft supervisor (controller/supervisor.py)
-            req = self._sup.step(tau_unsat, self._tau_prev, u_app, (y - self._y_prev) / self._dt)
+            req = self._sup.step(tau_unsat, self._tau_prev, u_app, (y - self._y_prev) / self._dt, fallback)
         if self._rate:  # issue 18 item 3: the command stays within reach of the applied torque
             lo = u_app - self._rate_d
             hi = u_app + self._rate_d

@@ -153,6 +153,15 @@ class AlqParams:
         Factor (>= 1) on the hold time for every further trip.
     supervisor_dissipative : bool
         Fallback keeps the torque that opposes the arm rate (τ·ȧ < 0) instead of zero torque.
+    supervisor_verify : float
+        "Verify, then engage" (``inf`` = off, the default): relative tolerance ρ of the read-back check
+        ``|u_{k−1} − c_{k−1}| ≤ ρ |c_{k−1} − c_{k−2}| + supervisor_verify_floor``. The supervisor starts tripped on
+        the ride-path torque (the fallback), engages the servo after ``supervisor_verify_time`` of passing samples and
+        drops back on the first failing one (controller/supervisor.py).
+    supervisor_verify_floor : float
+        Absolute floor of the read-back check [N m] (>= 0).
+    supervisor_verify_time : float
+        Passing samples needed for the first engagement [s] (>= 0).
     """
 
     dt: float = 1e-3
@@ -218,6 +227,9 @@ class AlqParams:
     supervisor_hold: float = 2.0
     supervisor_backoff: float = 2.0
     supervisor_dissipative: bool = False
+    supervisor_verify: float = math.inf
+    supervisor_verify_floor: float = 0.0
+    supervisor_verify_time: float = 0.05
 
     def __post_init__(self) -> None:
         if self.reference_form not in REFERENCE_FORMS:

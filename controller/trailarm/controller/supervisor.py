@@ -27,6 +27,18 @@ to 1 in ``supervisor_fade``. Every further trip multiplies the hold by ``supervi
 tripping stays off longer: ``hold · backoff^(trips − 1)``). The channel clips the blended request (torque and
 rate limits) as it clips its own.
 
+**Verify, then engage** (``supervisor_verify`` = ρ finite; default ``inf`` = off): the channel starts *active* on
+the fallback, and the fallback is the ride-path torque (``controller/ride.py``; 0 without a ride path) instead of
+zero, the ALQ servo's command not being applied until the actuator is shown to follow: a sample is a *mismatch* when
+the applied torque differs from the command it answers by more than ρ times the command's last increment plus a
+floor, ``|u_{k−1} − c_{k−1}| > ρ |c_{k−1} − c_{k−2}| + supervisor_verify_floor`` (an ideal or a merely saturating
+actuator reads back exactly the clipped command: 0; a first-order lag T gives ≈ T/dt, docs/evaluation.md "Design
+for a real actuator"). The first engagement needs ``supervisor_verify_time`` of mismatch-free samples with a moving
+command (``|c_{k−1} − c_{k−2}| >`` the floor: a held command shows nothing; these alone count towards every hold
+in this mode); while active any mismatch restarts that count (and the hold); engaged, a mismatch trips like a
+detector (hold ``supervisor_hold · backoff^(trips − 1)``). With ``supervisor_verify`` the ride path is the fallback
+only, not added to the servo, and the servo reads back the whole applied torque (as with the zero fallback).
+
 Everything is plain float arithmetic in a fixed order, ported operation for operation to ``native/alq_supervisor.c``.
 """
 
@@ -65,10 +77,15 @@ def check_supervisor_params(p: Any) -> None:
     if p.supervisor_backoff < 1.0:
         raise ParameterError(f"AlqParams.supervisor_backoff must be >= 1 (the factor on the hold time per further "
                              f"trip; 1 = fixed hold) (got {p.supervisor_backoff!r})")
+    positive_or_inf("AlqParams", "supervisor_verify", p.supervisor_verify, "",
+                    "use inf for no verification (the supervisor starts engaged)")
+    nonnegative("AlqParams", "supervisor_verify_floor", p.supervisor_verify_floor, "N m")
+    nonnegative("AlqParams", "supervisor_verify_time", p.supervisor_verify_time, "s")
     if p.supervisor and math.isinf(p.supervisor_power) and math.isinf(p.supervisor_tracking) and \
-            math.isinf(p.supervisor_duty):
+            math.isinf(p.supervisor_duty) and math.isinf(p.supervisor_verify):
         raise ParameterError("AlqParams.supervisor is on but every detector is off (supervisor_power, "
-                             "supervisor_tracking and supervisor_duty are inf); give at least one finite threshold")
+                             "supervisor_tracking, supervisor_duty and supervisor_verify are inf); give at least one "
+                             "finite threshold")
 
 
 def _alpha(f: float, dt: float) -> float:
@@ -118,6 +135,10 @@ class Supervisor:
         self._backoff = p.supervisor_backoff
         self._dissipative = p.supervisor_dissipative
         self._tau0 = p.tau0
+        self._verify = math.isfinite(p.supervisor_verify)
+        self._rho = p.supervisor_verify
+        self._floor = p.supervisor_verify_floor
+        self._verify_hold = p.supervisor_verify_time / dt
         self.reset()
 
     def reset(self) -> None:
@@ -133,13 +154,18 @@ class Supervisor:
         self.held = 0
         self.hold = self._hold0
         self.request = t0
+        self.cmd_pp = t0  # the command before the last one (verify)
+        if self._verify:  # verify, then engage: start at the fallback
+            self.active = True
+            self.weight = 0.0
+            self.hold = self._verify_hold
 
     @property
     def tracking(self) -> float:
         """RMS of the band-limited torque tracking error E [N m]."""
         return math.sqrt(self.tracking_ms)
 
-    def step(self, tau: float, cmd_prev: float, u_prev: float, rate: float) -> float:
+    def step(self, tau: float, cmd_prev: float, u_prev: float, rate: float, fallback: float = 0.0) -> float:
         """Update with the interval just ended and return the request for the next one.
 
         Parameters
@@ -152,6 +178,8 @@ class Supervisor:
             The torque applied over ``[t_{k−1}, t_k)`` [N m].
         rate : float
             The arm rate over ``[t_{k−1}, t_k)`` [rad/s].
+        fallback : float
+            Verify mode: the fallback torque (the ride path's) for ``[t_k, t_k+1)`` [N m]; ignored otherwise.
         """
         st = self.st
         a_lo, a_hi, aw = self._ap_lo, self._ap_hi, self._aw
@@ -165,15 +193,27 @@ class Supervisor:
         self.power += aw * (st[1] * st[3] - self.power)
         self.tracking_ms += aw * (st[5] * st[5] - self.tracking_ms)
         self.duty += aw * ((1.0 if self.request != cmd_prev else 0.0) - self.duty)
+        mismatch = False
+        excited = True
+        if self._verify:
+            step = abs(cmd_prev - self.cmd_pp)
+            mismatch = abs(u_prev - cmd_prev) > self._rho * step + self._floor
+            excited = step > self._floor  # a held command shows nothing: only a moving one counts as verified
+            self.cmd_pp = cmd_prev
         if not self.active:
-            if self.power > self._p_on or self.tracking_ms > self._e_on or self.duty > self._d_on:
+            if self.power > self._p_on or self.tracking_ms > self._e_on or self.duty > self._d_on or mismatch:
                 self.active = True
                 self.trips += 1
                 self.held = 0
                 if self.trips > 1:
                     self.hold = self.hold * self._backoff
+                elif self._verify:  # the first trip after the verified start: the hold proper
+                    self.hold = self._hold0
         else:
-            self.held += 1
+            if excited:
+                self.held += 1
+            if mismatch:  # not verified: the hold restarts
+                self.held = 0
             if self.held >= self.hold and self.power < self._p_off and self.tracking_ms < self._e_off and \
                     self.duty < self._d_off:
                 self.active = False
@@ -188,17 +228,19 @@ class Supervisor:
             req = tau
         else:
             fb = tau if (self._dissipative and tau * rate < 0.0) else 0.0
+            if self._verify:
+                fb += fallback
             req = g * tau + (1.0 - g) * fb
         self.request = req
         return req
 
     def get_state(self) -> tuple:
         return (list(self.st), self.power, self.tracking_ms, self.duty, self.active, self.trips, self.weight,
-                self.held, self.hold, self.request)
+                self.held, self.hold, self.request, self.cmd_pp)
 
     def set_state(self, state: tuple) -> None:
         st, self.power, self.tracking_ms, self.duty, self.active, self.trips, self.weight, self.held, \
-            self.hold, self.request = state
+            self.hold, self.request, self.cmd_pp = state
         self.st = [float(x) for x in st]
         self.active = bool(self.active)
         self.trips = int(self.trips)

@@ -75,7 +75,7 @@ def alq_params(values: Mapping[str, Any]) -> Any:
     if any(f"theta0_{x}" in values for x in names):
         kw["theta0"] = tuple(float(values.get(f"theta0_{x}", 0.0)) for x in names)
     for key in ("tau_max", "hf_cutoff", "anchor_cutoff", "tau_rate_max", "supervisor_power", "supervisor_tracking",
-                "supervisor_duty"):
+                "supervisor_duty", "supervisor_verify"):
         if key in kw and kw[key] >= UNLIMITED:
             kw[key] = math.inf
     if kw.get("torque_scale", None) == 0.0:

@@ -58,6 +58,7 @@ int alq_channel_init(AlqChannel *c, const AlqParams *p, char *msg, size_t len)
     c->rate_d = p->tau_rate_max * p->dt;
     c->sup_on = p->supervisor && p->mode != ALQ_MODE_PASSIVE;
     if (c->sup_on) alq_supervisor_init(&c->sup, p);
+    c->verify = c->sup_on && isfinite(p->supervisor_verify);
     c->governor = c->anchored && c->switching && (isfinite(p->tau_max) || c->rate);
     if (p->theta0[nth - 1] == 0.0) { /* Python: ZeroDivisionError in AlqChannel.__init__ for every form (both FMUs refuse) */
         if (msg && len) snprintf(msg, len, "AlqParams.theta0: a0 must be non-zero (the channel needs the static "
@@ -218,7 +219,7 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
                      double body_velocity, double arm_rate, char *msg, size_t len)
 {
     const double y = arm_angle, acc = acc_vertical, q1 = c->q1, us = c->u_scale;
-    double u_prev = c->tau_prev, u_app, u_bar_prev, y_dev, r, eps, u_bar, tau_unsat, lim, tau, s, req;
+    double u_prev = c->tau_prev, u_app, fallback, u_bar_prev, y_dev, r, eps, u_bar, tau_unsat, lim, tau, s, req;
     int switched, i;
     const double *theta;
     if (!isfinite(y)) {
@@ -242,7 +243,7 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
     u_app = u_prev; /* the whole applied torque (the supervisor and the rate window act on the whole command) */
     if (c->ride_on) {
         if (c->ride_only) return ride_step(c, y, acc);
-        u_prev -= c->ride.torque; /* the servo's read-back: the applied torque less the ride torque commanded */
+        if (!c->verify) u_prev -= c->ride.torque; /* the servo's read-back: applied less the ride torque commanded */
     }
     /* 1. finish [t_{k-1}, t_k) with the applied torque (steps 10-11 of the previous sample) */
     u_bar_prev = u_prev / us - q1 * c->w;
@@ -279,10 +280,14 @@ int alq_channel_step(AlqChannel *c, double arm_angle, double acc_vertical, doubl
     tau_unsat = (u_bar + q1 * c->w) * us;
     c->u_base = u_prev;
     if (c->governor && switched && reference != reference) govern(c, &r, &u_bar, &tau_unsat);
-    if (c->ride_on) tau_unsat += alq_ride_update(&c->ride, y, acc);
+    fallback = 0.0;
+    if (c->ride_on) {
+        if (c->verify) fallback = alq_ride_update(&c->ride, y, acc);
+        else tau_unsat += alq_ride_update(&c->ride, y, acc);
+    }
     req = tau_unsat;
     if (c->sup_on) /* issue 18 item 4: fail-soft supervisor (alq_supervisor.c) */
-        req = alq_supervisor_step(&c->sup, tau_unsat, c->tau_prev, u_app, (y - c->y_prev) / c->dt);
+        req = alq_supervisor_step(&c->sup, tau_unsat, c->tau_prev, u_app, (y - c->y_prev) / c->dt, fallback);
     if (c->rate) { /* issue 18 item 3: the command stays within reach of the applied torque */
         const double lo = u_app - c->rate_d, hi = u_app + c->rate_d;
         req = req < lo ? lo : (req > hi ? hi : req);

@@ -38,7 +38,7 @@ typedef struct AlqChannel {
     double rate_d, u_base;
     AlqSupervisor sup; /* used if sup_on */
     /* issue 18: the band-limited ride path (alq_ride.c): alone in mode ride, else added to the servo's command */
-    int ride_on, ride_only;
+    int ride_on, ride_only, verify; /* verify: the ride path is the supervisor's fallback, not added */
     AlqRide ride; /* used if ride_on */
 } AlqChannel;
 

@@ -66,6 +66,9 @@ void alq_params_default(AlqParams *p)
     p->ride_gain = 0.0;
     p->ride_cutoff = 2.0;
     p->ride_cancel = 0.0;
+    p->supervisor_verify = INFINITY;
+    p->supervisor_verify_floor = 0.0;
+    p->supervisor_verify_time = 0.05;
 }
 
 int alq_params_ride_active(const AlqParams *p)
@@ -188,8 +191,13 @@ int alq_params_check(const AlqParams *p, char *msg, size_t len)
     if (p->supervisor_backoff < 1.0)
         FAIL("AlqParams.supervisor_backoff must be >= 1 (the factor on the hold time per further trip; 1 = fixed "
              "hold) (got %.17g)", p->supervisor_backoff);
-    if (p->supervisor && isinf(p->supervisor_power) && isinf(p->supervisor_tracking) && isinf(p->supervisor_duty))
-        FAIL("AlqParams.supervisor is on but every detector is off (supervisor_power, supervisor_tracking and "
-             "supervisor_duty are inf); give at least one finite threshold");
+    POSITIVE_OR_INF("supervisor_verify", p->supervisor_verify, "",
+                    "use inf for no verification (the supervisor starts engaged)");
+    NONNEGATIVE("supervisor_verify_floor", p->supervisor_verify_floor, " N m");
+    NONNEGATIVE("supervisor_verify_time", p->supervisor_verify_time, " s");
+    if (p->supervisor && isinf(p->supervisor_power) && isinf(p->supervisor_tracking) && isinf(p->supervisor_duty) &&
+        isinf(p->supervisor_verify))
+        FAIL("AlqParams.supervisor is on but every detector is off (supervisor_power, supervisor_tracking, "
+             "supervisor_duty and supervisor_verify are inf); give at least one finite threshold");
     return 0;
 }

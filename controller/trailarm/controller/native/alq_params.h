@@ -74,6 +74,10 @@ typedef struct AlqParams {
     double ride_gain;   /* sky-hook rate c on the channel's own body-velocity estimate [N s/m] (0 = off) */
     double ride_cutoff; /* corner of the ride path's 2nd-order roll-off and of its arm-rate filter [Hz] */
     double ride_cancel; /* fraction in [0, 1] of the strut's passive damping torque added back (0 = none) */
+    /* issue 18: verify, then engage (supervisor.py) */
+    double supervisor_verify;       /* read-back tolerance rho [1] (inf = off) */
+    double supervisor_verify_floor; /* read-back floor [N m] */
+    double supervisor_verify_time;  /* passing time before the first engagement [s] */
 } AlqParams;
 
 /* The defaults of AlqParams() (theta0 = DEFAULT_THETA0). */

@@ -26,6 +26,10 @@ void alq_supervisor_init(AlqSupervisor *s, const AlqParams *p)
     s->backoff = p->supervisor_backoff;
     s->dissipative = p->supervisor_dissipative != 0;
     s->tau0 = p->tau0;
+    s->verify = isfinite(p->supervisor_verify);
+    s->rho = p->supervisor_verify;
+    s->floor_ = p->supervisor_verify_floor;
+    s->verify_hold = p->supervisor_verify_time / dt;
     alq_supervisor_reset(s);
 }
 
@@ -43,11 +47,19 @@ void alq_supervisor_reset(AlqSupervisor *s)
     s->held = 0;
     s->hold = s->hold0;
     s->request = s->tau0;
+    s->cmd_pp = s->tau0;
+    if (s->verify) { /* verify, then engage: start at the fallback */
+        s->active = 1;
+        s->weight = 0.0;
+        s->hold = s->verify_hold;
+    }
 }
 
-double alq_supervisor_step(AlqSupervisor *s, double tau, double cmd_prev, double u_prev, double rate)
+double alq_supervisor_step(AlqSupervisor *s, double tau, double cmd_prev, double u_prev, double rate,
+                           double fallback)
 {
     double *st = s->st, e, g, fs, req;
+    int mismatch = 0, excited = 1;
     const double a_lo = s->ap_lo, a_hi = s->ap_hi, aw = s->aw;
     st[0] += a_lo * (u_prev - st[0]);
     st[1] += a_hi * ((u_prev - st[0]) - st[1]);
@@ -59,15 +71,23 @@ double alq_supervisor_step(AlqSupervisor *s, double tau, double cmd_prev, double
     s->power += aw * (st[1] * st[3] - s->power);
     s->tracking_ms += aw * (st[5] * st[5] - s->tracking_ms);
     s->duty += aw * ((s->request != cmd_prev ? 1.0 : 0.0) - s->duty);
+    if (s->verify) {
+        const double step = fabs(cmd_prev - s->cmd_pp);
+        mismatch = fabs(u_prev - cmd_prev) > s->rho * step + s->floor_;
+        excited = step > s->floor_; /* a held command shows nothing: only a moving one counts as verified */
+        s->cmd_pp = cmd_prev;
+    }
     if (!s->active) {
-        if (s->power > s->p_on || s->tracking_ms > s->e_on || s->duty > s->d_on) {
+        if (s->power > s->p_on || s->tracking_ms > s->e_on || s->duty > s->d_on || mismatch) {
             s->active = 1;
             s->trips += 1;
             s->held = 0;
             if (s->trips > 1) s->hold = s->hold * s->backoff;
+            else if (s->verify) s->hold = s->hold0; /* the first trip after the verified start: the hold proper */
         }
     } else {
-        s->held += 1;
+        if (excited) s->held += 1;
+        if (mismatch) s->held = 0; /* not verified: the hold restarts */
         if ((double)s->held >= s->hold && s->power < s->p_off && s->tracking_ms < s->e_off && s->duty < s->d_off)
             s->active = 0;
     }
@@ -79,7 +99,8 @@ double alq_supervisor_step(AlqSupervisor *s, double tau, double cmd_prev, double
     if (g == 1.0) {
         req = tau;
     } else {
-        const double fb = (s->dissipative && tau * rate < 0.0) ? tau : 0.0;
+        double fb = (s->dissipative && tau * rate < 0.0) ? tau : 0.0;
+        if (s->verify) fb += fallback;
         req = g * tau + (1.0 - g) * fb;
     }
     s->request = req;

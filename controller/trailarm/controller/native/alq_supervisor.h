@@ -16,22 +16,26 @@ typedef struct AlqSupervisor {
     double p_on, e_on, d_on, p_off, e_off, d_off;
     double fstep, tau0, hold0, backoff;
     int dissipative;
+    int verify;                 /* verify, then engage (supervisor_verify finite) */
+    double rho, floor_, verify_hold; /* read-back tolerance, floor [N m], first engagement [samples] */
     /* state */
     double st[6]; /* LP_lo(u), BP(u), LP_lo(adot), BP(adot), LP_lo(e), BP(e) */
     double power, tracking_ms, duty, weight, request, hold; /* hold: current hold [samples] */
     int active;
     long long trips, held;
+    double cmd_pp; /* the command before the last one (verify) */
 } AlqSupervisor;
 
 /* Constants from the parameters (validated by alq_params_check), then alq_supervisor_reset. */
 void alq_supervisor_init(AlqSupervisor *s, const AlqParams *p);
 
-/* Engaged, detectors at rest. */
+/* Engaged (verify: at the fallback), detectors at rest. */
 void alq_supervisor_reset(AlqSupervisor *s);
 
 /* Supervisor.step: update with the interval just ended (cmd_prev = the channel's clipped command, u_prev = the
  * applied torque, rate = the arm rate over it) and return the request for the next interval from the ALQ
- * command tau (before the torque clip). */
-double alq_supervisor_step(AlqSupervisor *s, double tau, double cmd_prev, double u_prev, double rate);
+ * command tau (before the torque clip); fallback: the ride-path torque (verify mode; ignored otherwise). */
+double alq_supervisor_step(AlqSupervisor *s, double tau, double cmd_prev, double u_prev, double rate,
+                           double fallback);
 
 #endif

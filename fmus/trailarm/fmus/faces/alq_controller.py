@@ -93,6 +93,15 @@ RIDE = {
     "ride_cancel": ("1", "ride path: fraction (0..1) of the strut's passive damping torque (strut_lever, strut_c1, "
                     "strut_c2_bump, strut_c2_reb) added back below ride_cutoff", 1.0),
 }
+#: issue 18: "verify, then engage" (controller/supervisor.py), registered after the ride path; inf published as
+#: UNLIMITED
+VERIFY = {
+    "supervisor_verify": ("1", "supervisor verify-then-engage: relative tolerance rho of the read-back check "
+                          "|tau_applied - previous command| <= rho |its increment| + supervisor_verify_floor; the "
+                          "supervisor starts at the ride-path torque and engages the servo once verified; 1e30 = off"),
+    "supervisor_verify_floor": ("N.m", "supervisor verify-then-engage: absolute floor of the read-back check"),
+    "supervisor_verify_time": ("s", "supervisor verify-then-engage: passing time before the first engagement"),
+}
 #: the general model (issue 18): (b_m s^m + .. + b_0)/(s^n + a_(n-1) s^(n-1) + .. + a_0), n = model_n <= N_MAX,
 #: m = model_m <= n - 1. Units: b_i [rad/(N.m.s^(n-i))], a_j [1/s^(n-j)] (for n = 2 those of MODEL); the entries a
 #: model does not use must be 0. Registered after the outputs of the n = 2 interface (its value references stay).
@@ -227,6 +236,9 @@ class AlqController(TrailarmSlave):
         # issue 18: the band-limited ride path (controller/ride.py), after every older variable
         for name, (unit, text, hi) in RIDE.items():
             self.add_real(name, "parameter", unit, text, start=float(getattr(defaults, name)), min=0.0, max=hi)
+        for name, (unit, text) in VERIFY.items():
+            value = float(getattr(defaults, name))
+            self.add_real(name, "parameter", unit, text, start=UNLIMITED if math.isinf(value) else value)
         self.channel = None
 
     def _params(self) -> AlqParams:
@@ -235,7 +247,7 @@ class AlqController(TrailarmSlave):
         theta0 = model_theta0({name: getattr(self, f"theta0_{name}") for name in B_NAMES + A_NAMES}, n, m)
         tau_max = fmi_limit(self.tau_max)
         values["anchor_cutoff"] = fmi_limit(self.anchor_cutoff)
-        for name in SUPERVISOR:
+        for name in (*SUPERVISOR, *VERIFY):
             values[name] = fmi_limit(getattr(self, name))
         for name in RIDE:
             values[name] = float(getattr(self, name))

@@ -124,6 +124,9 @@ static void set_defaults(Data *d)
     d->real[VR_ride_gain] = p.ride_gain; /* issue 18: the band-limited ride path */
     d->real[VR_ride_cutoff] = p.ride_cutoff;
     d->real[VR_ride_cancel] = p.ride_cancel;
+    d->real[VR_supervisor_verify] = isinf(p.supervisor_verify) ? ALQ_FMU_UNLIMITED : p.supervisor_verify;
+    d->real[VR_supervisor_verify_floor] = p.supervisor_verify_floor;
+    d->real[VR_supervisor_verify_time] = p.supervisor_verify_time;
     d->real[VR_arm_angle] = p.r_init;
     d->real[VR_acc_vertical] = 0.0;
     d->real[VR_tau_applied] = 0.0;
@@ -243,6 +246,9 @@ static int read_params(const Data *d, AlqParams *p, char *msg, size_t len)
     ALQ_FMU_LIMIT(supervisor_fade);
     ALQ_FMU_LIMIT(supervisor_hold);
     ALQ_FMU_LIMIT(supervisor_backoff);
+    ALQ_FMU_LIMIT(supervisor_verify);
+    ALQ_FMU_LIMIT(supervisor_verify_floor);
+    ALQ_FMU_LIMIT(supervisor_verify_time);
 #undef ALQ_FMU_LIMIT
     p->supervisor = d->integer[VR_supervisor] != 0;
     p->supervisor_dissipative = d->integer[VR_supervisor_dissipative] != 0;

@@ -91,9 +91,12 @@
     X(82, supervisor_trips, Real, output)                                                                            \
     X(83, ride_gain, Real, parameter)                                                                                \
     X(84, ride_cutoff, Real, parameter)                                                                              \
-    X(85, ride_cancel, Real, parameter)
+    X(85, ride_cancel, Real, parameter)                                                                              \
+    X(86, supervisor_verify, Real, parameter)                                                                        \
+    X(87, supervisor_verify_floor, Real, parameter)                                                                  \
+    X(88, supervisor_verify_time, Real, parameter)
 
-#define ALQ_FMU_NVARS 86
+#define ALQ_FMU_NVARS 89
 
 #define ALQ_VR_ENUM(vr, name, type, causality) VR_##name = vr,
 enum { ALQ_FMU_VARIABLES(ALQ_VR_ENUM) VR_COUNT_ };
