@@ -59,7 +59,7 @@ def test_back_to_back_engage_trip_hold_reengage():
     n = len(y)
     assert active[0] == 1.0 and trips[0] == 0.0  # starts on the ride path, not counted as a trip
     first = int(np.argmax(active < 0.5))
-    assert 40 <= first <= 80, first  # verify_time 50 ms of moving, exact read-back
+    assert 8 <= first <= 30, first  # verify_time 10 ms of moving, exact read-back
     assert np.all(active[n // 3 + 2: n // 2] == 1.0) and trips[n // 2] == 1.0  # the mismatch trips it, held
     assert active[-1] == 0.0 and trips[-1] == 1.0  # exact again: re-engaged after the hold
 
@@ -94,7 +94,7 @@ def _vehicle(values, lag):
 def test_vehicle_ideal_engages_lagging_stays_on_the_ride_path(lag):
     """Vehicle, paper bump (not a set scenario), the shipped eq. 4 channel with verify-then-engage and the tuned ride
     path: the native FMU replays the front and middle channels bit for bit; the ideal actuator engages the servo
-    after ~50 ms and never trips; the 5 ms lag never engages, and its torque is bit for bit the ride path's alone."""
+    after ~10 ms and never trips; the 5 ms lag never engages, and its torque is bit for bit the ride path's alone."""
     from trailarm.study.evaluation.baselines import skyhook_cancellation
     from trailarm.study.inprocess import CHANNEL_ACC_MEAS, CORNERS, vehicle_channel_values
 
@@ -107,7 +107,7 @@ def test_vehicle_ideal_engages_lagging_stays_on_the_ride_path(lag):
                              out[f"tau_app_{c}"][:-1], f"vehicle lag {lag} {c}")
         active = py[:, ACTIVE]
         if lag == 0.0:
-            assert 40 <= int(np.argmax(active < 0.5)) <= 80 and py[-1, TRIPS] == 0.0
+            assert 8 <= int(np.argmax(active < 0.5)) <= 30 and py[-1, TRIPS] == 0.0
             assert np.all(active[100:] == 0.0)
         else:
             assert np.all(active == 1.0) and py[-1, TRIPS] == 0.0

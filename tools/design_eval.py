@@ -44,6 +44,10 @@ def candidates() -> dict[str, dict[str, Any]]:
         "anch_l1": {**ANCH, "lq_weight": 1.0, "observer_pole": 15.0},
     }
     c["sky_ideal"] = {"mode": "skyhook", "skyhook_c": 10e3, **sky}
+    # verify, then engage (controller/supervisor.py): the shipped eq. 4 servo engaged only on a verified read-back,
+    # the final ride path (c 10 kN s/m, 1.5 Hz, full cancellation) otherwise; rho 0.1 (a lag of 0.1 ms fails)
+    ride = {"ride_gain": 10e3, "ride_cutoff": 1.5, "ride_cancel": 1.0, **sky}
+    c["verify"] = {"gamma": 0.0, "supervisor": True, "supervisor_verify": 0.1, **ride}
     return c
 
 

@@ -229,7 +229,7 @@ class AlqParams:
     supervisor_dissipative: bool = False
     supervisor_verify: float = math.inf
     supervisor_verify_floor: float = 0.0
-    supervisor_verify_time: float = 0.05
+    supervisor_verify_time: float = 0.01
 
     def __post_init__(self) -> None:
         if self.reference_form not in REFERENCE_FORMS:

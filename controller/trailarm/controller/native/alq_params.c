@@ -68,7 +68,7 @@ void alq_params_default(AlqParams *p)
     p->ride_cancel = 0.0;
     p->supervisor_verify = INFINITY;
     p->supervisor_verify_floor = 0.0;
-    p->supervisor_verify_time = 0.05;
+    p->supervisor_verify_time = 0.01;
 }
 
 int alq_params_ride_active(const AlqParams *p)
