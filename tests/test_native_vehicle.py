@@ -386,3 +386,24 @@ def test_c_host_runs_20_all_native_vehicles_like_our_master(systems, tmp_path):
         res = m.run(steps * 1e-3)
     want = np.column_stack([np.asarray(res["ctrl_FL.tau_cmd"])[1:], np.asarray(res["vehicle.acc_driver"])[1:]])
     np.testing.assert_array_equal(got, want)
+
+
+def test_a_runaway_loop_stops_at_the_plant_in_both_systems(systems):
+    """A held-out run that diverges (skyhook, unlimited torque, class C road: found in the full held-out sweep) must
+    stop *at the plant*, at the same step in both systems, with the plant's error: the native plant once passed a
+    finite runaway state (|a| ~ 1e58 rad) on as NaN accelerations, which the controller then refused, blaming its
+    sensor input (plant/vehicle.py and tp_vehicle.c now refuse non-finite accelerations, same text)."""
+    from trailarm.cosim.master import Master
+    from trailarm.cosim.recorder import Recorder
+    from trailarm.study.evaluation import HELDOUT_SET, load_set, ssp_parameters
+
+    scenario = load_set(HELDOUT_SET).get("iso_C_v45_s1")
+    params = ssp_parameters(scenario, "skyhook", "ideal")
+    runs = {}
+    for name in ("vehicle", "vehicle_all_native"):
+        with Master(systems[name], params=params, observers=[Recorder(["vehicle.acc_driver"])]) as master:
+            runs[name] = master.run(scenario.stop_time)
+        res = runs[name]
+        assert res.status != "completed" and "component 'vehicle'" in (res.error or ""), (name, res.error)
+        assert np.all(np.isfinite(np.asarray(res["vehicle.acc_driver"]))), name  # nothing non-finite got out
+    assert len(runs["vehicle"]["vehicle.acc_driver"]) == len(runs["vehicle_all_native"]["vehicle.acc_driver"])

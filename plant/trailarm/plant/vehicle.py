@@ -698,6 +698,9 @@ class Vehicle:
         part = self._partial(x, rv)
         self._part = (x, rv, part)  # reused as the first RK4 stage of the next step (same state and road values)
         acc = self._finish(part, tau)
+        if not all(map(math.isfinite, acc)):  # a finite but runaway state (e.g. |a| ~ 1e58 rad): no output is a number
+            raise FloatingPointError(f"Vehicle: the accelerations became non-finite at t = {self.t!r} s; the state "
+                                     "has left the model's range (an unstable loop or an unlimited torque)")
         zdd, thdd, phdd = acc[0], acc[1], acc[2]
         z, th, ph = x[0], x[1], x[2]
         aFL, aFR, aML, aMR = x[3], x[4], x[5], x[6]

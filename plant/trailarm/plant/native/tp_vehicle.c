@@ -401,6 +401,13 @@ static int update_outputs(TpVehicle *v, char *msg, size_t len)
     v->part_valid = 1;
     if (rv) memcpy(v->part_rv, rv, sizeof(v->part_rv));
     finish(&P, tau, acc);
+    for (i = 0; i < 9; ++i)
+        if (!isfinite(acc[i])) { /* a finite but runaway state: no output is a number (vehicle.py, same text) */
+            char b[32];
+            snprintf(msg, len, "FloatingPointError: Vehicle: the accelerations became non-finite at t = %s s; the "
+                     "state has left the model's range (an unstable loop or an unlimited torque)", tp_repr(v->t, b));
+            return -1;
+        }
     zdd = acc[0];
     thdd = acc[1];
     phdd = acc[2];
