@@ -120,3 +120,45 @@ def relative_errors(native: np.ndarray, python: np.ndarray) -> dict[str, float]:
         err = float(np.max(np.abs(native[:, j] - python[:, j])))
         out[name] = err / peak if peak > 0 else err
     return out
+
+
+#: FMPy's logger proxy forwards every FMU's messages to ONE process-wide Python function (the last one registered,
+#: fmi-notes §1.6). A capturing logger must therefore outlive its test: if it were freed, the next in-process FMU
+#: that logs through FMPy's default callbacks (e.g. the native plants' envelope warnings) would call freed memory
+#: (seen: a segfault in tests/test_native_plant.py after these tests). Kept here for the life of the process.
+_KEEP_ALIVE: list = []
+
+
+def capturing_logger(msgs):
+    from ctypes import byref
+
+    from fmpy.fmi2 import (
+        calloc,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+        free,
+    )
+    from fmpy.logging import addLoggerProxy
+
+    cb = fmi2CallbackFunctions()
+    capture = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: msgs.append((status, msg.decode())))
+    cb.logger = capture
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(cb))
+    _KEEP_ALIVE.append((cb, capture))  # the proxy replaced cb.logger: keep the Python function itself too
+    return cb
+
+
+def assert_native_refuses(values: dict[str, Any], want: str) -> None:
+    """AlqControllerNative with the parameter ``values`` fails fmi2ExitInitializationMode (fmi2Error) and logs a
+    message containing ``want`` (the text of the Python refusal: the two FMUs refuse in the same words)."""
+    msgs: list = []
+    nat = NativeController(values, logger=capturing_logger(msgs))
+    try:
+        assert nat.slave.dll.fmi2ExitInitializationMode(nat.slave.component) == 3
+    finally:
+        nat.slave.freeInstance()
+    assert any(want in m for _, m in msgs), (want, msgs)

@@ -184,7 +184,7 @@ def test_supervisor_trips_are_summed_and_shown_when_the_controller_reports_them(
     trips = {**cols, **{f"supervisor_trips_{c}": np.r_[np.zeros(n - 10), np.full(10, k)]
                         for k, c in enumerate(("FL", "FR", "ML", "MR"))}}
     m = run_metrics(trips)
-    assert m["supervisor"] == {"trips": 6.0, "active_share": 0.0}  # the final counts of the four channels: 0 + 1 + 2 + 3
+    assert m["supervisor"] == {"trips": 6.0, "active_share": 0.0}  # final counts of the four channels: 0 + 1 + 2 + 3
     ref = run_metrics({**cols, **{f"supervisor_trips_{c}": np.zeros(n) for c in ("FL", "FR", "ML", "MR")}})
     results = [{"scenario": s.name, "baseline": "passive", "actuator": "limited_5kNm", "metrics": ref, "error": None},
                {"scenario": s.name, "baseline": "alq_anchored", "actuator": "limited_5kNm", "metrics": m,

@@ -24,7 +24,15 @@ import numpy as np
 import pytest
 
 from tests.isolated import REPO, project_fmu
-from tests.native_support import OUTPUTS, NativeController, python_outputs, relative_errors, replay
+from tests.native_support import (
+    OUTPUTS,
+    NativeController,
+    assert_native_refuses,
+    python_outputs,
+    relative_errors,
+    replay,
+)
+from tests.native_support import capturing_logger as _capturing_logger
 
 #: issue 12: <= 1e-12 of each signal's peak (measured: 0, bit for bit on every sequence; the tests also require that)
 TOL = 1e-12
@@ -287,36 +295,6 @@ def test_binary_has_no_python_and_sources_compile(extracted, tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------- FMI behaviour
-#: FMPy's logger proxy forwards every FMU's messages to ONE process-wide Python function (the last one registered,
-#: fmi-notes §1.6). A capturing logger must therefore outlive its test: if it were freed, the next in-process FMU
-#: that logs through FMPy's default callbacks (e.g. the native plants' envelope warnings) would call freed memory
-#: (seen: a segfault in tests/test_native_plant.py after these tests). Kept here for the life of the process.
-_KEEP_ALIVE: list = []
-
-
-def _capturing_logger(msgs):
-    from ctypes import byref
-
-    from fmpy.fmi2 import (
-        calloc,
-        fmi2CallbackAllocateMemoryTYPE,
-        fmi2CallbackFreeMemoryTYPE,
-        fmi2CallbackFunctions,
-        fmi2CallbackLoggerTYPE,
-        free,
-    )
-    from fmpy.logging import addLoggerProxy
-
-    cb = fmi2CallbackFunctions()
-    capture = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: msgs.append((status, msg.decode())))
-    cb.logger = capture
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(byref(cb))
-    _KEEP_ALIVE.append((cb, capture))  # the proxy replaced cb.logger: keep the Python function itself too
-    return cb
-
-
 def test_state_steps_nan_and_parameter_refusal():
     from ctypes import c_double
 
@@ -378,13 +356,7 @@ def test_issue10_parameter_refusals_name_the_field_like_python(bad):
     with pytest.raises(ValueError) as err:
         alq_params(bad)
     want = str(err.value).split(" (got")[0].split(" (use")[0]
-    msgs: list = []
-    nat = NativeController(bad, logger=_capturing_logger(msgs))
-    try:
-        assert nat.slave.dll.fmi2ExitInitializationMode(nat.slave.component) == 3
-    finally:
-        nat.slave.freeInstance()
-    assert any(want in m for _, m in msgs), (want, msgs)
+    assert_native_refuses(bad, want)
 
 
 def test_many_instances_in_one_process_are_independent():
@@ -606,10 +578,4 @@ def test_general_model_refusals_name_the_parameter(bad, want):
         model_theta0({"b0": 1.0, "a1": 2.0, "a0": 3.0, "a3": bad.get("theta0_a3", 0.0)}, bad.get("model_n", 2),
                      bad.get("model_m", 0))
     assert want in str(err.value).replace("5.0 is", "5 is")
-    msgs: list = []
-    nat = NativeController(bad, logger=_capturing_logger(msgs))
-    try:
-        assert nat.slave.dll.fmi2ExitInitializationMode(nat.slave.component) == 3
-    finally:
-        nat.slave.freeInstance()
-    assert any(want in m for _, m in msgs), (want, msgs)
+    assert_native_refuses(bad, want)

@@ -196,7 +196,7 @@ def test_pcg64_stream_and_iso_phases_equal_numpy(tmp_path):
 
 # ---------------------------------------------------------------------------------------------- FMI behaviour
 def _capturing_logger(msgs):
-    from tests.test_native_fmu import _capturing_logger as make
+    from tests.native_support import capturing_logger as make
 
     return make(msgs)
 

@@ -213,7 +213,7 @@ def test_back_to_back_documented_tolerance(values):
 def test_state_restore_and_refusals():
     from fmpy.fmi1 import FMICallException
 
-    from tests.test_native_fmu import _capturing_logger
+    from tests.native_support import capturing_logger as _capturing_logger
 
     rng = np.random.default_rng(1)
     tau = rng.normal(0.0, 1500.0, (800, 4))

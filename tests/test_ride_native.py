@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.native_support import NativeController, replay
+from tests.native_support import NativeController, assert_native_refuses, replay
 
 
 def _assert_bitwise(values, y, acc, tau, label, vel=None, rate=None):
@@ -132,16 +132,9 @@ def test_state_replay_python_and_native():
     ({"mode": "rides"}, "AlqParams.mode must be one of ('alq', 'ordinary_alq', 'passive', 'skyhook', 'ride')"),
 ])
 def test_parameter_refusals_name_the_field_python_and_native(bad, want):
-    from tests.test_native_fmu import _capturing_logger
     from trailarm.study.inprocess import alq_params
 
     with pytest.raises(ValueError) as err:
         alq_params(bad)
     assert want in str(err.value)
-    msgs: list = []
-    nat = NativeController(bad, logger=_capturing_logger(msgs))
-    try:
-        assert nat.slave.dll.fmi2ExitInitializationMode(nat.slave.component) == 3
-    finally:
-        nat.slave.freeInstance()
-    assert any(want in m for _, m in msgs), (want, msgs)
+    assert_native_refuses(bad, want)

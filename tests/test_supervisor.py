@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.native_support import OUTPUTS, NativeController, replay
+from tests.native_support import OUTPUTS, NativeController, assert_native_refuses, replay
 
 TRIPS = OUTPUTS.index("supervisor_trips")  # columns of the replay outputs
 ACTIVE = OUTPUTS.index("supervisor_active")
@@ -283,19 +283,12 @@ def test_state_replay_mid_trip_python_and_native():
     ({"supervisor": True, "supervisor_tracking": 1e30}, "AlqParams.supervisor is on but every detector is off"),
 ])
 def test_parameter_refusals_name_the_field_python_and_native(bad, want):
-    from tests.test_native_fmu import _capturing_logger
     from trailarm.study.inprocess import alq_params
 
     with pytest.raises(ValueError, match=None) as err:
         alq_params(bad)
     assert want in str(err.value)
-    msgs: list = []
-    nat = NativeController(bad, logger=_capturing_logger(msgs))
-    try:
-        assert nat.slave.dll.fmi2ExitInitializationMode(nat.slave.component) == 3
-    finally:
-        nat.slave.freeInstance()
-    assert any(want in m for _, m in msgs), (want, msgs)
+    assert_native_refuses(bad, want)
 
 
 def test_evaluation_counts_the_trips_per_run():

@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.native_support import OUTPUTS, NativeController, replay
+from tests.native_support import OUTPUTS, assert_native_refuses, replay
 
 TRIPS = OUTPUTS.index("supervisor_trips")
 ACTIVE = OUTPUTS.index("supervisor_active")
@@ -137,16 +137,9 @@ def test_default_off_is_the_supervisor_of_before():
     ({"supervisor_verify_time": -0.1}, "AlqParams.supervisor_verify_time must be >= 0 s"),
 ])
 def test_parameter_refusals_name_the_field_python_and_native(bad, want):
-    from tests.test_native_fmu import _capturing_logger
     from trailarm.study.inprocess import alq_params
 
     with pytest.raises(ValueError) as err:
         alq_params(bad)
     assert want in str(err.value)
-    msgs: list = []
-    nat = NativeController(bad, logger=_capturing_logger(msgs))
-    try:
-        assert nat.slave.dll.fmi2ExitInitializationMode(nat.slave.component) == 3
-    finally:
-        nat.slave.freeInstance()
-    assert any(want in m for _, m in msgs), (want, msgs)
+    assert_native_refuses(bad, want)

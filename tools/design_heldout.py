@@ -43,6 +43,9 @@ def main(name: str) -> int:
                 rows.append({k: b[k]["weighted_rms"]["reduction_pct"] for k in ("driver", "heave", "pitch")}
                             | {"peak+": max(-b[k]["peak_weighted"]["reduction_pct"] for k in ("driver", "heave"))})
             ok = [r for r in rows if r]
+            if not ok:  # e.g. nominal_real on the actuator group: the scenarios set their own actuator (N/A)
+                print(f"{gname:16s} {a:13s} not applicable (no run)", flush=True)
+                continue
             d = [r["driver"] for r in ok]
             h = [r["heave"] for r in ok]
             summ = {"n": len(rows), "failed": len(rows) - len(ok), "driver_median": statistics.median(d),
