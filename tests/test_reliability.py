@@ -1196,7 +1196,12 @@ def test_a_sweep_killed_with_sigkill_leaves_nothing_after_the_resume(tmp_path, p
     left = [p for p in [*out.rglob("*"), *private_tmp.rglob("*")]
             if re.search(r"\.partial$|\.lock$|runner-\d+-|_pid\d+_", p.name) and "dask-scratch-space" not in str(p)]
     assert left == []  # 0 stale files of dead processes (Dask's own global.lock/purge.lock excepted)
-    assert len((out / "journal.jsonl").read_text().splitlines()) == 4
+    rows = [json.loads(line) for line in (out / "journal.jsonl").read_text().splitlines()]
+    done_keys = [r["key"] for r in rows if r["status"] == "completed"]
+    # every run completed exactly once (none ran again after it had finished); an unfinished row of the killed sweep
+    # may stand before a run's completed one (5 lines were seen once, under load): the resume ran that run again
+    last = {r["key"]: r["status"] for r in rows}
+    assert len(done_keys) == len(set(done_keys)) == 4 and set(last.values()) == {"completed"}, rows
 
 
 @row("R12")
