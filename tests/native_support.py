@@ -162,3 +162,12 @@ def assert_native_refuses(values: dict[str, Any], want: str) -> None:
     finally:
         nat.slave.freeInstance()
     assert any(want in m for _, m in msgs), (want, msgs)
+
+
+def assert_bitwise(values: dict[str, Any], y, acc, tau, label: str, vel=None, rate=None) -> np.ndarray:
+    """:func:`replay` the inputs through the native and the Python channel; every output equal on every step.
+    Returns the Python outputs."""
+    nat, py = replay(values, y, acc, tau, vel, rate)
+    differing = np.nonzero(np.any(nat != py, axis=1))[0]
+    assert len(differing) == 0, f"{label}: native and Python differ at {len(differing)} steps, first {differing[0]}"
+    return py

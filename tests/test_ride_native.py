@@ -9,14 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.native_support import NativeController, assert_native_refuses, replay
-
-
-def _assert_bitwise(values, y, acc, tau, label, vel=None, rate=None):
-    nat, py = replay(values, y, acc, tau, vel, rate)
-    differing = np.nonzero(np.any(nat != py, axis=1))[0]
-    assert len(differing) == 0, f"{label}: native and Python differ at {len(differing)} steps, first {differing[0]}"
-    return py
+from tests.native_support import NativeController, assert_bitwise, assert_native_refuses, replay
 
 
 def _random_inputs(seed, n=4000):
@@ -54,7 +47,7 @@ SETS = {
 def test_back_to_back_random_inputs(name):
     seed = sorted(SETS).index(name) + 41
     y, acc, tau = _random_inputs(seed)
-    py = _assert_bitwise(SETS[name], y, acc, tau, name)
+    py = assert_bitwise(SETS[name], y, acc, tau, name)
     torque = py[:, 0]
     assert np.max(np.abs(torque)) > 1.0, name  # the path is exercised (not a test of zeros) ...
     assert len(set(torque.tolist())) > 500, name  # ... and not only at the torque limit
@@ -88,7 +81,7 @@ def test_back_to_back_vehicle_lagging_actuator(mode):
         sorted(set(CHANNEL_ACC_MEAS.values()))
     out = loop.run(2500, 1e-3, record)
     for c in ("FL", "ML"):
-        py = _assert_bitwise(values[c], out[f"a_meas_{c}"][:-1], out[CHANNEL_ACC_MEAS[c]][:-1],
+        py = assert_bitwise(values[c], out[f"a_meas_{c}"][:-1], out[CHANNEL_ACC_MEAS[c]][:-1],
                              out[f"tau_app_{c}"][:-1], f"vehicle {mode} {c}")
         assert np.max(np.abs(py[:, 0])) > 10.0
 

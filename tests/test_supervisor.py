@@ -18,17 +18,10 @@ import math
 import numpy as np
 import pytest
 
-from tests.native_support import OUTPUTS, NativeController, assert_native_refuses, replay
+from tests.native_support import OUTPUTS, NativeController, assert_bitwise, assert_native_refuses
 
 TRIPS = OUTPUTS.index("supervisor_trips")  # columns of the replay outputs
 ACTIVE = OUTPUTS.index("supervisor_active")
-
-
-def _assert_bitwise(values, y, acc, tau, label, vel=None, rate=None):
-    nat, py = replay(values, y, acc, tau, vel, rate)
-    differing = np.nonzero(np.any(nat != py, axis=1))[0]
-    assert len(differing) == 0, f"{label}: native and Python differ at {len(differing)} steps, first {differing[0]}"
-    return py
 
 
 def _random_inputs(seed, n=4000):
@@ -57,7 +50,7 @@ SETS = {
 def test_back_to_back_random_inputs_supervisor_tripping(name):
     y, acc, tau = _random_inputs({"tracking_rate": 31, "power_duty_dissipative_anchored_governor": 32}[name])
     values = SETS[name]
-    py = _assert_bitwise(values, y, acc, tau, name)
+    py = assert_bitwise(values, y, acc, tau, name)
     trips = py[:, TRIPS]
     assert trips[-1] >= 2, trips[-1]  # tripped, re-engaged and tripped again
     active = py[:, ACTIVE]
@@ -106,7 +99,7 @@ def test_back_to_back_vehicle_too_slow_actuator_trips():
         sorted(set(CHANNEL_ACC_MEAS.values()))
     out = loop.run(3000, 1e-3, record)
     for c in ("FL", "ML"):
-        py = _assert_bitwise(values[c], out[f"a_meas_{c}"][:-1], out[CHANNEL_ACC_MEAS[c]][:-1],
+        py = assert_bitwise(values[c], out[f"a_meas_{c}"][:-1], out[CHANNEL_ACC_MEAS[c]][:-1],
                              out[f"tau_app_{c}"][:-1], f"vehicle {c}")
         assert py[-1, TRIPS] >= 1
 

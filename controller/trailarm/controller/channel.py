@@ -370,18 +370,14 @@ class AlqChannel:
             ldot = lever * w
             c2 = p.strut_c2_reb if ldot > 0.0 else p.strut_c2_bump
             tau += (p.strut_c1 + c2 * abs(ldot)) * ldot * lever
-        lim = self._tau_lim
-        self.tau_unsat = tau
-        tau = lim if tau > lim else (-lim if tau < -lim else tau)
-        self.step_index += 1
-        self._y_prev = y
-        self._tau_prev = tau
-        self.tau_cmd = tau
-        return tau
+        return self._open_loop_command(y, tau)
 
     def _ride_step(self, y: float, acc: float) -> float:
         """Mode ``"ride"``: the band-limited ride path alone (controller/ride.py), clipped to ±tau_max."""
-        tau = self._ride.update(y, acc) if self._ride is not None else 0.0
+        return self._open_loop_command(y, self._ride.update(y, acc) if self._ride is not None else 0.0)
+
+    def _open_loop_command(self, y: float, tau: float) -> float:
+        """The end of a step of the modes that run none of the ALQ computations: clip to ±tau_max, book-keep."""
         lim = self._tau_lim
         self.tau_unsat = tau
         tau = lim if tau > lim else (-lim if tau < -lim else tau)

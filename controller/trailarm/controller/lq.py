@@ -504,29 +504,14 @@ class LqGainScheduler:
 
         ``a``, ``b`` may be numpy arrays or (for N = 3, the scalar path) nested sequences of floats.
         """
-        if len(b) == 3:
-            if isinstance(a, np.ndarray):
-                a = a.tolist()
-                b = b.tolist()
-            k, p, ok, reason, path = safe_lq3(
-                a, b, self.lam, self.k_list, self.p_rows, self.method, self.gain_bound, self.margin
-            )
-            self.last_path = path
-            self.last_reason = reason
-            if ok:
-                self.accepted += 1
-                self.k_list = k
-                self.p_rows = p
-            else:
-                self.rejected += 1
-            return ok
-        if self.numpy_general:
+        if len(b) != 3 and self.numpy_general:
             return self._update_numpy(a, b)
         if isinstance(a, np.ndarray):
             a = a.tolist()
             b = b.tolist()
-        k, p, ok, reason, path = safe_lqN(a, b, self.lam, self.k_list, self.p_rows, self.method, self.gain_bound,
-                                          self.margin)  # fmt: skip
+        solve = safe_lq3 if len(b) == 3 else safe_lqN  # the N = 3 scalar path, or the plain-float general one
+        k, p, ok, reason, path = solve(a, b, self.lam, self.k_list, self.p_rows, self.method, self.gain_bound,
+                                       self.margin)  # fmt: skip
         self.last_path = path
         self.last_reason = reason
         if ok:
